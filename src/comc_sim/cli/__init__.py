@@ -1,0 +1,13 @@
+"""The ``comc`` command line: planner, simulation, batches and plots."""
+
+from __future__ import annotations
+
+from comc_sim.cli import plan_cmds, sim_cmds
+from comc_sim.cli.app import app
+
+__all__ = ["app", "main", "plan_cmds", "sim_cmds"]
+
+
+def main() -> None:
+    """Entry point of the ``comc`` console script."""
+    app()

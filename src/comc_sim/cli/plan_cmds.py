@@ -1,0 +1,3 @@
+"""``comc plan`` and the planner plots."""
+
+from __future__ import annotations
