@@ -1,0 +1,143 @@
+"""The controller interface: the narrow facade a controller sees, and the do-nothing base controller.
+
+Controllers never import libsumo; :class:`comc_sim.sim.Simulation` implements :class:`Facade`, and
+tests can implement it with a fake.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import pandas as pd
+
+from comc_sim.network import CorridorGeometry
+
+
+class Facade(Protocol):
+    """What a controller may read and command in the running simulation."""
+
+    def time_s(self) -> float:
+        """Current simulation time (s)."""
+        ...
+
+    def step_length_s(self) -> float:
+        """Simulation step (s)."""
+        ...
+
+    def vehicles(self, stream: str) -> list[str]:
+        """Vehicles of ``stream`` ("main" or "ramp") now in the network, downstream-first."""
+        ...
+
+    def stream(self, veh: str) -> str:
+        """Stream of the vehicle: main or ramp."""
+        ...
+
+    def x_m(self, veh: str) -> float:
+        """Front bumper's signed distance along its own path to MP (negative upstream)."""
+        ...
+
+    def speed_mps(self, veh: str) -> float:
+        """Current speed (m/s)."""
+        ...
+
+    def accel_mps2(self, veh: str) -> float:
+        """Acceleration in the last step (m/s^2)."""
+        ...
+
+    def lane_index(self, veh: str) -> int:
+        """Lane index on the current edge (0 = rightmost)."""
+        ...
+
+    def on_acceleration_lane(self, veh: str) -> bool:
+        """True on the dead-end lane 0 of the acceleration-lane edge."""
+        ...
+
+    def leader(self, veh: str) -> tuple[str, float] | None:
+        """(id, net gap m) of the leader on the own lane, or None."""
+        ...
+
+    def hold(self, veh: str, x_m: float) -> None:
+        """Stop a ramp vehicle with its front bumper at ``x_m`` (< 0), via a SUMO stop."""
+        ...
+
+    def release(self, veh: str) -> None:
+        """Resume a vehicle from its hold."""
+        ...
+
+    def is_stopped(self, veh: str) -> bool:
+        """True while the vehicle stands at its hold."""
+        ...
+
+    def set_speed(self, veh: str, speed_mps: float | None) -> None:
+        """Command a speed; None hands the vehicle back to the car-following model."""
+        ...
+
+    def slow_down(self, veh: str, speed_mps: float, duration_s: float) -> None:
+        """Change speed linearly to ``speed_mps`` over ``duration_s``, then drive normally."""
+        ...
+
+    def set_acceleration(self, veh: str, accel_mps2: float, duration_s: float) -> None:
+        """Hold a constant acceleration for ``duration_s``."""
+        ...
+
+    def set_speed_mode(self, veh: str, mode: int) -> None:
+        """SUMO speed-mode bitset."""
+        ...
+
+    def set_lane_change_mode(self, veh: str, mode: int) -> None:
+        """SUMO lane-change-mode bitset."""
+        ...
+
+    def change_lane(self, veh: str, lane: int, duration_s: float) -> None:
+        """Request a change to ``lane`` and stay there for ``duration_s``."""
+        ...
+
+    def set_speed_factor(self, veh: str, factor: float) -> None:
+        """Scale the vehicle's desired speed relative to the lane limit."""
+        ...
+
+    def geometry(self) -> CorridorGeometry:
+        """The corridor's lengths and design speeds."""
+        ...
+
+
+class Controller(Protocol):
+    """An upper-level controller, called every ``decision_period_s`` of simulation time."""
+
+    decision_period_s: float
+
+    def start(self, sim: Facade) -> None:
+        """Called once, after SUMO has started and before the first step."""
+        ...
+
+    def step(self, sim: Facade) -> None:
+        """Called every ``decision_period_s`` (after the simulation step that reached that time)."""
+        ...
+
+    def summary(self) -> dict[str, object]:
+        """Controller figures merged into ``summary.json``."""
+        ...
+
+    def tables(self) -> dict[str, pd.DataFrame]:
+        """Extra per-run tables, written as ``NAME.parquet`` into the run directory."""
+        ...
+
+
+class BaseController:
+    """The base case: no upper-level control; the runner lets SUMO run in 1 s chunks."""
+
+    decision_period_s: float = 1.0
+
+    def start(self, sim: Facade) -> None:
+        """Nothing to set up."""
+
+    def step(self, sim: Facade) -> None:
+        """Nothing to decide."""
+
+    def summary(self) -> dict[str, object]:
+        """Nothing to add."""
+        return {"controller": "base"}
+
+    def tables(self) -> dict[str, pd.DataFrame]:
+        """No extra tables."""
+        return {}

@@ -1,0 +1,125 @@
+"""Poisson demand (exponential headways) and the SUMO route file that carries it.
+
+One seed in: the mainline and ramp arrival streams come from ``SeedSequence(seed).spawn(2)``, so
+changing one stream's flow leaves the other's arrival times unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from comc_sim.network import CorridorGeometry
+from comc_sim.scenario import SECONDS_PER_HOUR
+from comc_sim.simscenario import SimScenario
+
+STREAMS = ("main", "ramp")
+"""The two traffic streams; also the vType and route ids."""
+
+DEPART_DECIMALS = 2
+"""Depart times are written to 0.01 s."""
+
+
+@dataclass(frozen=True)
+class Arrival:
+    """One demanded vehicle: id, stream and desired depart time (s)."""
+
+    veh_id: str
+    stream: str
+    depart_s: float
+
+
+def stream_of(veh_id: str) -> str:
+    """Stream of a vehicle from its id (``main.12`` -> ``main``)."""
+    return veh_id.split(".", 1)[0]
+
+
+def poisson_times_s(flow_vph: float, duration_s: float, rng: np.random.Generator) -> npt.NDArray[np.float64]:
+    """Arrival times in [0, duration_s) of a Poisson process with rate ``flow_vph``."""
+    if flow_vph <= 0:
+        return np.empty(0)
+    rate_per_s = flow_vph / SECONDS_PER_HOUR
+    expected = rate_per_s * duration_s
+    draws = int(expected + 10.0 * np.sqrt(expected) + 50)
+    times = np.cumsum(rng.exponential(1.0 / rate_per_s, size=draws))
+    while times[-1] < duration_s:
+        more = times[-1] + np.cumsum(rng.exponential(1.0 / rate_per_s, size=draws))
+        times = np.concatenate([times, more])
+    times = np.round(times[times < duration_s], DEPART_DECIMALS)
+    return np.asarray(times, dtype=np.float64)
+
+
+def arrivals(scenario: SimScenario, seed: int) -> list[Arrival]:
+    """All demanded vehicles of a run, sorted by depart time (ties: mainline first)."""
+    main_ss, ramp_ss = np.random.SeedSequence(seed).spawn(2)
+    duration_s = scenario.run.duration_s
+    out: list[Arrival] = []
+    for stream, ss, flow in (
+        ("main", main_ss, scenario.demand.main_vph),
+        ("ramp", ramp_ss, scenario.demand.ramp_vph),
+    ):
+        times = poisson_times_s(flow, duration_s, np.random.default_rng(ss))
+        out.extend(Arrival(f"{stream}.{i}", stream, float(t)) for i, t in enumerate(times))
+    out.sort(key=lambda a: (a.depart_s, a.stream != "main", int(a.veh_id.split(".")[1])))
+    return out
+
+
+def vtype_xml(scenario: SimScenario, stream: str) -> str:
+    """The W99 vType of ``stream`` (both streams share every parameter; the id tells them apart)."""
+    v, w, lc = scenario.vehicle, scenario.w99, scenario.lane_change
+    attrs = {
+        "id": stream,
+        "vClass": "passenger",
+        "carFollowModel": "W99",
+        "length": v.length_m,
+        "minGap": v.cc0_m,
+        "cc1": v.cc1_s,
+        "cc2": w.cc2_m,
+        "cc3": w.cc3_s,
+        "cc4": w.cc4_mps,
+        "cc5": w.cc5_mps,
+        "cc6": w.cc6,
+        "cc7": w.cc7_mps2,
+        "cc8": w.cc8_mps2,
+        "cc9": w.cc9_mps2,
+        "accel": w.cc8_mps2,
+        "decel": w.decel_mps2,
+        "emergencyDecel": w.emergency_decel_mps2,
+        "speedFactor": w.speed_factor,
+        "speedDev": w.speed_dev,
+        "laneChangeModel": "LC2013",
+        "lcStrategic": lc.lc_strategic,
+        "lcCooperative": lc.lc_cooperative,
+        "lcSpeedGain": lc.lc_speed_gain,
+        "lcKeepRight": lc.lc_keep_right,
+        "lcAssertive": lc.lc_assertive,
+    }
+    body = " ".join(f'{k}="{val}"' for k, val in attrs.items())
+    return f"    <vType {body}/>"
+
+
+def routes_xml(scenario: SimScenario, geometry: CorridorGeometry, demand: list[Arrival]) -> str:
+    """The SUMO route file: two vTypes, two routes, one vehicle per arrival."""
+    lines = ["<routes>"]
+    lines.extend(vtype_xml(scenario, s) for s in STREAMS)
+    for stream in STREAMS:
+        lines.append(f'    <route id="{stream}" edges="{" ".join(geometry.route(stream))}"/>')
+    speed = scenario.demand.depart_speed
+    for a in demand:
+        lines.append(
+            f'    <vehicle id="{a.veh_id}" type="{a.stream}" route="{a.stream}" '
+            f'depart="{a.depart_s:.{DEPART_DECIMALS}f}" departLane="0" departPos="base" '
+            f'departSpeed="{speed}"/>'
+        )
+    lines.append("</routes>")
+    return "\n".join(lines) + "\n"
+
+
+def write_routes(scenario: SimScenario, geometry: CorridorGeometry, seed: int, path: Path) -> list[Arrival]:
+    """Write the route file of a run; return its arrivals."""
+    demand = arrivals(scenario, seed)
+    path.write_text(routes_xml(scenario, geometry, demand))
+    return demand

@@ -1,0 +1,166 @@
+"""Measurements of Section IV-B, as pure functions of a run's raw records.
+
+- Travel time over the whole trip except its first and last ``border_m`` (100 m), from the
+  front-bumper crossings of the two ends; ideal time = sum over links of length / design speed;
+  delay = travel time - ideal. Means are over vehicles that completed the section.
+- Insertion delay (waiting to enter the network) is kept apart, with the backlog at the end.
+- Throughput: vehicles crossing the end of the measured section per hour, counted from the time
+  the first free-flowing mainline vehicle could reach it.
+- Collisions: distinct (collider, victim) pairs in physical contact (see docs/testbed.md).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from comc_sim.network import CorridorGeometry
+from comc_sim.records import RunRecords
+from comc_sim.scenario import SECONDS_PER_HOUR, to_kmh
+
+ENTRY = {"main": "entry_main", "ramp": "entry_ramp"}
+"""Entry detector of each stream (must match :mod:`comc_sim.sim`)."""
+EXIT = "exit"
+"""Exit detector."""
+
+
+def section_ideal_s(geometry: CorridorGeometry, stream: str, border_m: float) -> float:
+    """Free-flow time over the measured section of ``stream``."""
+    return geometry.ideal_time_s(stream, border_m, geometry.trip_length_m(stream) - border_m)
+
+
+def vehicle_table(rec: RunRecords) -> pd.DataFrame:
+    """One row per demanded vehicle: insertion, section entry/exit, travel time, ideal, delay."""
+    geometry = rec.scenario.network
+    border = rec.scenario.run.border_m
+    table = rec.demand.merge(rec.trips, on="veh", how="left")
+    table["inserted"] = table["depart_s"].notna()
+    end_s = rec.scenario.run.duration_s
+    never = ~table["inserted"]
+    table.loc[never, "insertion_delay_s"] = end_s - table.loc[never, "desired_depart_s"]
+    first = rec.passages.groupby(["detector", "veh"], sort=False)["time_s"].min()
+    entry_by_det = {
+        det: first.xs(det) if det in first.index.get_level_values(0) else pd.Series(dtype=float)
+        for det in (*ENTRY.values(), EXIT)
+    }
+    entry = pd.concat([entry_by_det[ENTRY["main"]], entry_by_det[ENTRY["ramp"]]])
+    table["entry_s"] = table["veh"].map(entry)
+    table["exit_s"] = table["veh"].map(entry_by_det[EXIT])
+    table["completed"] = table["entry_s"].notna() & table["exit_s"].notna()
+    table["travel_time_s"] = table["exit_s"] - table["entry_s"]
+    ideal = {s: section_ideal_s(geometry, s, border) for s in ("main", "ramp")}
+    table["ideal_time_s"] = table["stream"].map(ideal)
+    table["delay_s"] = table["travel_time_s"] - table["ideal_time_s"]
+    columns = [
+        "veh", "stream", "desired_depart_s", "inserted", "depart_s", "insertion_delay_s",
+        "entry_s", "exit_s", "completed", "travel_time_s", "ideal_time_s", "delay_s", "arrival_s",
+    ]  # fmt: skip
+    return table[columns].sort_values(["desired_depart_s", "veh"], ignore_index=True)
+
+
+def _mean(values: pd.Series) -> float:
+    """Mean, NaN for no values."""
+    return float(values.mean()) if len(values) else math.nan
+
+
+def throughput_vph(rec: RunRecords) -> float:
+    """Vehicles per hour crossing the end of the measured section after the first possible arrival."""
+    geometry = rec.scenario.network
+    start_s = geometry.ideal_time_s("main", 0.0, geometry.trip_length_m("main") - rec.scenario.run.border_m)
+    end_s = rec.scenario.run.duration_s
+    exits = rec.passages[(rec.passages["detector"] == EXIT) & (rec.passages["time_s"] >= start_s)]
+    if end_s <= start_s:
+        return math.nan
+    return float(exits["veh"].nunique()) * SECONDS_PER_HOUR / (end_s - start_s)
+
+
+def collision_pairs(rec: RunRecords) -> pd.DataFrame:
+    """Distinct colliding pairs: first time, steps of contact, type and place."""
+    c = rec.collisions
+    if c.empty:
+        return pd.DataFrame(columns=["collider", "victim", "time_s", "steps", "type", "lane", "pos_m"])
+    grouped = c.groupby(["collider", "victim"], sort=False)
+    pairs = grouped.agg(
+        time_s=("time_s", "min"),
+        steps=("time_s", "size"),
+        type=("type", "first"),
+        lane=("lane", "first"),
+        pos_m=("pos_m", "first"),
+    ).reset_index()
+    return pairs.sort_values("time_s", ignore_index=True)
+
+
+def summary(rec: RunRecords, vehicles: pd.DataFrame) -> dict[str, Any]:
+    """The run's ``summary.json`` (means over vehicles that completed the measured section)."""
+    done = vehicles[vehicles["completed"]]
+    main = done[done["stream"] == "main"]
+    ramp = done[done["stream"] == "ramp"]
+    stats = rec.statistics
+    demand_counts = vehicles["stream"].value_counts()
+    return {
+        "scenario": rec.scenario.name,
+        "seed": rec.seed,
+        "duration_s": rec.scenario.run.duration_s,
+        "main_vph": rec.scenario.demand.main_vph,
+        "ramp_vph": rec.scenario.demand.ramp_vph,
+        "mainline_travel_time_s": _mean(main["travel_time_s"]),
+        "ramp_travel_time_s": _mean(ramp["travel_time_s"]),
+        "overall_travel_time_s": _mean(done["travel_time_s"]),
+        "mainline_delay_s": _mean(main["delay_s"]),
+        "ramp_delay_s": _mean(ramp["delay_s"]),
+        "overall_delay_s": _mean(done["delay_s"]),
+        "mainline_ideal_time_s": float(
+            section_ideal_s(rec.scenario.network, "main", rec.scenario.run.border_m)
+        ),
+        "ramp_ideal_time_s": float(section_ideal_s(rec.scenario.network, "ramp", rec.scenario.run.border_m)),
+        "throughput_vph": throughput_vph(rec),
+        "vehicles_demanded": len(vehicles),
+        "vehicles_demanded_main": int(demand_counts.get("main", 0)),
+        "vehicles_demanded_ramp": int(demand_counts.get("ramp", 0)),
+        "vehicles_inserted": int(vehicles["inserted"].sum()),
+        "vehicles_completed": len(done),
+        "vehicles_completed_main": len(main),
+        "vehicles_completed_ramp": len(ramp),
+        "insertion_backlog": int(stats["waiting"]),
+        "mean_insertion_delay_s": _mean(vehicles["insertion_delay_s"]),
+        "mean_insertion_delay_main_s": _mean(vehicles.loc[vehicles["stream"] == "main", "insertion_delay_s"]),
+        "mean_insertion_delay_ramp_s": _mean(vehicles.loc[vehicles["stream"] == "ramp", "insertion_delay_s"]),
+        "collisions": len(collision_pairs(rec)),
+        "collision_steps": len(rec.collisions),
+        "teleports": int(stats["teleports"]),
+        "emergency_brakes": int(stats["emergency_brakes"]),
+        "running_at_end": int(stats["running"]),
+        "seed_sumo": rec.seed,
+        "sumo_version": rec.sumo_version,
+        "wall_s": round(rec.wall_s, 3),
+    }
+
+
+def trajectories(rec: RunRecords) -> pd.DataFrame:
+    """FCD samples between ``trajectory_from_m`` and ``trajectory_to_m`` of MP (both streams)."""
+    run = rec.scenario.run
+    f = rec.fcd
+    keep = (f["x_m"] >= run.trajectory_from_m) & (f["x_m"] <= run.trajectory_to_m)
+    return f.loc[keep, ["time_s", "veh", "stream", "x_m", "speed_mps", "edge", "lane_index"]].reset_index(
+        drop=True
+    )
+
+
+def cross_section_speeds(rec: RunRecords, period_s: float | None = None) -> pd.DataFrame:
+    """Mean speed per cross-section and interval; ``period_s`` (a multiple of the E1 period) coarsens it."""
+    cs = rec.cross_sections.copy()
+    base_s = rec.scenario.run.cross_section_period_s
+    if period_s is not None and period_s > base_s:
+        cs["begin_s"] = np.floor(cs["begin_s"] / period_s) * period_s
+        cs["weighted"] = cs["speed_mps"].fillna(0.0) * cs["vehicles"]
+        cs = cs.groupby(["begin_s", "dist_m"], as_index=False).agg(
+            vehicles=("vehicles", "sum"), weighted=("weighted", "sum")
+        )
+        cs["end_s"] = cs["begin_s"] + period_s
+        cs["speed_mps"] = (cs["weighted"] / cs["vehicles"]).where(cs["vehicles"] > 0)
+        cs = cs.drop(columns="weighted")
+    cs["speed_kmh"] = cs["speed_mps"].map(to_kmh)
+    return cs

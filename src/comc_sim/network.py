@@ -1,0 +1,251 @@
+"""The case-study corridor of Section IV-A: a geometry dataclass, its plain XML and the netconvert build.
+
+A single-lane freeway (``main_up``) meets a single-lane on-ramp (``ramp``) at the merge point MP;
+both feed a two-lane acceleration-lane edge (``acc``) whose lane 0 is a dead end, followed by the
+single-lane ``main_down``. Connections are explicit (SUMO-NOTES: netconvert otherwise crosses them).
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import math
+import shutil
+import subprocess
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+from comc_sim.config import ConfigError
+from comc_sim.scenario import kmh
+
+MAIN_UP = "main_up"
+"""Mainline edge upstream of MP."""
+RAMP = "ramp"
+"""On-ramp edge ending at MP."""
+ACC = "acc"
+"""Two-lane edge of the acceleration lane (lane 0: dead-end acceleration lane, lane 1: through lane)."""
+MAIN_DOWN = "main_down"
+"""Mainline edge downstream of the end of the acceleration lane."""
+
+MAIN_ROUTE = (MAIN_UP, ACC, MAIN_DOWN)
+"""Edges of a mainline trip."""
+RAMP_ROUTE = (RAMP, ACC, MAIN_DOWN)
+"""Edges of a ramp trip."""
+
+NET_STEM = "corridor"
+"""File stem of the built network (``corridor.net.xml`` and its plain XML sources)."""
+
+RAMP_OFFSET_M = 60.0
+"""Lateral offset (m) of the ramp's upstream end from the mainline axis (drawing only; lengths are set)."""
+
+
+def default_network_dir() -> Path:
+    """The committed ``networks`` folder (packaged copy or the repository's)."""
+    here = Path(__file__).resolve()
+    packaged = here.parent / "data" / "networks"
+    if packaged.is_dir():
+        return packaged
+    return here.parents[2] / "networks"
+
+
+@dataclass(frozen=True)
+class CorridorGeometry:
+    """Lengths (m) and design speeds (m/s) of the corridor; every position is relative to MP."""
+
+    upstream_m: float = field(default=2000.0, metadata={"range": (100.0, 20000.0), "unit": "m"})
+    """Mainline length upstream of MP."""
+    acc_lane_m: float = field(default=240.0, metadata={"range": (10.0, 2000.0), "unit": "m"})
+    """Acceleration-lane length, from MP."""
+    downstream_m: float = field(default=500.0, metadata={"range": (200.0, 20000.0), "unit": "m"})
+    """Mainline length downstream of the end of the acceleration lane."""
+    ramp_m: float = field(default=700.0, metadata={"range": (50.0, 5000.0), "unit": "m"})
+    """On-ramp length up to MP."""
+    main_speed_kmh: float = field(
+        default=120.0, metadata={"range": (0.0, 200.0), "open": "lo", "unit": "km/h"}
+    )
+    """Design speed of the mainline and the acceleration-lane edge."""
+    ramp_speed_kmh: float = field(
+        default=60.0, metadata={"range": (0.0, 200.0), "open": "lo", "unit": "km/h"}
+    )
+    """Design speed of the on-ramp."""
+
+    @property
+    def main_speed_mps(self) -> float:
+        """Mainline design speed (m/s)."""
+        return kmh(self.main_speed_kmh)
+
+    @property
+    def ramp_speed_mps(self) -> float:
+        """Ramp design speed (m/s)."""
+        return kmh(self.ramp_speed_kmh)
+
+    def edge_lengths_m(self) -> dict[str, float]:
+        """Length of each edge (m)."""
+        return {
+            MAIN_UP: self.upstream_m,
+            RAMP: self.ramp_m,
+            ACC: self.acc_lane_m,
+            MAIN_DOWN: self.downstream_m,
+        }
+
+    def edge_speeds_mps(self) -> dict[str, float]:
+        """Design speed of each edge (m/s)."""
+        return {
+            MAIN_UP: self.main_speed_mps,
+            RAMP: self.ramp_speed_mps,
+            ACC: self.main_speed_mps,
+            MAIN_DOWN: self.main_speed_mps,
+        }
+
+    def route(self, stream: str) -> tuple[str, ...]:
+        """Edges of a trip of ``stream`` ("main" or "ramp")."""
+        return MAIN_ROUTE if stream == "main" else RAMP_ROUTE
+
+    def edge_start_x_m(self, edge: str) -> float:
+        """Signed position of an edge's upstream end relative to MP (m)."""
+        return {
+            MAIN_UP: -self.upstream_m,
+            RAMP: -self.ramp_m,
+            ACC: 0.0,
+            MAIN_DOWN: self.acc_lane_m,
+        }[edge]
+
+    def x_m(self, edge: str, pos_m: float) -> float:
+        """Signed distance to MP of lane position ``pos_m`` on ``edge`` (negative upstream)."""
+        return self.edge_start_x_m(edge) + pos_m
+
+    def trip_length_m(self, stream: str) -> float:
+        """Length of a whole trip of ``stream`` (m)."""
+        lengths = self.edge_lengths_m()
+        return sum(lengths[e] for e in self.route(stream))
+
+    def ideal_time_s(self, stream: str, start_m: float, end_m: float) -> float:
+        """Free-flow time (s) between trip distances ``start_m`` and ``end_m`` at each link's design speed."""
+        lengths = self.edge_lengths_m()
+        speeds = self.edge_speeds_mps()
+        total = 0.0
+        edge_start = 0.0
+        for edge in self.route(stream):
+            edge_end = edge_start + lengths[edge]
+            overlap = max(0.0, min(end_m, edge_end) - max(start_m, edge_start))
+            total += overlap / speeds[edge]
+            edge_start = edge_end
+        return total
+
+    def validate(self) -> None:
+        """Cross-field checks: none beyond the ranges yet (kept for :func:`config.from_mapping`)."""
+        if self.ramp_speed_kmh > self.main_speed_kmh:
+            raise ConfigError(
+                f"ramp_speed_kmh = {self.ramp_speed_kmh} exceeds main_speed_kmh = {self.main_speed_kmh}"
+            )
+
+
+def plain_xml(geometry: CorridorGeometry) -> dict[str, str]:
+    """The netconvert plain XML (nodes, edges, connections) of ``geometry``, keyed by file suffix."""
+    g = geometry
+    ramp_dx = math.sqrt(max(g.ramp_m**2 - RAMP_OFFSET_M**2, 1.0))
+    nodes = [
+        ("n_main_start", -g.upstream_m, 0.0),
+        ("n_ramp_start", -ramp_dx, -RAMP_OFFSET_M),
+        ("n_mp", 0.0, 0.0),
+        ("n_acc_end", g.acc_lane_m, 0.0),
+        ("n_main_end", g.acc_lane_m + g.downstream_m, 0.0),
+    ]
+    nod = ["<nodes>"]
+    for node_id, x, y in nodes:
+        kind = "priority" if node_id in ("n_mp", "n_acc_end") else "dead_end"
+        nod.append(f'    <node id="{node_id}" x="{x:.3f}" y="{y:.3f}" type="{kind}" radius="0"/>')
+    nod.append("</nodes>")
+    edges = [
+        (MAIN_UP, "n_main_start", "n_mp", 1, g.main_speed_mps, g.upstream_m, 3),
+        (RAMP, "n_ramp_start", "n_mp", 1, g.ramp_speed_mps, g.ramp_m, 2),
+        (ACC, "n_mp", "n_acc_end", 2, g.main_speed_mps, g.acc_lane_m, 3),
+        (MAIN_DOWN, "n_acc_end", "n_main_end", 1, g.main_speed_mps, g.downstream_m, 3),
+    ]
+    edg = ["<edges>"]
+    for edge_id, frm, to, lanes, speed, length, prio in edges:
+        edg.append(
+            f'    <edge id={quoteattr(edge_id)} from={quoteattr(frm)} to={quoteattr(to)} numLanes="{lanes}"'
+            f' speed="{speed:.6f}" length="{length:.3f}" priority="{prio}"/>'
+        )
+    edg.append("</edges>")
+    con = [
+        "<connections>",
+        f'    <connection from="{MAIN_UP}" to="{ACC}" fromLane="0" toLane="1"/>',
+        f'    <connection from="{RAMP}" to="{ACC}" fromLane="0" toLane="0"/>',
+        f'    <connection from="{ACC}" to="{MAIN_DOWN}" fromLane="1" toLane="0"/>',
+        "</connections>",
+    ]
+    return {
+        "nod.xml": "\n".join(nod) + "\n",
+        "edg.xml": "\n".join(edg) + "\n",
+        "con.xml": "\n".join(con) + "\n",
+    }
+
+
+NETCONVERT_OPTIONS = (
+    "--no-internal-links",
+    "true",
+    "--junctions.corner-detail",
+    "0",
+    "--offset.disable-normalization",
+    "true",
+    "--no-turnarounds",
+    "true",
+    "--precision",
+    "4",
+)
+"""netconvert options: no internal lanes (trip length is the sum of edge lengths), no normalisation,
+speeds to 4 decimals (the default 2 would turn 120 km/h into 33.33 m/s)."""
+
+
+def netconvert_binary() -> str:
+    """Path of the netconvert shipped with the eclipse-sumo wheel (or on PATH)."""
+    try:
+        sumo = importlib.import_module("sumo")
+        candidate = Path(sumo.SUMO_HOME) / "bin" / "netconvert"
+        if candidate.exists():
+            return str(candidate)
+    except ImportError:  # pragma: no cover - eclipse-sumo is a dependency
+        pass
+    found = shutil.which("netconvert")
+    if found is None:
+        raise RuntimeError("netconvert not found: install eclipse-sumo")
+    return found
+
+
+def build_network(geometry: CorridorGeometry, out_dir: Path) -> Path:
+    """Write the plain XML of ``geometry`` and run netconvert; return the ``.net.xml`` path."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for suffix, text in plain_xml(geometry).items():
+        (out_dir / f"{NET_STEM}.{suffix}").write_text(text)
+    net_path = out_dir / f"{NET_STEM}.net.xml"
+    cmd = [
+        netconvert_binary(),
+        "--node-files", f"{NET_STEM}.nod.xml",
+        "--edge-files", f"{NET_STEM}.edg.xml",
+        "--connection-files", f"{NET_STEM}.con.xml",
+        "--output-file", net_path.name,
+        "--no-warnings", "true",
+        *NETCONVERT_OPTIONS,
+    ]  # fmt: skip
+    subprocess.run(cmd, cwd=out_dir, check=True, capture_output=True, text=True)
+    (out_dir / f"{NET_STEM}.geometry.json").write_text(json.dumps(asdict(geometry), indent=2) + "\n")
+    return net_path
+
+
+def committed_geometry(net_dir: Path | None = None) -> CorridorGeometry | None:
+    """The geometry the committed network was built from, or None if there is none."""
+    path = (net_dir or default_network_dir()) / f"{NET_STEM}.geometry.json"
+    if not path.exists():
+        return None
+    return CorridorGeometry(**json.loads(path.read_text()))
+
+
+def network_for(geometry: CorridorGeometry, scratch_dir: Path) -> Path:
+    """The committed net if it was built from ``geometry``, else a fresh build in ``scratch_dir``."""
+    net_dir = default_network_dir()
+    if committed_geometry(net_dir) == geometry:
+        return net_dir / f"{NET_STEM}.net.xml"
+    return build_network(geometry, scratch_dir)

@@ -1,0 +1,201 @@
+"""Raw records of one run: SUMO's own output files read back into tables, nothing derived yet.
+
+SUMO writes every file named here (Parquet where SUMO 1.28 supports it); :mod:`comc_sim.metrics`
+derives travel times, delays, throughput and the summary from these tables.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from comc_sim.demand import stream_of
+from comc_sim.network import CorridorGeometry
+from comc_sim.simscenario import SimScenario
+
+TRIPINFO = "sumo_tripinfo.parquet"
+"""SUMO tripinfo output (with unfinished trips)."""
+FCD = "sumo_fcd.parquet"
+"""SUMO FCD output every ``trajectory_period_s`` (id, lane, pos, speed)."""
+PASSAGES = "sumo_passages.parquet"
+"""Instant induction loops at the ends of the measured section."""
+CROSS_SECTIONS = "sumo_cross_sections.parquet"
+"""E1 detectors at the mainline cross-sections."""
+COLLISIONS = "sumo_collisions.xml"
+"""SUMO collision output (with ``collision.action warn`` an ongoing contact repeats every step)."""
+STATISTICS = "sumo_statistics.xml"
+"""SUMO statistic output (teleports, emergency brakes, insertion backlog)."""
+LOG = "sumo.log"
+"""SUMO's message log."""
+ROUTES = "routes.rou.xml"
+"""The run's demand."""
+
+
+@dataclass(frozen=True)
+class RunRecords:
+    """Everything SUMO recorded in one run, as tables."""
+
+    out_dir: Path
+    scenario: SimScenario
+    seed: int
+    sumo_version: str
+    wall_s: float
+    demand: pd.DataFrame
+    """veh, stream, desired_depart_s: every demanded vehicle."""
+    trips: pd.DataFrame
+    """veh, depart_s, insertion_delay_s, arrival_s (NaN if unfinished)."""
+    passages: pd.DataFrame
+    """detector, veh, time_s: front bumper crossing a measured-section end."""
+    fcd: pd.DataFrame
+    """time_s, veh, stream, edge, lane_index, x_m, speed_mps over the whole network."""
+    cross_sections: pd.DataFrame
+    """begin_s, end_s, dist_m, vehicles, flow_vph, speed_mps, harmonic_speed_mps."""
+    collisions: pd.DataFrame
+    """time_s, collider, victim, type, lane, pos_m: one row per step of contact."""
+    statistics: dict[str, float]
+    """SUMO's run statistics (loaded, inserted, running, waiting, teleports, emergency_brakes, ...)."""
+
+
+def _num(series: pd.Series) -> pd.Series:
+    """SUMO's Parquet strings to floats (empty or missing -> NaN)."""
+    return pd.to_numeric(series, errors="coerce")
+
+
+def read_demand(path: Path) -> pd.DataFrame:
+    """Demanded vehicles from the route file."""
+    rows = [
+        (el.get("id", ""), float(el.get("depart", "nan"))) for el in ET.parse(path).getroot().iter("vehicle")
+    ]
+    frame = pd.DataFrame(rows, columns=["veh", "desired_depart_s"])
+    frame.insert(1, "stream", frame["veh"].map(stream_of))
+    return frame
+
+
+def read_trips(path: Path) -> pd.DataFrame:
+    """Insertion and arrival times from SUMO's tripinfo (unfinished trips have arrival NaN)."""
+    raw = pd.read_parquet(path)
+    frame = pd.DataFrame(
+        {
+            "veh": raw["tripinfo_id"].astype(str),
+            "depart_s": _num(raw["tripinfo_depart"]),
+            "insertion_delay_s": _num(raw["tripinfo_departDelay"]),
+            "arrival_s": _num(raw["tripinfo_arrival"]),
+        }
+    )
+    frame.loc[frame["arrival_s"] < 0, "arrival_s"] = float("nan")
+    return frame
+
+
+def read_passages(path: Path) -> pd.DataFrame:
+    """Front-bumper crossings ("enter" events) of the instant induction loops."""
+    raw = pd.read_parquet(path)
+    enter = raw[raw["instantOut_state"] == "enter"]
+    return pd.DataFrame(
+        {
+            "detector": enter["instantOut_id"].astype(str).to_numpy(),
+            "veh": enter["instantOut_vehID"].astype(str).to_numpy(),
+            "time_s": _num(enter["instantOut_time"]).to_numpy(),
+        }
+    )
+
+
+def read_fcd(path: Path, geometry: CorridorGeometry) -> pd.DataFrame:
+    """FCD samples with each vehicle's signed position relative to MP."""
+    raw = pd.read_parquet(path).dropna(subset=["vehicle_id"])
+    lane = raw["vehicle_lane"].astype(str)
+    split = lane.str.rsplit("_", n=1)
+    edge = split.str[0]
+    starts = {e: geometry.edge_start_x_m(e) for e in geometry.edge_lengths_m()}
+    veh = raw["vehicle_id"].astype(str)
+    return pd.DataFrame(
+        {
+            "time_s": raw["timestep_time"].to_numpy(),
+            "veh": veh.to_numpy(),
+            "stream": veh.map(stream_of).to_numpy(),
+            "edge": edge.to_numpy(),
+            "lane_index": split.str[1].astype(int).to_numpy(),
+            "x_m": (edge.map(starts) + raw["vehicle_pos"].astype(float)).to_numpy(),
+            "speed_mps": raw["vehicle_speed"].astype(float).to_numpy(),
+        }
+    )
+
+
+def read_cross_sections(path: Path) -> pd.DataFrame:
+    """E1 intervals per cross-section (speeds NaN where no vehicle passed)."""
+    raw = pd.read_parquet(path)
+    speed = raw["interval_speed"].astype(float)
+    harmonic = raw["interval_harmonicMeanSpeed"].astype(float)
+    frame = pd.DataFrame(
+        {
+            "begin_s": raw["interval_begin"].astype(float),
+            "end_s": raw["interval_end"].astype(float),
+            "dist_m": raw["interval_id"].astype(str).str.removeprefix("xs_").astype(float),
+            "vehicles": raw["interval_nVehContrib"].astype(int),
+            "flow_vph": raw["interval_flow"].astype(float),
+            "speed_mps": speed.where(speed >= 0),
+            "harmonic_speed_mps": harmonic.where(harmonic >= 0),
+        }
+    )
+    return frame.sort_values(["begin_s", "dist_m"], ignore_index=True)
+
+
+def read_collisions(path: Path) -> pd.DataFrame:
+    """Collision events (one row per step of contact)."""
+    rows = [
+        (
+            float(el.get("time", "nan")),
+            el.get("collider", ""),
+            el.get("victim", ""),
+            el.get("type", ""),
+            el.get("lane", ""),
+            float(el.get("pos", "nan")),
+        )
+        for el in ET.parse(path).getroot().iter("collision")
+    ]
+    return pd.DataFrame(rows, columns=["time_s", "collider", "victim", "type", "lane", "pos_m"])
+
+
+def read_statistics(path: Path) -> dict[str, float]:
+    """The counters of SUMO's statistic output."""
+    root = ET.parse(path).getroot()
+
+    def attr(tag: str, name: str) -> float:
+        el = root.find(tag)
+        return float(el.get(name, "nan")) if el is not None else float("nan")
+
+    return {
+        "loaded": attr("vehicles", "loaded"),
+        "inserted": attr("vehicles", "inserted"),
+        "running": attr("vehicles", "running"),
+        "waiting": attr("vehicles", "waiting"),
+        "teleports": attr("teleports", "total"),
+        "teleports_jam": attr("teleports", "jam"),
+        "teleports_yield": attr("teleports", "yield"),
+        "teleports_wrong_lane": attr("teleports", "wrongLane"),
+        "collisions": attr("safety", "collisions"),
+        "emergency_stops": attr("safety", "emergencyStops"),
+        "emergency_brakes": attr("safety", "emergencyBraking"),
+        "sumo_duration_s": attr("performance", "clockDuration"),
+    }
+
+
+def read_run(out_dir: Path, scenario: SimScenario, seed: int, sumo_version: str, wall_s: float) -> RunRecords:
+    """Read every SUMO output of a finished run."""
+    geometry = scenario.network
+    return RunRecords(
+        out_dir=out_dir,
+        scenario=scenario,
+        seed=seed,
+        sumo_version=sumo_version,
+        wall_s=wall_s,
+        demand=read_demand(out_dir / ROUTES),
+        trips=read_trips(out_dir / TRIPINFO),
+        passages=read_passages(out_dir / PASSAGES),
+        fcd=read_fcd(out_dir / FCD, geometry),
+        cross_sections=read_cross_sections(out_dir / CROSS_SECTIONS),
+        collisions=read_collisions(out_dir / COLLISIONS),
+        statistics=read_statistics(out_dir / STATISTICS),
+    )

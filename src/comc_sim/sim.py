@@ -1,0 +1,397 @@
+"""The libsumo runner: ``with Simulation(scenario, controller, seed, out_dir) as sim: sim.run()``.
+
+This is the only module that imports libsumo. Every measurement is a SUMO output declared in the
+run's ``sumo.sumocfg`` (tripinfo, 1 s FCD, instant induction loops at the measured-section ends,
+E1 cross-sections, collisions, statistics), so the plain ``sumo`` binary replays the same
+uncontrolled run with the same files, and the Python loop stays thin: without a controller that
+needs every step it advances SUMO in chunks of the controller's decision period.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import math
+import shutil
+import tempfile
+import time
+from pathlib import Path
+from types import TracebackType
+from xml.sax.saxutils import quoteattr
+
+import libsumo
+from tqdm import tqdm
+
+from comc_sim import metrics, records
+from comc_sim.controllers.base import Controller
+from comc_sim.demand import stream_of, write_routes
+from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry, network_for
+from comc_sim.simscenario import SimScenario
+
+NET_FILE = "corridor.net.xml"
+"""Network file name inside a run directory."""
+ROUTES_FILE = records.ROUTES
+"""Route (demand) file name inside a run directory."""
+DETECTORS_FILE = "detectors.add.xml"
+"""Detector definitions inside a run directory."""
+CONFIG_FILE = "sumo.sumocfg"
+"""The replayable SUMO configuration of a run."""
+
+ENTRY_DETECTOR = metrics.ENTRY
+"""Instant induction loops at the start of each stream's measured section."""
+EXIT_DETECTOR = metrics.EXIT
+"""Instant induction loop at the end of the measured section (shared by both streams)."""
+
+HOLD_DURATION_S = 1e5
+"""Duration of a hold stop; ended by :meth:`Simulation.release`."""
+LEADER_LOOKAHEAD_M = 1000.0
+"""How far :meth:`Simulation.leader` looks for a leader."""
+PROGRESS_EVERY_S = 60.0
+"""Simulation seconds between progress-bar updates."""
+
+
+def sumo_version() -> str:
+    """The SUMO version behind libsumo, e.g. ``1.28.0``."""
+    return str(libsumo.__version__)
+
+
+def sumo_binary() -> str:
+    """The plain ``sumo`` binary of the eclipse-sumo wheel (or on PATH)."""
+    try:
+        sumo = importlib.import_module("sumo")
+        candidate = Path(sumo.SUMO_HOME) / "bin" / "sumo"
+        if candidate.exists():
+            return str(candidate)
+    except ImportError:  # pragma: no cover - eclipse-sumo is a dependency
+        pass
+    found = shutil.which("sumo")
+    if found is None:
+        raise RuntimeError("sumo binary not found: install eclipse-sumo")
+    return found
+
+
+def mainline_position(geometry: CorridorGeometry, dist_m: float) -> tuple[str, float]:
+    """(lane id, lane position) of the mainline through lane at ``dist_m`` from the mainline entry."""
+    x_m = dist_m - geometry.upstream_m
+    if x_m < 0:
+        return f"{MAIN_UP}_0", dist_m
+    if x_m < geometry.acc_lane_m:
+        return f"{ACC}_1", x_m
+    return f"{MAIN_DOWN}_0", min(x_m - geometry.acc_lane_m, geometry.downstream_m)
+
+
+def cross_section_distances_m(scenario: SimScenario) -> list[float]:
+    """Mainline distances of the cross-section detectors."""
+    run = scenario.run
+    count = round((run.cross_section_to_m - run.cross_section_from_m) / run.cross_section_spacing_m)
+    return [run.cross_section_from_m + i * run.cross_section_spacing_m for i in range(count + 1)]
+
+
+def detectors_xml(scenario: SimScenario, geometry: CorridorGeometry) -> str:
+    """Instant loops at the measured-section ends and E1 loops at the mainline cross-sections."""
+    border = scenario.run.border_m
+    lines = ["<additional>"]
+    instant = [
+        (ENTRY_DETECTOR["main"], f"{MAIN_UP}_0", border),
+        (ENTRY_DETECTOR["ramp"], f"{RAMP}_0", border),
+        (EXIT_DETECTOR, f"{MAIN_DOWN}_0", geometry.downstream_m - border),
+    ]
+    for det_id, lane, pos in instant:
+        lines.append(
+            f'    <instantInductionLoop id="{det_id}" lane="{lane}" pos="{pos:.3f}" '
+            f'file="{records.PASSAGES}"/>'
+        )
+    period = scenario.run.cross_section_period_s
+    for dist in cross_section_distances_m(scenario):
+        lane, pos = mainline_position(geometry, dist)
+        lines.append(
+            f'    <inductionLoop id="xs_{dist:.0f}" lane="{lane}" pos="{pos:.3f}" period="{period:g}" '
+            f'file="{records.CROSS_SECTIONS}"/>'
+        )
+    lines.append("</additional>")
+    return "\n".join(lines) + "\n"
+
+
+def sumo_options(scenario: SimScenario, seed: int) -> dict[str, str]:
+    """The SUMO options of a run (written to ``sumo.sumocfg``)."""
+    s = scenario.sumo
+    return {
+        "net-file": NET_FILE,
+        "route-files": ROUTES_FILE,
+        "additional-files": DETECTORS_FILE,
+        "begin": "0",
+        "end": f"{scenario.run.duration_s:g}",
+        "step-length": f"{scenario.run.step_length_s:g}",
+        "seed": str(seed),
+        "collision.action": s.collision_action,
+        "collision.mingap-factor": f"{s.collision_mingap_factor:g}",
+        "collision.check-junctions": "true",
+        "time-to-teleport": f"{s.time_to_teleport_s:g}",
+        "tripinfo-output": records.TRIPINFO,
+        "tripinfo-output.write-unfinished": "true",
+        "fcd-output": records.FCD,
+        "device.fcd.period": f"{scenario.run.trajectory_period_s:g}",
+        "fcd-output.attributes": "id,lane,pos,speed",
+        "collision-output": records.COLLISIONS,
+        "statistic-output": records.STATISTICS,
+        "log": records.LOG,
+        "no-step-log": "true",
+        "duration-log.disable": "true",
+    }
+
+
+def sumocfg_xml(options: dict[str, str]) -> str:
+    """A SUMO configuration file holding ``options``."""
+    lines = ["<configuration>"]
+    lines.extend(f"    <{key} value={quoteattr(value)}/>" for key, value in options.items())
+    lines.append("</configuration>")
+    return "\n".join(lines) + "\n"
+
+
+class Simulation:
+    """One SUMO run through libsumo; implements the controller :class:`~comc_sim.controllers.base.Facade`."""
+
+    def __init__(
+        self, scenario: SimScenario, controller: Controller, seed: int, out_dir: Path | None = None
+    ) -> None:
+        self.scenario = scenario
+        self.controller = controller
+        self.seed = seed
+        self._given_dir = out_dir
+        self.out_dir: Path = out_dir if out_dir is not None else Path()
+        self._tmp: tempfile.TemporaryDirectory[str] | None = None
+        self._geometry = scenario.network
+        self._started = False
+        self._finished = False
+        self._wall_start_s = 0.0
+        self._dt_s = scenario.run.step_length_s
+        self._edge_start = {e: self._geometry.edge_start_x_m(e) for e in (MAIN_UP, RAMP, ACC, MAIN_DOWN)}
+        self._edges_down_first = {"main": (MAIN_DOWN, ACC, MAIN_UP), "ramp": (MAIN_DOWN, ACC, RAMP)}
+
+    # --- set-up and tear-down -------------------------------------------------------------------
+    def prepare(self) -> Path:
+        """Write net, routes, detectors and ``sumo.sumocfg`` into the run directory; return the cfg."""
+        if self._given_dir is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix="comc-run-")
+            self.out_dir = Path(self._tmp.name)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        net = network_for(self._geometry, self.out_dir / "net-build")
+        shutil.copyfile(net, self.out_dir / NET_FILE)
+        write_routes(self.scenario, self._geometry, self.seed, self.out_dir / ROUTES_FILE)
+        (self.out_dir / DETECTORS_FILE).write_text(detectors_xml(self.scenario, self._geometry))
+        cfg = self.out_dir / CONFIG_FILE
+        cfg.write_text(sumocfg_xml(sumo_options(self.scenario, self.seed)))
+        (self.out_dir / "config.json").write_text(
+            json.dumps(
+                {
+                    "scenario": self.scenario.resolved(),
+                    "seed": self.seed,
+                    "sumo_version": sumo_version(),
+                    "controller": type(self.controller).__name__,
+                },
+                indent=2,
+            )
+            + "\n"
+        )
+        return cfg
+
+    def __enter__(self) -> Simulation:
+        self._wall_start_s = time.perf_counter()
+        cfg = self.prepare()
+        libsumo.start(["sumo", "-c", str(cfg)])
+        self._started = True
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+        if self._tmp is not None and exc_type is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+
+    def close(self) -> None:
+        """Stop SUMO (this flushes its output files)."""
+        if self._started:
+            libsumo.close()
+            self._started = False
+
+    def cleanup(self) -> None:
+        """Delete a temporary run directory (only when no ``out_dir`` was given)."""
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+
+    # --- the loop ---------------------------------------------------------------------------------
+    def run(self, progress: bool = False) -> records.RunRecords:
+        """Run to the horizon, calling the controller every decision period; return the raw records."""
+        if not self._started:
+            raise RuntimeError("Simulation.run() needs the context manager: with Simulation(...) as sim")
+        dt = self._dt_s
+        total_steps = round(self.scenario.run.duration_s / dt)
+        per_decision = max(1, round(self.controller.decision_period_s / dt))
+        per_update = max(1, round(PROGRESS_EVERY_S / dt))
+        self.controller.start(self)
+        step = 0
+        shown = 0
+        with tqdm(
+            total=int(self.scenario.run.duration_s),
+            unit="sim s",
+            disable=not progress,
+            desc=f"{self.scenario.name} seed {self.seed}",
+        ) as bar:
+            while step < total_steps:
+                step = min(step + per_decision, total_steps)
+                libsumo.simulationStep(round(step * dt, 6))
+                self.controller.step(self)
+                if step - shown >= per_update or step == total_steps:
+                    bar.update(int(step * dt) - bar.n)
+                    shown = step
+        self.close()
+        self._finished = True
+        wall_s = time.perf_counter() - self._wall_start_s
+        return records.read_run(self.out_dir, self.scenario, self.seed, sumo_version(), wall_s)
+
+    # --- the facade -------------------------------------------------------------------------------
+    def time_s(self) -> float:
+        """Current simulation time (s)."""
+        return float(libsumo.simulation.getTime())
+
+    def step_length_s(self) -> float:
+        """Simulation step (s)."""
+        return self._dt_s
+
+    def vehicles(self, stream: str) -> list[str]:
+        """Vehicles of ``stream`` now in the network, downstream-first."""
+        out: list[str] = []
+        for edge in self._edges_down_first[stream]:
+            on_edge = [v for v in libsumo.edge.getLastStepVehicleIDs(edge) if stream_of(v) == stream]
+            on_edge.sort(key=libsumo.vehicle.getLanePosition, reverse=True)
+            out.extend(on_edge)
+        return out
+
+    def stream(self, veh: str) -> str:
+        """Stream of the vehicle, main or ramp (from its id)."""
+        return stream_of(veh)
+
+    def x_m(self, veh: str) -> float:
+        """Front bumper's signed distance along its path to MP (negative upstream)."""
+        return self._edge_start[libsumo.vehicle.getRoadID(veh)] + float(libsumo.vehicle.getLanePosition(veh))
+
+    def speed_mps(self, veh: str) -> float:
+        """Current speed (m/s)."""
+        return float(libsumo.vehicle.getSpeed(veh))
+
+    def accel_mps2(self, veh: str) -> float:
+        """Acceleration in the last step (m/s^2)."""
+        return float(libsumo.vehicle.getAcceleration(veh))
+
+    def lane_index(self, veh: str) -> int:
+        """Lane index on the current edge."""
+        return int(libsumo.vehicle.getLaneIndex(veh))
+
+    def on_acceleration_lane(self, veh: str) -> bool:
+        """True on the dead-end lane 0 of the acceleration-lane edge."""
+        return bool(libsumo.vehicle.getRoadID(veh) == ACC and libsumo.vehicle.getLaneIndex(veh) == 0)
+
+    def leader(self, veh: str) -> tuple[str, float] | None:
+        """(id, net bumper-to-bumper gap m) of the leader on the own lane, or None."""
+        found = libsumo.vehicle.getLeader(veh, LEADER_LOOKAHEAD_M)
+        if not found or not found[0]:
+            return None
+        # TraCI reports the gap minus the follower's minGap; add it back for the physical gap.
+        return str(found[0]), float(found[1]) + float(libsumo.vehicle.getMinGap(veh))
+
+    def hold(self, veh: str, x_m: float) -> None:
+        """Stop a ramp vehicle with its front bumper at ``x_m`` (< 0) on the ramp."""
+        if not -self._geometry.ramp_m < x_m < 0:
+            raise ValueError(f"hold position {x_m} m is not on the ramp (-{self._geometry.ramp_m:g}, 0)")
+        libsumo.vehicle.setStop(
+            veh, RAMP, pos=self._geometry.ramp_m + x_m, laneIndex=0, duration=HOLD_DURATION_S
+        )
+
+    def release(self, veh: str) -> None:
+        """Resume a held vehicle."""
+        libsumo.vehicle.resume(veh)
+
+    def is_stopped(self, veh: str) -> bool:
+        """True while the vehicle stands at its stop."""
+        return bool(libsumo.vehicle.isStopped(veh))
+
+    def set_speed(self, veh: str, speed_mps: float | None) -> None:
+        """Command a speed; None hands the vehicle back to the model."""
+        libsumo.vehicle.setSpeed(veh, -1.0 if speed_mps is None else speed_mps)
+
+    def slow_down(self, veh: str, speed_mps: float, duration_s: float) -> None:
+        """Linear speed change over ``duration_s``, then normal driving."""
+        libsumo.vehicle.slowDown(veh, speed_mps, duration_s)
+
+    def set_acceleration(self, veh: str, accel_mps2: float, duration_s: float) -> None:
+        """Constant acceleration for ``duration_s``."""
+        libsumo.vehicle.setAcceleration(veh, accel_mps2, duration_s)
+
+    def set_speed_mode(self, veh: str, mode: int) -> None:
+        """SUMO speed-mode bitset."""
+        libsumo.vehicle.setSpeedMode(veh, mode)
+
+    def set_lane_change_mode(self, veh: str, mode: int) -> None:
+        """SUMO lane-change-mode bitset."""
+        libsumo.vehicle.setLaneChangeMode(veh, mode)
+
+    def change_lane(self, veh: str, lane: int, duration_s: float) -> None:
+        """Request a change to ``lane`` for ``duration_s``."""
+        libsumo.vehicle.changeLane(veh, lane, duration_s)
+
+    def set_speed_factor(self, veh: str, factor: float) -> None:
+        """Scale the desired speed relative to the lane limit."""
+        libsumo.vehicle.setSpeedFactor(veh, factor)
+
+    def geometry(self) -> CorridorGeometry:
+        """The corridor's lengths and design speeds."""
+        return self._geometry
+
+
+def _json_safe(value: object) -> object:
+    """NaN -> None so ``summary.json`` is valid JSON."""
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    return value
+
+
+def write_outputs(rec: records.RunRecords, controller: Controller) -> dict[str, object]:
+    """Derive the tables and ``summary.json`` of a finished run into its directory; return the summary."""
+    out = rec.out_dir
+    vehicles = metrics.vehicle_table(rec)
+    vehicles.to_parquet(out / "vehicles.parquet", index=False)
+    metrics.trajectories(rec).to_parquet(out / "trajectories.parquet", index=False)
+    metrics.cross_section_speeds(rec).to_parquet(out / "cross_sections.parquet", index=False)
+    metrics.collision_pairs(rec).to_csv(out / "collisions.csv", index=False)
+    for name, table in controller.tables().items():
+        table.to_parquet(out / f"{name}.parquet", index=False)
+    result: dict[str, object] = dict(metrics.summary(rec, vehicles))
+    result.update(controller.summary())
+    (out / "summary.json").write_text(
+        json.dumps({k: _json_safe(v) for k, v in result.items()}, indent=2) + "\n"
+    )
+    return result
+
+
+def run_scenario(
+    scenario: SimScenario,
+    controller: Controller,
+    seed: int,
+    out_dir: Path,
+    progress: bool = False,
+) -> dict[str, object]:
+    """Run one simulation and write everything into ``out_dir``; return the summary."""
+    wall_start_s = time.perf_counter()
+    with Simulation(scenario, controller, seed, out_dir) as sim:
+        rec = sim.run(progress=progress)
+    result = write_outputs(rec, controller)
+    result["wall_s"] = round(time.perf_counter() - wall_start_s, 3)
+    summary_path = out_dir / "summary.json"
+    summary_path.write_text(json.dumps({k: _json_safe(v) for k, v in result.items()}, indent=2) + "\n")
+    return result

@@ -1,0 +1,275 @@
+"""Simulation scenarios: corridor, vehicles, demand, run and SUMO settings, loaded from TOML.
+
+A scenario file may say ``extends = "defaults.toml"`` (a path relative to itself); its tables are
+merged key by key over the parent's. ``[planner]`` and ``[vehicle]`` are the planner's own tables
+(:mod:`comc_sim.scenario`), so a controller builds its plan from the same file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from comc_sim.config import ConfigError, from_mapping, read_toml
+from comc_sim.network import CorridorGeometry
+from comc_sim.scenario import PlannerParams, PlannerSpec, VehicleSpec, builtin_scenario_dir, to_kmh
+
+TABLES = ("planner", "vehicle", "w99", "lane_change", "network", "control", "demand", "run", "sumo")
+"""Tables a scenario file may hold (besides the top-level ``extends`` and ``name``)."""
+
+
+@dataclass(frozen=True)
+class W99Spec:
+    """Wiedemann 99 parameters not in Table III, and the SUMO vType limits around them."""
+
+    cc2_m: float = field(default=8.0, metadata={"range": (0.0, 50.0), "unit": "m"})
+    cc3_s: float = field(default=-12.0, metadata={"range": (-100.0, 0.0), "unit": "s"})
+    cc4_mps: float = field(default=-0.25, metadata={"range": (-10.0, 0.0), "unit": "m/s"})
+    cc5_mps: float = field(default=0.35, metadata={"range": (0.0, 10.0), "unit": "m/s"})
+    cc6: float = field(default=6.0, metadata={"range": (0.0, 100.0), "unit": "1e-4 rad/s"})
+    cc7_mps2: float = field(default=0.25, metadata={"range": (0.0, 10.0), "unit": "m/s^2"})
+    cc8_mps2: float = field(default=2.75, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"})
+    cc9_mps2: float = field(default=1.5, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"})
+    decel_mps2: float = field(default=4.5, metadata={"range": (0.0, 20.0), "open": "lo", "unit": "m/s^2"})
+    emergency_decel_mps2: float = field(
+        default=9.0, metadata={"range": (0.0, 20.0), "open": "lo", "unit": "m/s^2"}
+    )
+    speed_factor: float = field(default=1.0, metadata={"range": (0.1, 3.0), "unit": ""})
+    speed_dev: float = field(default=0.0, metadata={"range": (0.0, 1.0), "unit": ""})
+
+    def validate(self) -> None:
+        """The emergency deceleration must be at least the ordinary one."""
+        if self.emergency_decel_mps2 < self.decel_mps2:
+            raise ConfigError(
+                f"emergency_decel_mps2 = {self.emergency_decel_mps2} is below decel_mps2 = {self.decel_mps2}"
+            )
+
+
+@dataclass(frozen=True)
+class LaneChangeSpec:
+    """LC2013 lane-change parameters (SUMO vType ``lc*`` attributes)."""
+
+    lc_strategic: float = field(default=1.0, metadata={"range": (0.0, 100.0)})
+    lc_cooperative: float = field(default=1.0, metadata={"range": (0.0, 1.0)})
+    lc_speed_gain: float = field(default=0.0, metadata={"range": (0.0, 100.0)})
+    lc_keep_right: float = field(default=0.0, metadata={"range": (0.0, 100.0)})
+    lc_assertive: float = field(default=1.0, metadata={"range": (0.0, 100.0), "open": "lo"})
+
+
+@dataclass(frozen=True)
+class ControlSpec:
+    """Limits a controller may use on the corridor (checked against the ramp length on load)."""
+
+    max_hold_distance_m: float = field(default=200.0, metadata={"range": (0.0, 5000.0), "unit": "m"})
+    """Largest distance upstream of MP at which a ramp vehicle may be held (the planner's S)."""
+
+
+@dataclass(frozen=True)
+class DemandSpec:
+    """Poisson demand (exponential headways) of the two streams."""
+
+    main_vph: float = field(metadata={"range": (0.0, 5000.0), "unit": "veh/h"})
+    ramp_vph: float = field(metadata={"range": (0.0, 5000.0), "unit": "veh/h"})
+    depart_speed: str = "desired"
+    """SUMO departSpeed: "desired" inserts at the design speed only when that is safe (else it waits)."""
+
+    def validate(self) -> None:
+        """Known departSpeed keywords only."""
+        allowed = ("desired", "max", "avg", "speedLimit", "last", "random")
+        if self.depart_speed not in allowed:
+            raise ConfigError(f"depart_speed = {self.depart_speed!r}; allowed {', '.join(allowed)}")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Horizon, step and recorder settings."""
+
+    duration_s: float = field(default=7200.0, metadata={"range": (0.0, 86400.0), "open": "lo", "unit": "s"})
+    step_length_s: float = field(default=0.1, metadata={"range": (0.0, 1.0), "open": "lo", "unit": "s"})
+    border_m: float = field(default=100.0, metadata={"range": (0.0, 500.0), "unit": "m"})
+    """Trip length left out of the measured section at each end (Section IV-B)."""
+    trajectory_period_s: float = field(
+        default=1.0, metadata={"range": (0.0, 60.0), "open": "lo", "unit": "s"}
+    )
+    trajectory_from_m: float = field(default=-1500.0, metadata={"range": (-20000.0, 0.0), "unit": "m"})
+    trajectory_to_m: float = field(default=500.0, metadata={"range": (0.0, 20000.0), "unit": "m"})
+    cross_section_from_m: float = field(default=500.0, metadata={"range": (0.0, 50000.0), "unit": "m"})
+    """First cross-section, as distance from the mainline entry."""
+    cross_section_to_m: float = field(default=2500.0, metadata={"range": (0.0, 50000.0), "unit": "m"})
+    cross_section_spacing_m: float = field(
+        default=100.0, metadata={"range": (1.0, 5000.0), "open": "lo", "unit": "m"}
+    )
+    cross_section_period_s: float = field(default=300.0, metadata={"range": (1.0, 3600.0), "unit": "s"})
+
+    def validate(self) -> None:
+        """Ordered cross-section range."""
+        if self.cross_section_to_m < self.cross_section_from_m:
+            raise ConfigError("cross_section_to_m must not be below cross_section_from_m")
+
+
+@dataclass(frozen=True)
+class SumoSpec:
+    """SUMO options that decide what counts as a collision and what happens then."""
+
+    collision_mingap_factor: float = field(default=0.0, metadata={"range": (0.0, 1.0)})
+    """0: a collision is physical contact (gap < 0), not W99's creep below 0.1 * minGap."""
+    collision_action: str = "warn"
+    time_to_teleport_s: float = field(default=300.0, metadata={"range": (-1.0, 1e6)})
+
+    def validate(self) -> None:
+        """Known collision actions only."""
+        if self.collision_action not in ("warn", "teleport", "remove", "none"):
+            raise ConfigError(
+                f"collision_action = {self.collision_action!r}; allowed warn, teleport, remove, none"
+            )
+
+
+@dataclass(frozen=True)
+class SimScenario:
+    """Everything a simulation run needs besides the seed and the controller."""
+
+    name: str
+    source: str
+    """File the scenario was read from (or "<code>")."""
+    planner: PlannerSpec
+    vehicle: VehicleSpec
+    w99: W99Spec
+    lane_change: LaneChangeSpec
+    network: CorridorGeometry
+    control: ControlSpec
+    demand: DemandSpec
+    run: RunSpec
+    sumo: SumoSpec
+
+    def planner_params(self) -> PlannerParams:
+        """The planner's SI parameters from this scenario's ``[planner]`` and ``[vehicle]`` tables."""
+        return PlannerParams.from_specs(self.planner, self.vehicle)
+
+    def with_duration(self, duration_s: float) -> SimScenario:
+        """A copy with another horizon."""
+        return dataclasses.replace(self, run=dataclasses.replace(self.run, duration_s=duration_s))
+
+    def with_demand(self, main_vph: float, ramp_vph: float) -> SimScenario:
+        """A copy with other flows."""
+        return dataclasses.replace(
+            self, demand=dataclasses.replace(self.demand, main_vph=main_vph, ramp_vph=ramp_vph)
+        )
+
+    def resolved(self) -> dict[str, Any]:
+        """The fully resolved configuration, as plain data (written next to every run)."""
+        return dataclasses.asdict(self)
+
+
+def braking_distance_m(planner: PlannerSpec) -> float:
+    """Distance (m) to stop from the ramp speed v_r at the braking rate b."""
+    v_r = planner.v_r_kmh / 3.6
+    return v_r**2 / (2.0 * planner.b_mps2)
+
+
+def check_ramp(planner: PlannerSpec, network: CorridorGeometry, control: ControlSpec, where: str) -> None:
+    """The ramp must hold the braking distance from v_r plus the farthest waiting position."""
+    need_m = braking_distance_m(planner) + control.max_hold_distance_m
+    if network.ramp_m < need_m:
+        raise ConfigError(
+            f"{where} [network] ramp_m = {network.ramp_m:g} m is too short; "
+            f"allowed ramp_m >= {need_m:.1f} m: "
+            f"braking from v_r = {planner.v_r_kmh:g} km/h at b = {planner.b_mps2:g} m/s^2 takes "
+            f"{braking_distance_m(planner):.1f} m, plus [control] max_hold_distance_m = "
+            f"{control.max_hold_distance_m:g} m"
+        )
+
+
+def check_cross_sections(network: CorridorGeometry, run: RunSpec, where: str) -> None:
+    """Cross-sections must lie on the mainline."""
+    main_length_m = network.upstream_m + network.acc_lane_m + network.downstream_m
+    if run.cross_section_to_m > main_length_m:
+        raise ConfigError(
+            f"{where} [run] cross_section_to_m = {run.cross_section_to_m:g} m lies beyond the mainline; "
+            f"allowed [0, {main_length_m:g}] m"
+        )
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """Tables of ``over`` merged key by key over those of ``base``."""
+    merged = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = {**merged[key], **value}
+        else:
+            merged[key] = value
+    return merged
+
+
+def _read_chain(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """A scenario file with its ``extends`` chain merged in (parent first)."""
+    path = path.resolve()
+    if path in seen:
+        raise ConfigError(f"{path}: extends loop through {', '.join(str(p) for p in seen)}")
+    data = read_toml(path)
+    parent = data.pop("extends", None)
+    if parent is None:
+        return data
+    if not isinstance(parent, str):
+        raise ConfigError(f"{path}: extends: expected a relative path string, got {parent!r}")
+    return _merge(_read_chain(path.parent / parent, (*seen, path)), data)
+
+
+def resolve_path(name_or_path: str) -> Path:
+    """A TOML path, or a built-in scenario name such as ``2C``."""
+    candidate = Path(name_or_path)
+    if candidate.suffix == ".toml" or candidate.exists():
+        return candidate
+    builtin = builtin_scenario_dir() / f"{name_or_path}.toml"
+    if builtin.exists():
+        return builtin
+    names = sorted(
+        p.stem for p in builtin_scenario_dir().glob("*.toml") if p.stem not in ("defaults", "paper")
+    )
+    raise ConfigError(
+        f"{name_or_path}: no such file and no built-in scenario of that name; built-in: {', '.join(names)}"
+    )
+
+
+def load_scenario(name_or_path: str | Path) -> SimScenario:
+    """Load and validate a simulation scenario (path or built-in name)."""
+    path = resolve_path(str(name_or_path))
+    data = _read_chain(path)
+    where = str(path)
+    name = data.pop("name", path.stem)
+    if not isinstance(name, str):
+        raise ConfigError(f"{where}: name: expected a string, got {name!r}")
+    unknown = sorted(set(data) - set(TABLES))
+    if unknown:
+        raise ConfigError(f"{where}: unknown table {unknown[0]!r}; allowed: {', '.join(TABLES)}")
+    for table in TABLES:
+        if not isinstance(data.get(table, {}), dict):
+            raise ConfigError(f"{where}: {table}: expected a table")
+    if "demand" not in data:
+        raise ConfigError(f"{where} [demand]: missing (main_vph and ramp_vph are required)")
+    planner = from_mapping(PlannerSpec, data.get("planner", {}), f"{where} [planner]")
+    network = from_mapping(CorridorGeometry, data.get("network", {}), f"{where} [network]")
+    control = from_mapping(ControlSpec, data.get("control", {}), f"{where} [control]")
+    run = from_mapping(RunSpec, data.get("run", {}), f"{where} [run]")
+    check_ramp(planner, network, control, where)
+    check_cross_sections(network, run, where)
+    scenario = SimScenario(
+        name=name,
+        source=where,
+        planner=planner,
+        vehicle=from_mapping(VehicleSpec, data.get("vehicle", {}), f"{where} [vehicle]"),
+        w99=from_mapping(W99Spec, data.get("w99", {}), f"{where} [w99]"),
+        lane_change=from_mapping(LaneChangeSpec, data.get("lane_change", {}), f"{where} [lane_change]"),
+        network=network,
+        control=control,
+        demand=from_mapping(DemandSpec, data["demand"], f"{where} [demand]"),
+        run=run,
+        sumo=from_mapping(SumoSpec, data.get("sumo", {}), f"{where} [sumo]"),
+    )
+    if abs(to_kmh(network.main_speed_mps) - planner.v_o_kmh) > 1e-9:
+        raise ConfigError(
+            f"{where} [network] main_speed_kmh = {network.main_speed_kmh:g} differs from "
+            f"[planner] v_o_kmh = {planner.v_o_kmh:g}; the plan assumes the design speed"
+        )
+    return scenario
