@@ -60,14 +60,16 @@ class Model:
         if self.fd is None:
             object.__setattr__(self, "fd", diagram_for(self.params))
         check_params(self.params)
+        capacity = self.fd.capacity_vps(self.params.v_o)
         if not (self.q_o > 0 and math.isfinite(self.q_o)):
             raise ConfigError(
                 f"mainline flow must be positive, got {self.q_o * SECONDS_PER_HOUR:g} veh/h; "
-                "allowed (0, capacity) veh/h"
+                f"allowed (0, {capacity * SECONDS_PER_HOUR:.0f}) veh/h"
             )
         if not (self.lam > 0 and math.isfinite(self.lam)):
-            raise ConfigError(f"ramp flow must be positive, got {self.lam * SECONDS_PER_HOUR:g} veh/h")
-        capacity = self.fd.capacity_vps(self.params.v_o)
+            raise ConfigError(
+                f"ramp flow must be positive, got {self.lam * SECONDS_PER_HOUR:g} veh/h; allowed > 0 veh/h"
+            )
         if self.q_o >= capacity:
             raise ConfigError(
                 f"mainline flow {self.q_o * SECONDS_PER_HOUR:.0f} veh/h is at or above the fundamental "
