@@ -34,13 +34,18 @@ def main() -> None:
     print(f"{'scenario':8} {'breakpoint (ms)':>16} {'brute force (ms)':>17} {'ratio':>7}")
     fast_all = []
     for row in spec.table4:
-        model = Model(spec.params, row.demand.main_vph / SECONDS_PER_HOUR, row.demand.ramp_vph / SECONDS_PER_HOUR)
+        model = Model(
+            spec.params, row.demand.main_vph / SECONDS_PER_HOUR, row.demand.ramp_vph / SECONDS_PER_HOUR
+        )
         fast = median_s(lambda m=model: solve(m), args.repeat)
         brute = median_s(lambda m=model: solve_bruteforce(m), max(3, args.repeat // 50))
         fast_all.append(fast)
         print(f"{row.name:8} {fast * 1e3:16.3f} {brute * 1e3:17.1f} {brute / fast:7.0f}")
     overall = statistics.median(fast_all) * 1e3
-    print(f"median breakpoint solve over Table IV: {overall:.3f} ms (target < 1 ms: {'met' if overall < 1 else 'NOT met'})")
+    print(
+        f"median breakpoint solve over Table IV: {overall:.3f} ms "
+        f"(target < 1 ms: {'met' if overall < 1 else 'NOT met'})"
+    )
 
 
 if __name__ == "__main__":

@@ -6,9 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from comc_sim.config import ConfigError
+from comc_sim.config import ConfigError, read_toml
 from comc_sim.scenario import load_paper, parse_params
-from comc_sim.config import read_toml
 
 GOOD = (Path(__file__).resolve().parents[1] / "scenarios" / "paper.toml").read_text()
 
@@ -36,7 +35,7 @@ def test_out_of_range_value_names_key_and_range(tmp_path: Path) -> None:
 
 def test_v_crit_not_below_v_o(tmp_path: Path) -> None:
     path = write(tmp_path, GOOD.replace("v_crit_kmh = 75.0", "v_crit_kmh = 120.0"))
-    with pytest.raises(ConfigError, match="v_crit_kmh = 120.0 must be below v_o_kmh = 120.0"):
+    with pytest.raises(ConfigError, match=r"v_crit_kmh = 120\.0 must be below v_o_kmh = 120\.0"):
         load_paper(path)
 
 

@@ -10,7 +10,15 @@ import pytest
 
 from comc_sim.config import ConfigError
 from comc_sim.planner import Model, Plan, plan_for, solve, solve_bruteforce
-from comc_sim.scenario import SECONDS_PER_HOUR, PlannerParams, Table4Row, default_params, kmh, load_paper, to_kmh
+from comc_sim.scenario import (
+    SECONDS_PER_HOUR,
+    PlannerParams,
+    Table4Row,
+    default_params,
+    kmh,
+    load_paper,
+    to_kmh,
+)
 
 PAPER = load_paper()
 PARAMS = PAPER.params
@@ -21,7 +29,7 @@ def model(main_vph: float, ramp_vph: float, variant: str = "tabulated") -> Model
 
 
 def test_paper_toml_is_table_iii() -> None:
-    assert PARAMS == default_params()
+    assert default_params() == PARAMS
     assert to_kmh(PARAMS.v_o) == pytest.approx(120.0)
     assert PARAMS.d_prime == 457.2
     assert [r.name for r in PAPER.table4] == ["1A", "1B", "1C", "2A", "2B", "2C"]
@@ -63,11 +71,15 @@ def test_closed_forms_equal_per_vehicle_sums(main: float, ramp: float, n: int, v
     assert m_int == math.ceil(float(m.m_relaxed(d, v_c)))
     per_vehicle_main = float(np.sum(m.main_delays(d, v_c, m_int)))
     assert float(m.sum_main_delay(d, v_c, m_int)) == pytest.approx(per_vehicle_main, rel=1e-12)
-    assert float(m.sum_ramp_delay(n, d, v_c)) == pytest.approx(float(np.sum(m.ramp_delays(n, d, v_c))), rel=1e-12)
+    assert float(m.sum_ramp_delay(n, d, v_c)) == pytest.approx(
+        float(np.sum(m.ramp_delays(n, d, v_c))), rel=1e-12
+    )
     # eq. (28): the quadratic in d equals (27) with m relaxed, at several d
     a, b, c = m.quadratic(n, v_c)
     for dd in (d * 0.5, d, d * 1.7):
-        assert float(a) * dd**2 + float(b) * dd + float(c) == pytest.approx(float(m.objective(n, dd, v_c)), rel=1e-10)
+        assert float(a) * dd**2 + float(b) * dd + float(c) == pytest.approx(
+            float(m.objective(n, dd, v_c)), rel=1e-10
+        )
 
 
 def test_eq_28_coefficients_as_printed() -> None:
@@ -120,7 +132,9 @@ def assert_constraints_hold(plan: Plan, params: PlannerParams) -> None:
     assert plan.a <= params.a_max * (1 + tol)  # d
     assert plan.n >= 1 and plan.v_c < params.v_o and plan.d > 0  # e, eq. (25)
     assert plan.t_acc > 0 and plan.wait_position_m > 0
-    assert plan.a == pytest.approx(plan.v_c**2 / (plan.d - plan.n * plan.h_c * plan.v_c), rel=1e-9)  # eq. (16)
+    assert plan.a == pytest.approx(
+        plan.v_c**2 / (plan.d - plan.n * plan.h_c * plan.v_c), rel=1e-9
+    )  # eq. (16)
     assert plan.wait_position_m == pytest.approx((plan.d - plan.n * plan.h_c * plan.v_c) / 2, rel=1e-9)
 
 
@@ -145,9 +159,14 @@ def test_infeasible_demand_says_why() -> None:
 
 @pytest.mark.parametrize(
     ("main", "ramp", "needle"),
-    [(0, 300, "mainline flow must be positive"), (-100, 300, "mainline flow must be positive"),
-     (1800, 0, "ramp flow must be positive"), (1800, -5, "ramp flow must be positive"),
-     (3346, 300, "capacity"), (5000, 300, "capacity")],
+    [
+        (0, 300, "mainline flow must be positive"),
+        (-100, 300, "mainline flow must be positive"),
+        (1800, 0, "ramp flow must be positive"),
+        (1800, -5, "ramp flow must be positive"),
+        (3346, 300, "capacity"),
+        (5000, 300, "capacity"),
+    ],
 )
 def test_bad_demand_is_a_clear_error(main: float, ramp: float, needle: str) -> None:
     with pytest.raises(ConfigError, match=needle):
