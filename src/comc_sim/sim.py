@@ -24,7 +24,7 @@ from tqdm import tqdm
 
 from comc_sim import metrics, records
 from comc_sim.controllers.base import Controller
-from comc_sim.demand import stream_of, write_routes
+from comc_sim.demand import Arrival, routes_xml, stream_of, write_routes
 from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry, network_for
 from comc_sim.simscenario import SimScenario
 
@@ -152,9 +152,16 @@ class Simulation:
     """One SUMO run through libsumo; implements the controller :class:`~comc_sim.controllers.base.Facade`."""
 
     def __init__(
-        self, scenario: SimScenario, controller: Controller, seed: int, out_dir: Path | None = None
+        self,
+        scenario: SimScenario,
+        controller: Controller,
+        seed: int,
+        out_dir: Path | None = None,
+        arrivals: list[Arrival] | None = None,
     ) -> None:
+        """``arrivals`` replaces the Poisson demand by an explicit list (probes, tests of lone vehicles)."""
         self.scenario = scenario
+        self._arrivals = arrivals
         self.controller = controller
         self.seed = seed
         self._given_dir = out_dir
@@ -177,7 +184,10 @@ class Simulation:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         net = network_for(self._geometry, self.out_dir / "net-build")
         shutil.copyfile(net, self.out_dir / NET_FILE)
-        write_routes(self.scenario, self._geometry, self.seed, self.out_dir / ROUTES_FILE)
+        if self._arrivals is None:
+            write_routes(self.scenario, self._geometry, self.seed, self.out_dir / ROUTES_FILE)
+        else:
+            (self.out_dir / ROUTES_FILE).write_text(routes_xml(self.scenario, self._geometry, self._arrivals))
         (self.out_dir / DETECTORS_FILE).write_text(detectors_xml(self.scenario, self._geometry))
         cfg = self.out_dir / CONFIG_FILE
         cfg.write_text(sumocfg_xml(sumo_options(self.scenario, self.seed)))
@@ -385,10 +395,11 @@ def run_scenario(
     seed: int,
     out_dir: Path,
     progress: bool = False,
+    arrivals: list[Arrival] | None = None,
 ) -> dict[str, object]:
     """Run one simulation and write everything into ``out_dir``; return the summary."""
     wall_start_s = time.perf_counter()
-    with Simulation(scenario, controller, seed, out_dir) as sim:
+    with Simulation(scenario, controller, seed, out_dir, arrivals) as sim:
         rec = sim.run(progress=progress)
     result = write_outputs(rec, controller)
     result["wall_s"] = round(time.perf_counter() - wall_start_s, 3)

@@ -1,3 +1,128 @@
-"""``comc run``, ``comc network build`` and the run plots (filled in by the testbed work)."""
+"""``comc run``, ``comc network build`` and the run plots."""
 
 from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from comc_sim.cli.app import app, network_app, plot_app
+from comc_sim.config import ConfigError
+
+
+def _fail(message: str) -> typer.Exit:
+    """Print a one-line error to stderr; the caller raises the returned exit (code 2)."""
+    print(f"error: {message}", file=sys.stderr)
+    return typer.Exit(2)
+
+
+@app.command("run")
+def run_cmd(
+    scenario: Annotated[str, typer.Argument(help="Scenario TOML path or built-in name (1A..2C).")],
+    controller: Annotated[str, typer.Option(help="Controller name (see controllers registry).")] = "base",
+    seed: Annotated[int, typer.Option(help="Random seed (demand and SUMO).")] = 1,
+    duration: Annotated[float | None, typer.Option(help="Horizon in s (default: the scenario's).")] = None,
+    out: Annotated[
+        Path | None, typer.Option(help="Run directory (default runs/NAME-CONTROLLER-sSEED).")
+    ] = None,
+    progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+) -> None:
+    """Run one simulation and write its configuration, tables and summary.json."""
+    from comc_sim.controllers import CONTROLLERS
+    from comc_sim.simscenario import load_scenario
+
+    try:
+        sc = load_scenario(scenario)
+    except ConfigError as err:
+        raise _fail(str(err)) from None
+    if duration is not None:
+        if duration <= 0:
+            raise _fail(f"--duration {duration:g}: must be positive (s)")
+        sc = sc.with_duration(duration)
+    if controller not in CONTROLLERS:
+        raise _fail(f"--controller {controller!r}: unknown; registered: {', '.join(sorted(CONTROLLERS))}")
+    out_dir = out or Path("runs") / f"{sc.name}-{controller}-s{seed}"
+    from comc_sim.sim import run_scenario
+
+    result = run_scenario(sc, CONTROLLERS[controller](sc), seed, out_dir, progress=progress)
+    keys = (
+        "mainline_delay_s", "ramp_delay_s", "overall_delay_s", "throughput_vph",
+        "vehicles_completed", "insertion_backlog", "collisions", "teleports", "emergency_brakes", "wall_s",
+    )  # fmt: skip
+    print(json.dumps({k: result[k] for k in keys}))
+    print(f"wrote {out_dir}")
+
+
+@network_app.command("build")
+def network_build_cmd(
+    scenario: Annotated[
+        str | None, typer.Argument(help="Scenario whose [network] to build (default: defaults.toml).")
+    ] = None,
+    out: Annotated[
+        Path | None, typer.Option(help="Output folder (default: the committed networks/).")
+    ] = None,
+) -> None:
+    """Regenerate the corridor's plain XML and net.xml with netconvert."""
+    from comc_sim.network import CorridorGeometry, build_network, default_network_dir
+    from comc_sim.simscenario import load_scenario
+
+    geometry = CorridorGeometry()
+    if scenario is not None:
+        try:
+            geometry = load_scenario(scenario).network
+        except ConfigError as err:
+            raise _fail(str(err)) from None
+    net = build_network(geometry, out or default_network_dir())
+    print(f"wrote {net}")
+
+
+def _run_dir(run_dir: Path) -> Path:
+    """Check that ``run_dir`` holds a finished run."""
+    if not (run_dir / "summary.json").exists():
+        raise _fail(f"{run_dir}: not a finished run directory (no summary.json)")
+    return run_dir
+
+
+@plot_app.command("trajectories")
+def plot_trajectories_cmd(
+    run_dir: Annotated[Path, typer.Argument(help="A run directory written by comc run.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="PNG file to write.")],
+    window: Annotated[
+        tuple[float, float] | None, typer.Option(help="START END in s (default: the last 5 minutes).")
+    ] = None,
+) -> None:
+    """Fig. 7-style trajectories: mainline black, ramp red, a 5-minute window."""
+    import pandas as pd
+
+    from comc_sim.plots.runs import plot_trajectories
+
+    run_dir = _run_dir(run_dir)
+    traj = pd.read_parquet(run_dir / "trajectories.parquet")
+    if window is None:
+        end_s = float(traj["time_s"].max()) if len(traj) else 300.0
+        window = (max(0.0, end_s - 300.0), end_s)
+    if window[1] <= window[0]:
+        raise _fail(f"--window {window[0]:g} {window[1]:g}: END must be after START")
+    title = json.loads((run_dir / "summary.json").read_text()).get("scenario", run_dir.name)
+    plot_trajectories(traj, window, output, title=f"{title}: {window[0]:g}-{window[1]:g} s")
+    print(f"wrote {output}")
+
+
+@plot_app.command("contour")
+def plot_contour_cmd(
+    run_dir: Annotated[Path, typer.Argument(help="A run directory written by comc run.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="PNG file to write.")],
+) -> None:
+    """Fig. 9-style speed contour of the mainline cross-sections."""
+    import pandas as pd
+
+    from comc_sim.plots.runs import plot_contour
+
+    run_dir = _run_dir(run_dir)
+    cs = pd.read_parquet(run_dir / "cross_sections.parquet")
+    title = json.loads((run_dir / "summary.json").read_text()).get("scenario", run_dir.name)
+    plot_contour(cs, output, title=str(title))
+    print(f"wrote {output}")
