@@ -104,21 +104,29 @@ def read_passages(path: Path) -> pd.DataFrame:
 
 def read_fcd(path: Path, geometry: CorridorGeometry) -> pd.DataFrame:
     """FCD samples with each vehicle's signed position relative to MP."""
-    raw = pd.read_parquet(path).dropna(subset=["vehicle_id"])
-    lane = raw["vehicle_lane"].astype(str)
-    split = lane.str.rsplit("_", n=1)
-    edge = split.str[0]
-    starts = {e: geometry.edge_start_x_m(e) for e in geometry.edge_lengths_m()}
-    veh = raw["vehicle_id"].astype(str)
+    raw = pd.read_parquet(
+        path, columns=["timestep_time", "vehicle_id", "vehicle_lane", "vehicle_pos", "vehicle_speed"]
+    ).dropna(subset=["vehicle_id"])
+    # few distinct lanes and vehicles: map their categories, not every row
+    lane = raw["vehicle_lane"].astype("category")
+    lanes = pd.Series(lane.cat.categories.astype(str))
+    edge_of = lanes.str.rsplit("_", n=1).str[0]
+    index_of = lanes.str.rsplit("_", n=1).str[1].astype(int)
+    start_of = edge_of.map({e: geometry.edge_start_x_m(e) for e in geometry.edge_lengths_m()})
+    codes = lane.cat.codes.to_numpy()
+    veh = raw["vehicle_id"].astype("category")
+    vehs = pd.Series(veh.cat.categories.astype(str))
+    stream_of_veh = vehs.str.split(".", n=1).str[0].to_numpy()
+    veh_codes = veh.cat.codes.to_numpy()
     return pd.DataFrame(
         {
             "time_s": raw["timestep_time"].to_numpy(),
-            "veh": veh.to_numpy(),
-            "stream": veh.map(stream_of).to_numpy(),
-            "edge": edge.to_numpy(),
-            "lane_index": split.str[1].astype(int).to_numpy(),
-            "x_m": (edge.map(starts) + raw["vehicle_pos"].astype(float)).to_numpy(),
-            "speed_mps": raw["vehicle_speed"].astype(float).to_numpy(),
+            "veh": vehs.to_numpy()[veh_codes],
+            "stream": stream_of_veh[veh_codes],
+            "edge": edge_of.to_numpy()[codes],
+            "lane_index": index_of.to_numpy()[codes],
+            "x_m": start_of.to_numpy()[codes] + raw["vehicle_pos"].to_numpy(dtype=float),
+            "speed_mps": raw["vehicle_speed"].to_numpy(dtype=float),
         }
     )
 

@@ -9,7 +9,9 @@ needs every step it advances SUMO in chunks of the controller's decision period.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import io
 import json
 import math
 import shutil
@@ -19,8 +21,11 @@ from pathlib import Path
 from types import TracebackType
 from xml.sax.saxutils import quoteattr
 
-import libsumo
 from tqdm import tqdm
+
+with contextlib.redirect_stdout(io.StringIO()):
+    # libsumo prints a pyarrow version notice on import; SUMO writes Parquet with its own Arrow
+    import libsumo
 
 from comc_sim import metrics, records
 from comc_sim.controllers.base import Controller

@@ -1,0 +1,86 @@
+"""Benchmark: wall time of ``comc run`` (libsumo + all recorders + tables) against plain ``sumo``.
+
+Both replay the same ``sumo.sumocfg`` (same demand, seed and SUMO outputs); the ratio is the cost of
+the Python runner, its controller hook and the derived tables. Target: at most 1.3.
+
+    .venv/bin/python scripts/bench_runner.py [SCENARIO] [--seed N] [--duration S] [--repeat K]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from comc_sim.sim import sumo_binary
+
+
+def timed(cmd: list[str], cwd: Path | None = None) -> float:
+    """Wall time (s) of a subprocess that must succeed."""
+    start = time.perf_counter()
+    subprocess.run(cmd, cwd=cwd, check=True, capture_output=True)
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenario", nargs="?", default="2C")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--duration", type=float, default=7200.0)
+    parser.add_argument("--repeat", type=int, default=1)
+    args = parser.parse_args()
+    comc = str(Path(sys.executable).parent / "comc")
+    runner_s, sumo_s = [], []
+    with tempfile.TemporaryDirectory(prefix="comc-bench-") as tmp:
+        for i in range(args.repeat):
+            run_dir = Path(tmp) / f"run{i}"
+            runner_s.append(
+                timed(
+                    [
+                        comc,
+                        "run",
+                        args.scenario,
+                        "--controller",
+                        "base",
+                        "--seed",
+                        str(args.seed),
+                        "--duration",
+                        str(args.duration),
+                        "--out",
+                        str(run_dir),
+                        "--no-progress",
+                    ]
+                )
+            )
+            replay = Path(tmp) / f"replay{i}"
+            shutil.copytree(run_dir, replay)
+            sumo_s.append(timed([sumo_binary(), "-c", "sumo.sumocfg"], cwd=replay))
+        summary = json.loads((Path(tmp) / "run0" / "summary.json").read_text())
+    runner, bare = statistics.median(runner_s), statistics.median(sumo_s)
+    print(
+        json.dumps(
+            {
+                "scenario": args.scenario,
+                "seed": args.seed,
+                "duration_s": args.duration,
+                "repeat": args.repeat,
+                "comc_run_wall_s": round(runner, 3),
+                "sumo_replay_wall_s": round(bare, 3),
+                "ratio": round(runner / bare, 3),
+                "target": 1.3,
+                "runner_inner_wall_s": summary["wall_s"],
+                "vehicles_completed": summary["vehicles_completed"],
+            },
+            indent=2,
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
