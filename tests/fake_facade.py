@@ -1,0 +1,158 @@
+"""A kinematic stand-in for the SUMO facade, for unit tests of controller logic (not of traffic).
+
+Vehicles move at their commanded speed, or else at the design speed of their stream, never closer
+than one standstill spacing to the vehicle ahead; a held ramp vehicle stops exactly at its hold.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from comc_sim.network import CorridorGeometry
+
+SPACING_M = 6.0
+"""Front-to-front spacing of queued vehicles in the fake (m)."""
+
+
+@dataclass
+class FakeVehicle:
+    stream: str
+    x_m: float
+    speed_mps: float
+    lane: int = 0
+    hold_x_m: float | None = None
+    command_mps: float | None = None
+    lc_mode: int = 1621
+    speed_mode: int = 31
+    calls: list[str] = field(default_factory=list)
+
+
+class FakeFacade:
+    """Implements :class:`comc_sim.controllers.base.Facade` without SUMO."""
+
+    def __init__(self, geometry: CorridorGeometry | None = None, dt_s: float = 0.1) -> None:
+        self.geo = geometry or CorridorGeometry()
+        self.dt_s = dt_s
+        self.now_s = 0.0
+        self.fleet: dict[str, FakeVehicle] = {}
+        self.log: list[tuple[float, str, str]] = []
+
+    # ---- test set-up -------------------------------------------------------------------------
+    def add(self, veh: str, stream: str, x_m: float, speed_mps: float | None = None) -> None:
+        free = self.geo.main_speed_mps if stream == "main" else self.geo.ramp_speed_mps
+        self.fleet[veh] = FakeVehicle(stream, x_m, free if speed_mps is None else speed_mps, lane=0)
+        if stream == "main":
+            self.fleet[veh].lane = 1
+
+    def advance(self, controller: object, seconds: float) -> None:
+        for _ in range(round(seconds / self.dt_s)):
+            self._move()
+            self.now_s = round(self.now_s + self.dt_s, 6)
+            controller.step(self)  # type: ignore[attr-defined]
+
+    def _move(self) -> None:
+        order = sorted(self.fleet.items(), key=lambda kv: -kv[1].x_m)
+        for veh, v in order:
+            if v.command_mps is not None:
+                speed = v.command_mps
+            else:
+                speed = (
+                    self.geo.main_speed_mps if v.stream == "main" or v.x_m >= 0 else self.geo.ramp_speed_mps
+                )
+            new_x = v.x_m + speed * self.dt_s
+            if v.hold_x_m is not None:
+                new_x = min(new_x, v.hold_x_m)
+            ahead = self.leader(veh)
+            if ahead is not None:
+                new_x = min(new_x, self.fleet[ahead[0]].x_m - SPACING_M)
+            v.speed_mps = max(0.0, (new_x - v.x_m) / self.dt_s)
+            v.x_m = max(v.x_m, new_x)
+        end = self.geo.acc_lane_m + self.geo.downstream_m
+        for veh in [k for k, v in self.fleet.items() if v.x_m > end]:
+            del self.fleet[veh]
+
+    def _lane_key(self, v: FakeVehicle) -> str:
+        if v.x_m < 0:
+            return v.stream
+        return "acc0" if v.lane == 0 else "through"
+
+    # ---- the facade --------------------------------------------------------------------------
+    def time_s(self) -> float:
+        return self.now_s
+
+    def step_length_s(self) -> float:
+        return self.dt_s
+
+    def vehicles(self, stream: str) -> list[str]:
+        return sorted(
+            (k for k, v in self.fleet.items() if v.stream == stream), key=lambda k: -self.fleet[k].x_m
+        )
+
+    def stream(self, veh: str) -> str:
+        return self.fleet[veh].stream
+
+    def x_m(self, veh: str) -> float:
+        return self.fleet[veh].x_m
+
+    def speed_mps(self, veh: str) -> float:
+        return self.fleet[veh].speed_mps
+
+    def accel_mps2(self, veh: str) -> float:
+        return 0.0
+
+    def lane_index(self, veh: str) -> int:
+        return self.fleet[veh].lane
+
+    def on_acceleration_lane(self, veh: str) -> bool:
+        v = self.fleet[veh]
+        return 0 <= v.x_m < self.geo.acc_lane_m and v.lane == 0
+
+    def leader(self, veh: str) -> tuple[str, float] | None:
+        me = self.fleet[veh]
+        key = self._lane_key(me)
+        ahead = [
+            (k, v.x_m)
+            for k, v in self.fleet.items()
+            if k != veh and self._lane_key(v) == key and v.x_m > me.x_m
+        ]
+        if not ahead:
+            return None
+        k, x = min(ahead, key=lambda kx: kx[1])
+        return k, x - me.x_m - 4.37
+
+    def hold(self, veh: str, x_m: float) -> None:
+        self.fleet[veh].hold_x_m = x_m
+        self.log.append((self.now_s, "hold", veh))
+
+    def release(self, veh: str) -> None:
+        self.fleet[veh].hold_x_m = None
+        self.log.append((self.now_s, "release", veh))
+
+    def is_stopped(self, veh: str) -> bool:
+        v = self.fleet[veh]
+        return v.hold_x_m is not None and v.x_m == v.hold_x_m
+
+    def set_speed(self, veh: str, speed_mps: float | None) -> None:
+        self.fleet[veh].command_mps = speed_mps
+
+    def slow_down(self, veh: str, speed_mps: float, duration_s: float) -> None:
+        self.fleet[veh].command_mps = speed_mps
+
+    def set_acceleration(self, veh: str, accel_mps2: float, duration_s: float) -> None:
+        raise NotImplementedError
+
+    def set_speed_mode(self, veh: str, mode: int) -> None:
+        self.fleet[veh].speed_mode = mode
+
+    def set_lane_change_mode(self, veh: str, mode: int) -> None:
+        self.fleet[veh].lc_mode = mode
+
+    def change_lane(self, veh: str, lane: int, duration_s: float) -> None:
+        self.fleet[veh].lane = lane
+        self.log.append((self.now_s, "change_lane", veh))
+
+    def set_speed_factor(self, veh: str, factor: float) -> None:
+        pass
+
+    def geometry(self) -> CorridorGeometry:
+        return self.geo
