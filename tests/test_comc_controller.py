@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import pytest
 
@@ -136,7 +137,7 @@ def test_shockwave_time_separates_cycles() -> None:
     sim.advance(ctl, 260.0)
     releases = [c.sc_time_s for c in ctl.cycles if c.members]
     assert len(releases) >= 2
-    assert all(b - a >= PLAN.t_sw - 1e-6 for a, b in zip(releases, releases[1:], strict=False))
+    assert all(b - a >= PLAN.t_sw - 1e-6 for a, b in itertools.pairwise(releases))
 
 
 def test_infeasible_plan_runs_as_base_and_says_so() -> None:

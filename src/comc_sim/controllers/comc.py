@@ -385,8 +385,9 @@ class CoMCController:
                 sim.set_speed_mode(m.veh, SPEED_MODE_DEFAULT)
 
     def _merge_gap_ok(self, sim: Facade, cycle: Cycle, m: Member, x: float) -> bool:
-        """The member may change to the through lane once F, the next vehicle behind it there, is far
-        enough back: a net gap of at least CC0 + CC1 * v_F / 2 (half the W99 following distance).
+        """True once F, the next vehicle behind the member on the through lane, is far enough back.
+
+        Far enough: a net gap of at least CC0 + CC1 * v_F / 2, half the W99 following distance.
         """
         f = cycle.facilitator
         if cycle.f_done or f not in sim.vehicles("main"):
