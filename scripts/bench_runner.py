@@ -1,7 +1,9 @@
 """Benchmark: wall time of ``comc run`` (libsumo + all recorders + tables) against plain ``sumo``.
 
 Both replay the same ``sumo.sumocfg`` (same demand, seed and SUMO outputs); the ratio is the cost of
-the Python runner, its controller hook and the derived tables. Target: at most 1.3.
+the Python runner, its controller hook and the derived tables. Target: at most 1.3. For reference it
+also times libsumo advancing the same configuration in one ``simulationStep`` call (no Python loop,
+no tables): the part of the ratio that is libsumo itself.
 
     .venv/bin/python scripts/bench_runner.py [SCENARIO] [--seed N] [--duration S] [--repeat K]
 """
@@ -20,6 +22,11 @@ from pathlib import Path
 
 from comc_sim.sim import sumo_binary
 
+LIBSUMO_ONLY = (
+    "import libsumo; libsumo.start(['sumo', '-c', '{cfg}']); libsumo.simulationStep({end}); libsumo.close()"
+)
+"""libsumo alone on the same configuration, one call to the horizon."""
+
 
 def timed(cmd: list[str], cwd: Path | None = None) -> float:
     """Wall time (s) of a subprocess that must succeed."""
@@ -36,7 +43,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=1)
     args = parser.parse_args()
     comc = str(Path(sys.executable).parent / "comc")
-    runner_s, sumo_s = [], []
+    runner_s, sumo_s, floor_s = [], [], []
     with tempfile.TemporaryDirectory(prefix="comc-bench-") as tmp:
         for i in range(args.repeat):
             run_dir = Path(tmp) / f"run{i}"
@@ -61,8 +68,19 @@ def main() -> None:
             replay = Path(tmp) / f"replay{i}"
             shutil.copytree(run_dir, replay)
             sumo_s.append(timed([sumo_binary(), "-c", "sumo.sumocfg"], cwd=replay))
+            floor = Path(tmp) / f"floor{i}"
+            shutil.copytree(run_dir, floor)
+            floor_s.append(
+                timed(
+                    [sys.executable, "-c", LIBSUMO_ONLY.format(cfg=floor / "sumo.sumocfg", end=args.duration)]
+                )
+            )
         summary = json.loads((Path(tmp) / "run0" / "summary.json").read_text())
-    runner, bare = statistics.median(runner_s), statistics.median(sumo_s)
+    runner, bare, floor_wall = (
+        statistics.median(runner_s),
+        statistics.median(sumo_s),
+        statistics.median(floor_s),
+    )
     print(
         json.dumps(
             {
@@ -73,6 +91,8 @@ def main() -> None:
                 "comc_run_wall_s": round(runner, 3),
                 "sumo_replay_wall_s": round(bare, 3),
                 "ratio": round(runner / bare, 3),
+                "libsumo_only_wall_s": round(floor_wall, 3),
+                "libsumo_only_ratio": round(floor_wall / bare, 3),
                 "target": 1.3,
                 "runner_inner_wall_s": summary["wall_s"],
                 "vehicles_completed": summary["vehicles_completed"],
