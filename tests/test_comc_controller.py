@@ -54,15 +54,15 @@ def test_queue_head_is_held_at_wp_and_others_queue_behind() -> None:
 def test_n_waiting_appoints_the_next_vehicle_able_to_brake_before_sc() -> None:
     sim, ctl = FakeFacade(), controller()
     ramp_queue(sim, 4)
-    mainline(sim, 30, first_x_m=-700.0)
+    mainline(sim, 40, first_x_m=-700.0)
     ctl.start(sim)
-    sim.advance(ctl, 30.0)
+    sim.advance(ctl, 45.0)
     assert len(ctl.cycles) == 1
     cycle = ctl.cycles[0]
     braking_m = (PARAMS.v_o**2 - PLAN.v_c**2) / (2 * 1.0)
     decel_x = -PLAN.d - braking_m
     # the appointed vehicle was the most downstream one still upstream of its braking point
-    x_at = {f"main.{i}": -700.0 - 66.0 * i + PARAMS.v_o * cycle.appointed_s for i in range(30)}
+    x_at = {f"main.{i}": -700.0 - 66.0 * i + PARAMS.v_o * cycle.appointed_s for i in range(40)}
     eligible = [v for v, x in x_at.items() if x < decel_x]
     assert cycle.facilitator == eligible[0]
     assert cycle.declined == []
@@ -71,9 +71,9 @@ def test_n_waiting_appoints_the_next_vehicle_able_to_brake_before_sc() -> None:
 def test_refusal_passes_the_request_to_the_next_vehicle() -> None:
     sim, ctl = FakeFacade(), controller(acceptance=0.5, seed=3)
     ramp_queue(sim, 4)
-    mainline(sim, 30, first_x_m=-1500.0, spacing_m=30.0)
+    mainline(sim, 40, first_x_m=-1500.0, spacing_m=30.0)
     ctl.start(sim)
-    sim.advance(ctl, 30.0)
+    sim.advance(ctl, 45.0)
     cycle = ctl.cycles[0]
     order = sim.vehicles("main")
     if cycle.declined:  # the seeded draws decide; the chain must be consecutive in arrival order
@@ -97,9 +97,9 @@ def test_nobody_accepting_means_no_cycle_and_every_refusal_is_counted() -> None:
 def test_release_when_f_passes_sc_schedules_the_platoon_at_h_c() -> None:
     sim, ctl = FakeFacade(), controller()
     ramp_queue(sim, 5)
-    mainline(sim, 6, first_x_m=-1500.0, spacing_m=66.0)
+    mainline(sim, 12, first_x_m=-1500.0, spacing_m=66.0)
     ctl.start(sim)
-    sim.advance(ctl, 60.0)
+    sim.advance(ctl, 75.0)
     cycle = ctl.cycles[0]
     assert cycle.phase in ("released", "finished")
     assert cycle.sc_speed_mps == pytest.approx(PLAN.v_c, abs=0.5)
@@ -118,9 +118,9 @@ def test_release_when_f_passes_sc_schedules_the_platoon_at_h_c() -> None:
 def test_platoon_tracks_plan_to_mp_in_the_fake() -> None:
     sim, ctl = FakeFacade(), controller()
     ramp_queue(sim, 4)
-    mainline(sim, 6, first_x_m=-1500.0, spacing_m=66.0)
+    mainline(sim, 12, first_x_m=-1500.0, spacing_m=66.0)
     ctl.start(sim)
-    sim.advance(ctl, 120.0)
+    sim.advance(ctl, 140.0)
     cycle = ctl.cycles[0]
     for m in cycle.members:
         assert m.mp_time_s == pytest.approx(m.mp_target_s, abs=0.05)

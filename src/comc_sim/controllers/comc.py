@@ -130,6 +130,12 @@ class Cycle:
     last_leader_x_m: float = math.nan
 
 
+def mean_or_nan(values: list[float]) -> float:
+    """Mean of the finite values, NaN if there are none (a cycle still under way)."""
+    finite = [v for v in values if math.isfinite(v)]
+    return float(np.mean(finite)) if finite else math.nan
+
+
 def crossing_time(t_s: float, dt_s: float, x_prev: float, x_now: float, at: float) -> float | None:
     """Time at which a position moving from ``x_prev`` (at t - dt) to ``x_now`` (at t) passed ``at``."""
     if math.isnan(x_prev) or not (x_prev < at <= x_now):
@@ -155,6 +161,8 @@ class CoMCController:
         self.vehicle_length_m = params.length
         self.cc0_m = params.cc0
         self.cc1_s = params.cc1
+        self.braking_mps2 = params.b
+        self._approaching: set[str] = set()
         self.decision_period_s = decision_period_s
         self._rng = np.random.default_rng(np.random.SeedSequence([seed, 0xC03C]))
         self.active = plan.feasible
@@ -202,6 +210,7 @@ class CoMCController:
         ramp = sim.vehicles("ramp")
         self._register(sim, ramp)
         self._hold_queue_head(sim, ramp)
+        self._brake_into_queue(sim, ramp)
         if not self.cycles or self.cycles[-1].phase != "appointed":
             self._maybe_appoint(sim, now, ramp)
         for cycle in self.cycles:
@@ -226,9 +235,32 @@ class CoMCController:
             sim.hold(queue[0], self._wait_x_m)
             self._held.add(queue[0])
 
+    def _brake_into_queue(self, sim: Facade, ramp: list[str]) -> None:
+        """Step 1 for the vehicles behind the head: brake at b to a stop behind a standing vehicle.
+
+        The speed is capped at sqrt(2 b (gap - CC0)), so a vehicle can always stop at the queue's
+        tail with the braking rate b; left to itself, W99 closes in on a standing queue hard enough
+        to need emergency braking now and then.
+        """
+        for i, veh in enumerate(self._queue(ramp)):
+            ahead = sim.leader(veh) if i > 0 else None  # the head brakes for its stop at WP
+            if ahead is not None and sim.speed_mps(ahead[0]) < STOPPED_MPS:
+                room = max(0.0, ahead[1] - self.cc0_m)
+                sim.set_speed(veh, math.sqrt(2.0 * self.braking_mps2 * room))
+                self._approaching.add(veh)
+            elif veh in self._approaching:
+                sim.set_speed(veh, None)
+                self._approaching.discard(veh)
+
     def waiting(self, sim: Facade, ramp: list[str]) -> list[str]:
-        """Step 2: the registered vehicles standing in the queue, downstream-first."""
-        return [v for v in self._queue(ramp) if sim.speed_mps(v) < STOPPED_MPS]
+        """Step 2: the registered vehicles standing in the queue, downstream-first.
+
+        None while the queue's head has not yet reached its stop at WP (the queue is moving up).
+        """
+        queue = self._queue(ramp)
+        if not queue or not sim.is_stopped(queue[0]):
+            return []
+        return [v for v in queue if sim.speed_mps(v) < STOPPED_MPS]
 
     def _maybe_appoint(self, sim: Facade, now: float, ramp: list[str]) -> None:
         """Steps 2-3: with n waiting, appoint F; a refusal passes the request to the next vehicle."""
@@ -335,6 +367,7 @@ class CoMCController:
             self._members[veh] = member
             sim.set_speed_mode(veh, SPEED_MODE_TRAJECTORY)
             sim.set_speed(veh, 0.0)
+            self._approaching.discard(veh)
             if veh in self._held:
                 sim.release(veh)
                 self._held.discard(veh)
@@ -435,9 +468,7 @@ class CoMCController:
                     "leader_mp_s": leader.mp_time_s if leader else math.nan,
                     "leader_arrival_error_s": (leader.mp_time_s - leader.mp_target_s) if leader else math.nan,
                     "leader_speed_at_mp_kmh": leader.mp_speed_mps * 3.6 if leader else math.nan,
-                    "mean_member_speed_at_mp_kmh": float(np.nanmean([m.mp_speed_mps for m in members])) * 3.6
-                    if members
-                    else math.nan,
+                    "mean_member_speed_at_mp_kmh": mean_or_nan([m.mp_speed_mps for m in members]) * 3.6,
                     "planned_h_c_s": p.h_c,
                     "headways_at_mp_s": ",".join(f"{h:.3f}" for h in headways),
                     "mean_headway_at_mp_s": float(np.mean(headways)) if len(headways) else math.nan,
