@@ -65,17 +65,9 @@ def test_changed_geometry_gives_a_new_net(tmp_path: Path) -> None:
 
 def test_rebuild_reproduces_the_committed_net(tmp_path: Path) -> None:
     build_network(CorridorGeometry(), tmp_path)
-
-    def body(path: Path) -> list[str]:
-        # the header comment names the build folder and date; the network itself must be identical
-        text = path.read_text()
-        return text[text.index("<net ") :].splitlines()
-
-    assert body(tmp_path / "corridor.net.xml") == body(default_network_dir() / "corridor.net.xml")
-    for suffix in ("nod.xml", "edg.xml", "con.xml"):
-        assert (tmp_path / f"corridor.{suffix}").read_text() == (
-            default_network_dir() / f"corridor.{suffix}"
-        ).read_text()
+    for suffix in ("net.xml", "nod.xml", "edg.xml", "con.xml", "geometry.json"):
+        rebuilt = (tmp_path / f"corridor.{suffix}").read_bytes()
+        assert rebuilt == (default_network_dir() / f"corridor.{suffix}").read_bytes(), suffix
 
 
 def test_ideal_times_match_the_paper() -> None:

@@ -1,0 +1,24 @@
+"""Full-length base runs (7200 s): the shape of Tables V - VI, not their values (run with -m slow)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from comc_sim.controllers import BaseController
+from comc_sim.sim import run_scenario
+from comc_sim.simscenario import load_scenario
+
+pytestmark = [pytest.mark.slow, pytest.mark.integration]
+
+
+def test_base_delay_grows_from_1a_to_2c(tmp_path: Path) -> None:
+    low = run_scenario(load_scenario("1A"), BaseController(), 1, tmp_path / "1A")
+    high = run_scenario(load_scenario("2C"), BaseController(), 1, tmp_path / "2C")
+    assert float(high["overall_delay_s"]) > 2 * float(low["overall_delay_s"])  # type: ignore[arg-type]
+    assert float(high["throughput_vph"]) > float(low["throughput_vph"])  # type: ignore[arg-type]
+    for result in (low, high):
+        assert result["collisions"] == 0
+        assert result["teleports"] == 0
+        assert result["insertion_backlog"] == 0
