@@ -101,6 +101,7 @@ class HoldProbe:
         self.stopped_x_m: float | None = None
         self.released_at_s: float | None = None
         self.order_ok = True
+        self.gap_errors_m: list[float] = []
 
     def start(self, sim: Facade) -> None:
         assert sim.step_length_s() == pytest.approx(0.1)
@@ -109,6 +110,12 @@ class HoldProbe:
         for stream in ("main", "ramp"):
             xs = [sim.x_m(v) for v in sim.vehicles(stream)]
             self.order_ok &= xs == sorted(xs, reverse=True)
+        main = sim.vehicles("main")
+        if len(main) == 2:
+            found = sim.leader(main[1])
+            assert found is not None and found[0] == main[0]
+            gap_m = sim.x_m(main[0]) - sim.x_m(main[1]) - 4.37
+            self.gap_errors_m.append(abs(found[1] - gap_m))
         ramp = sim.vehicles("ramp")
         if self.held is None and ramp:
             self.held = ramp[-1]
@@ -135,9 +142,10 @@ class HoldProbe:
 def test_facade_hold_and_release(tmp_path: Path) -> None:
     sc = load_scenario("1A").with_duration(200.0)
     probe = HoldProbe()
-    lone = [Arrival("main.0", "main", 0.0), Arrival("ramp.0", "ramp", 5.0), Arrival("main.1", "main", 30.0)]
+    lone = [Arrival("main.0", "main", 0.0), Arrival("ramp.0", "ramp", 5.0), Arrival("main.1", "main", 10.0)]
     result = run_scenario(sc, probe, 1, tmp_path, arrivals=lone)
     assert probe.order_ok
+    assert probe.gap_errors_m and max(probe.gap_errors_m) < 1e-3
     assert probe.stopped_x_m == pytest.approx(-100.0, abs=0.1)
     assert probe.released_at_s is not None
     assert result["vehicles_completed"] == 3
