@@ -72,6 +72,16 @@ def test_unknown_table_and_missing_demand(tmp_path: Path) -> None:
         load_scenario(_write(tmp_path, ""))
 
 
+def test_border_must_fit_on_the_end_edges(tmp_path: Path) -> None:
+    path = _write(
+        tmp_path,
+        "[run]\nborder_m = 450.0\n[network]\ndownstream_m = 400.0\n"
+        "[demand]\nmain_vph = 1.0\nramp_vph = 1.0\n",
+    )
+    with pytest.raises(ConfigError, match=r"\[run\] border_m = 450 m; allowed \[0, 400\) m"):
+        load_scenario(path)
+
+
 def test_unknown_builtin_name() -> None:
     with pytest.raises(ConfigError, match="no built-in scenario"):
         load_scenario("9Z")

@@ -191,6 +191,16 @@ def check_cross_sections(network: CorridorGeometry, run: RunSpec, where: str) ->
         )
 
 
+def check_border(network: CorridorGeometry, run: RunSpec, where: str) -> None:
+    """The measured section's ends must lie on the first and last edges of both trips."""
+    shortest_m = min(network.upstream_m, network.ramp_m, network.downstream_m)
+    if run.border_m >= shortest_m:
+        raise ConfigError(
+            f"{where} [run] border_m = {run.border_m:g} m; allowed [0, {shortest_m:g}) m "
+            "(shorter than the upstream, ramp and downstream edges)"
+        )
+
+
 def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     """Tables of ``over`` merged key by key over those of ``base``."""
     merged = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
@@ -254,6 +264,7 @@ def load_scenario(name_or_path: str | Path) -> SimScenario:
     run = from_mapping(RunSpec, data.get("run", {}), f"{where} [run]")
     check_ramp(planner, network, control, where)
     check_cross_sections(network, run, where)
+    check_border(network, run, where)
     scenario = SimScenario(
         name=name,
         source=where,

@@ -42,6 +42,8 @@ def run_cmd(
         if duration <= 0:
             raise _fail(f"--duration {duration:g}: must be positive (s)")
         sc = sc.with_duration(duration)
+    if seed < 0:
+        raise _fail(f"--seed {seed}: must be a whole number >= 0")
     if controller not in CONTROLLERS:
         raise _fail(f"--controller {controller!r}: unknown; registered: {', '.join(sorted(CONTROLLERS))}")
     out_dir = out or Path("runs") / f"{sc.name}-{controller}-s{seed}"
