@@ -73,6 +73,9 @@ class CoMCSettings:
     """Probability that an appointed mainline vehicle accepts; a refusal passes the request on."""
     facilitator_decel_mps2: float = 1.0
     """Deceleration of F from its speed to v_C, finished at SC (the model treats it as a step)."""
+    queue_period_s: float = 0.5
+    """Period of the queue tasks (hold, braking into the queue, counting, appointing), in s; F and
+    the released platoon are steered at every decision (0.1 s)."""
 
 
 @dataclass
@@ -128,6 +131,7 @@ class Cycle:
     members: list[Member] = field(default_factory=list)
     last_f_x_m: float = math.nan
     last_leader_x_m: float = math.nan
+    leader_past_mp: bool = False
 
 
 def mean_or_nan(values: list[float]) -> float:
@@ -163,6 +167,10 @@ class CoMCController:
         self.cc1_s = params.cc1
         self.braking_mps2 = params.b
         self._approaching: set[str] = set()
+        self._slow_every = max(1, round(self.settings.queue_period_s / decision_period_s))
+        self._calls = 0
+        self._ramp: list[str] = []
+        self._active: list[Cycle] = []
         self.decision_period_s = decision_period_s
         self._rng = np.random.default_rng(np.random.SeedSequence([seed, 0xC03C]))
         self.active = plan.feasible
@@ -203,19 +211,22 @@ class CoMCController:
 
     # ---- the decision step ---------------------------------------------------------------------
     def step(self, sim: Facade) -> None:
-        """One decision: hold, count, appoint, control F, release and steer the platoon."""
+        """One decision: hold, count and appoint every ``queue_period_s``; F and platoon every call."""
         if not self.active:
             return
         now = sim.time_s()
-        ramp = sim.vehicles("ramp")
-        self._register(sim, ramp)
-        self._hold_queue_head(sim, ramp)
-        self._brake_into_queue(sim, ramp)
-        if not self.cycles or self.cycles[-1].phase != "appointed":
-            self._maybe_appoint(sim, now, ramp)
-        for cycle in self.cycles:
-            if cycle.phase in ("appointed", "released"):
-                self._drive_cycle(sim, now, cycle, ramp)
+        slow = self._calls % self._slow_every == 0
+        self._calls += 1
+        if slow:
+            self._ramp = sim.vehicles("ramp")
+            self._register(sim, self._ramp)
+            self._hold_queue_head(sim, self._ramp)
+            self._brake_into_queue(sim, self._ramp)
+            if not self.cycles or self.cycles[-1].phase != "appointed":
+                self._maybe_appoint(sim, now, self._ramp)
+        for cycle in self._active:
+            self._drive_cycle(sim, now, cycle, self._ramp, slow)
+        self._active = [c for c in self._active if c.phase in ("appointed", "released")]
 
     def _register(self, sim: Facade, ramp: list[str]) -> None:
         """Step 1: a new ramp vehicle registers and may not change lanes until its merge."""
@@ -238,15 +249,16 @@ class CoMCController:
     def _brake_into_queue(self, sim: Facade, ramp: list[str]) -> None:
         """Step 1 for the vehicles behind the head: brake at b to a stop behind a standing vehicle.
 
-        The speed is capped at sqrt(2 b (gap - CC0)), so a vehicle can always stop at the queue's
-        tail with the braking rate b; left to itself, W99 closes in on a standing queue hard enough
-        to need emergency braking now and then.
+        The speed is held for one queue period T and capped so that the vehicle can still stop
+        within the room left, gap - CC0, at the braking rate b: v T + v^2 / (2 b) <= room. Left to
+        itself, W99 closes in on a standing queue hard enough to need emergency braking now and then.
         """
+        b, period = self.braking_mps2, self.settings.queue_period_s
         for i, veh in enumerate(self._queue(ramp)):
             ahead = sim.leader(veh) if i > 0 else None  # the head brakes for its stop at WP
             if ahead is not None and sim.speed_mps(ahead[0]) < STOPPED_MPS:
                 room = max(0.0, ahead[1] - self.cc0_m)
-                sim.set_speed(veh, math.sqrt(2.0 * self.braking_mps2 * room))
+                sim.set_speed(veh, b * (math.sqrt(period**2 + 2.0 * room / b) - period))
                 self._approaching.add(veh)
             elif veh in self._approaching:
                 sim.set_speed(veh, None)
@@ -279,26 +291,26 @@ class CoMCController:
                 continue
             self._appointed_ever.add(veh)
             if self._rng.random() < self.settings.acceptance_probability:
-                self.cycles.append(
-                    Cycle(
-                        index=len(self.cycles),
-                        appointed_s=now,
-                        facilitator=veh,
-                        declined=declined,
-                        waiting_at_appointment=len(waiting),
-                    )
+                cycle = Cycle(
+                    index=len(self.cycles),
+                    appointed_s=now,
+                    facilitator=veh,
+                    declined=declined,
+                    waiting_at_appointment=len(waiting),
                 )
+                self.cycles.append(cycle)
+                self._active.append(cycle)
                 return
             declined.append(veh)
 
-    def _drive_cycle(self, sim: Facade, now: float, cycle: Cycle, ramp: list[str]) -> None:
-        """Steps 3-5 for one cycle."""
-        dt = sim.step_length_s() if self.decision_period_s <= sim.step_length_s() else self.decision_period_s
+    def _drive_cycle(self, sim: Facade, now: float, cycle: Cycle, ramp: list[str], slow: bool) -> None:
+        """Steps 3-5 for one cycle; vehicles that left the network are noticed on ``slow`` calls."""
+        dt = max(sim.step_length_s(), self.decision_period_s)
         p = self.plan
-        mainline = set(sim.vehicles("main"))
+        mainline = set(sim.vehicles("main")) if slow else None
         f = cycle.facilitator
         if not cycle.f_done:
-            if f not in mainline:
+            if mainline is not None and f not in mainline:
                 cycle.f_done = True
                 if cycle.phase == "appointed":
                     cycle.phase = "aborted"
@@ -328,14 +340,18 @@ class CoMCController:
                     cycle.f_done = True
                 cycle.last_f_x_m = x_f
         lead = cycle.facilitator_leader
-        if lead is not None and math.isnan(cycle.leader_mp_time_s) and lead in mainline:
-            x_l = sim.x_m(lead)
-            t_l = crossing_time(now, dt, cycle.last_leader_x_m, x_l, 0.0)
-            if t_l is not None:
-                cycle.leader_mp_time_s = t_l
-            cycle.last_leader_x_m = x_l
+        if lead is not None and not cycle.leader_past_mp:
+            if mainline is not None and lead not in mainline:
+                cycle.leader_past_mp = True
+            else:
+                x_l = sim.x_m(lead)
+                t_l = crossing_time(now, dt, cycle.last_leader_x_m, x_l, 0.0)
+                if t_l is not None:
+                    cycle.leader_mp_time_s = t_l
+                cycle.leader_past_mp = x_l > 0
+                cycle.last_leader_x_m = x_l
         if cycle.phase == "released":
-            self._steer_platoon(sim, now, dt, cycle, ramp)
+            self._steer_platoon(sim, now, dt, cycle, ramp if slow else None)
             if cycle.f_done and all(m.done for m in cycle.members):
                 cycle.phase = "finished"
 
@@ -372,22 +388,29 @@ class CoMCController:
                 sim.release(veh)
                 self._held.discard(veh)
 
-    def _steer_platoon(self, sim: Facade, now: float, dt: float, cycle: Cycle, ramp: list[str]) -> None:
-        """Step 5: track each member's trajectory, merge it on the acceleration lane, hand it back at EM."""
+    def _steer_platoon(
+        self, sim: Facade, now: float, dt: float, cycle: Cycle, ramp: list[str] | None
+    ) -> None:
+        """Step 5: track each member's trajectory, merge it on the acceleration lane, hand it back at EM.
+
+        ``ramp`` (given on the slow calls) tells which members are still in the network.
+        """
         p = self.plan
-        present = set(ramp)
+        present = set(ramp) if ramp is not None else None
         geo = sim.geometry()
+        ahead: tuple[float, float] | None = None  # (x, speed) of the member ahead on the ramp lane
         for m in cycle.members:
             if m.done:
                 continue
-            if m.veh not in present:
+            if present is not None and m.veh not in present:
                 m.done = True
                 continue
             x = sim.x_m(m.veh)
+            speed = sim.speed_mps(m.veh)
             t_mp = crossing_time(now, dt, m.last_x_m, x, 0.0)
             if t_mp is not None:
                 m.mp_time_s = t_mp
-                m.mp_speed_mps = sim.speed_mps(m.veh)
+                m.mp_speed_mps = speed
             m.last_x_m = x
             if m.failed:
                 if x >= self.d_prime_m:
@@ -398,13 +421,19 @@ class CoMCController:
                 m.done = True
                 continue
             if now + dt > m.start_s:
-                # Dead-beat tracking of the planned trajectory, capped by the gap guard.
+                # Dead-beat tracking of the planned trajectory, capped by the gap guard against the
+                # vehicle ahead on the ramp lane: the member ahead, or for the first one, the leader.
                 command = max(0.0, (m.x_nominal(now + dt, p.v_c) - x) / dt)
-                ahead = sim.leader(m.veh)
+                if ahead is None and m.index == 0:
+                    found = sim.leader(m.veh)
+                    if found is not None:
+                        ahead = (x + found[1] + self.vehicle_length_m, sim.speed_mps(found[0]))
                 if ahead is not None:
-                    lead_speed = sim.speed_mps(ahead[0])
-                    command = min(command, max(0.0, lead_speed + (ahead[1] - GUARD_GAP_M) / GUARD_TIME_S))
+                    gap = ahead[0] - self.vehicle_length_m - x
+                    command = min(command, max(0.0, ahead[1] + (gap - GUARD_GAP_M) / GUARD_TIME_S))
                 sim.set_speed(m.veh, command)
+            if math.isnan(m.merge_x_m):
+                ahead = (x, speed)
             if sim.on_acceleration_lane(m.veh):
                 if not m.merge_requested and self._merge_gap_ok(sim, cycle, m, x):
                     sim.set_lane_change_mode(m.veh, LC_MODE_MERGE)
@@ -423,7 +452,7 @@ class CoMCController:
         Far enough: a net gap of at least CC0 + CC1 * v_F / 2, half the W99 following distance.
         """
         f = cycle.facilitator
-        if cycle.f_done or f not in sim.vehicles("main"):
+        if cycle.f_done:
             return True
         x_f = sim.x_m(f)
         if x_f > x:
