@@ -36,6 +36,7 @@ class FakeFacade:
         self.now_s = 0.0
         self.fleet: dict[str, FakeVehicle] = {}
         self.log: list[tuple[float, str, str]] = []
+        self._departed: list[str] = []
 
     # ---- test set-up -------------------------------------------------------------------------
     def add(self, veh: str, stream: str, x_m: float, speed_mps: float | None = None) -> None:
@@ -43,12 +44,14 @@ class FakeFacade:
         self.fleet[veh] = FakeVehicle(stream, x_m, free if speed_mps is None else speed_mps, lane=0)
         if stream == "main":
             self.fleet[veh].lane = 1
+        self._departed.append(veh)
 
     def advance(self, controller: object, seconds: float) -> None:
         for _ in range(round(seconds / self.dt_s)):
             self._move()
             self.now_s = round(self.now_s + self.dt_s, 6)
             controller.step(self)  # type: ignore[attr-defined]
+            self._departed = []
 
     def _move(self) -> None:
         order = sorted(self.fleet.items(), key=lambda kv: -kv[1].x_m)
@@ -120,9 +123,18 @@ class FakeFacade:
         k, x = min(ahead, key=lambda kx: kx[1])
         return k, x - me.x_m - 4.37
 
-    def hold(self, veh: str, x_m: float) -> None:
+    def departed(self) -> list[str]:
+        return list(self._departed)
+
+    def hold(self, veh: str, x_m: float) -> bool:
         self.fleet[veh].hold_x_m = x_m
         self.log.append((self.now_s, "hold", veh))
+        return True
+
+    def move_hold(self, veh: str, x_m: float) -> bool:
+        self.fleet[veh].hold_x_m = x_m
+        self.log.append((self.now_s, "move_hold", veh))
+        return True
 
     def release(self, veh: str) -> None:
         self.fleet[veh].hold_x_m = None

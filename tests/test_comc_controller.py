@@ -8,18 +8,25 @@ import itertools
 import pytest
 
 from comc_sim.config import ConfigError
-from comc_sim.controllers.comc import LC_MODE_NONE, SPEED_MODE_TRAJECTORY, CoMCController, CoMCSettings
+from comc_sim.controllers.comc import (
+    LC_MODE_NONE,
+    SPEED_MODE_TRAJECTORY,
+    CoMCController,
+    Member,
+    min_planned_gap_m,
+)
 from comc_sim.network import CorridorGeometry
 from comc_sim.planner import plan_for
-from comc_sim.scenario import default_params
-from fake_facade import SPACING_M, FakeFacade
+from comc_sim.scenario import default_params, load_paper
+from comc_sim.simscenario import CoMCSpec
+from fake_facade import FakeFacade
 
 PARAMS = default_params()
 PLAN = plan_for(PARAMS, 1600, 300)  # n = 4, S = 256 m, d = 633 m
 
 
 def controller(acceptance: float = 1.0, seed: int = 7) -> CoMCController:
-    return CoMCController(PLAN, PARAMS, seed, CoMCSettings(acceptance_probability=acceptance))
+    return CoMCController(PLAN, PARAMS, seed, CoMCSpec(acceptance_probability=acceptance))
 
 
 def ramp_queue(sim: FakeFacade, count: int) -> None:
@@ -37,17 +44,17 @@ def test_plan_under_test_is_table_iv_1a() -> None:
     assert (PLAN.n, round(PLAN.wait_position_m)) == (4, 256)
 
 
-def test_queue_head_is_held_at_wp_and_others_queue_behind() -> None:
+def test_each_arrival_stops_at_its_queue_place_behind_wp() -> None:
     sim, ctl = FakeFacade(), controller()
     ramp_queue(sim, 3)
     ctl.start(sim)
-    sim.advance(ctl, 40.0)
-    assert [e for e in sim.log if e[1] == "hold"] == [(0.1, "hold", "ramp.0")]
-    xs = [sim.x_m(f"ramp.{i}") for i in range(3)]
-    assert xs[0] == pytest.approx(-PLAN.wait_position_m)
-    assert xs[1] == pytest.approx(xs[0] - SPACING_M) and xs[2] == pytest.approx(xs[1] - SPACING_M)
-    assert ctl.waiting(sim, sim.vehicles("ramp")) == ["ramp.0", "ramp.1", "ramp.2"]
-    assert all(sim.fleet[f"ramp.{i}"].lc_mode == LC_MODE_NONE for i in range(3))
+    sim.advance(ctl, 60.0)
+    assert [e[2] for e in sim.log if e[1] == "hold"] == ["ramp.0", "ramp.1", "ramp.2"]
+    spacing = PARAMS.length + PARAMS.cc0 + 0.5
+    for k in range(3):
+        assert sim.x_m(f"ramp.{k}") == pytest.approx(-PLAN.wait_position_m - k * spacing)
+        assert sim.fleet[f"ramp.{k}"].lc_mode == LC_MODE_NONE
+    assert ctl.waiting(sim) == 3
     assert not ctl.cycles  # 3 < n = 4: nobody is appointed
 
 
@@ -56,7 +63,7 @@ def test_n_waiting_appoints_the_next_vehicle_able_to_brake_before_sc() -> None:
     ramp_queue(sim, 4)
     mainline(sim, 40, first_x_m=-700.0)
     ctl.start(sim)
-    sim.advance(ctl, 45.0)
+    sim.advance(ctl, 60.0)
     assert len(ctl.cycles) == 1
     cycle = ctl.cycles[0]
     braking_m = (PARAMS.v_o**2 - PLAN.v_c**2) / (2 * 1.0)
@@ -69,64 +76,69 @@ def test_n_waiting_appoints_the_next_vehicle_able_to_brake_before_sc() -> None:
 
 
 def test_refusal_passes_the_request_to_the_next_vehicle() -> None:
-    sim, ctl = FakeFacade(), controller(acceptance=0.5, seed=3)
-    ramp_queue(sim, 4)
-    mainline(sim, 40, first_x_m=-1500.0, spacing_m=30.0)
-    ctl.start(sim)
-    sim.advance(ctl, 45.0)
-    cycle = ctl.cycles[0]
-    order = sim.vehicles("main")
-    if cycle.declined:  # the seeded draws decide; the chain must be consecutive in arrival order
-        chain = [*cycle.declined, cycle.facilitator]
-        positions = [order.index(v) for v in chain]
-        assert positions == list(range(positions[0], positions[0] + len(chain)))
-    total = sum(len(c.declined) for c in ctl.cycles)
-    assert ctl.summary()["requests_declined"] == total
+    chains: list[list[str]] = []
+    for seed in range(6):
+        sim, ctl = FakeFacade(), controller(acceptance=0.5, seed=seed)
+        ramp_queue(sim, 4)
+        mainline(sim, 60, first_x_m=-1500.0, spacing_m=30.0)
+        ctl.start(sim)
+        sim.advance(ctl, 60.0)
+        ours = [[*c.declined, c.facilitator] for c in ctl.cycles]
+        assert ctl.summary()["requests_declined"] == sum(len(c) - 1 for c in ours)
+        chains += ours
+    assert len(chains) == 6
+    assert any(len(chain) > 1 for chain in chains), "with p = 0.5, six draws should include a refusal"
+    for chain in chains:  # each refusal passed the request to the very next vehicle
+        numbers = [int(v.split(".")[1]) for v in chain]
+        assert numbers == list(range(numbers[0], numbers[0] + len(chain)))
 
 
-def test_nobody_accepting_means_no_cycle_and_every_refusal_is_counted() -> None:
+def test_nobody_accepting_means_no_cycle() -> None:
     sim, ctl = FakeFacade(), controller(acceptance=0.0)
     ramp_queue(sim, 4)
     mainline(sim, 10, first_x_m=-1600.0, spacing_m=30.0)
     ctl.start(sim)
-    sim.advance(ctl, 20.0)
+    sim.advance(ctl, 60.0)
     assert ctl.cycles == []
-    assert sim.log.count((0.1, "release", "ramp.0")) == 0
+    assert [e for e in sim.log if e[1] == "release"] == []
 
 
 def test_release_when_f_passes_sc_schedules_the_platoon_at_h_c() -> None:
     sim, ctl = FakeFacade(), controller()
     ramp_queue(sim, 5)
-    mainline(sim, 12, first_x_m=-1500.0, spacing_m=66.0)
+    mainline(sim, 30, first_x_m=-1500.0, spacing_m=66.0)
     ctl.start(sim)
-    sim.advance(ctl, 75.0)
+    sim.advance(ctl, 100.0)
     cycle = ctl.cycles[0]
     assert cycle.phase in ("released", "finished")
-    assert cycle.sc_speed_mps == pytest.approx(PLAN.v_c, abs=0.5)
+    assert cycle.sc_speed_mps == pytest.approx(PLAN.v_c, abs=0.1)
     members = cycle.members
     assert [m.veh for m in members] == ["ramp.0", "ramp.1", "ramp.2", "ramp.3"]  # the first n only
     f_mp = cycle.sc_time_s + PLAN.d / PLAN.v_c
     for j, m in enumerate(members):
-        assert m.mp_target_s == pytest.approx(f_mp - (PLAN.n - j) * PLAN.h_c, abs=1e-6)
+        assert m.mp_target_s == pytest.approx(f_mp - (PLAN.n - j) * PLAN.h_c, abs=1e-9)
         assert m.accel_mps2 <= PARAMS.a_max
-        assert sim.fleet[m.veh].speed_mode == SPEED_MODE_TRAJECTORY or m.done or m.merge_requested
-    assert [e[2] for e in sim.log if e[1] == "release"] == ["ramp.0"]  # only the head carried a stop
-    # the fifth vehicle became the new queue head, held at WP
-    assert [e[2] for e in sim.log if e[1] == "hold"] == ["ramp.0", "ramp.4"]
+    assert members[0].accel_mps2 == pytest.approx(PLAN.a, rel=1e-3)  # eq. (16) for the leader
+    assert [e[2] for e in sim.log if e[1] == "release"] == [m.veh for m in members]
+    assert [e[2] for e in sim.log if e[1] == "move_hold"] == ["ramp.4"]  # the queue moved up
+    assert sim.fleet["ramp.4"].hold_x_m == pytest.approx(-PLAN.wait_position_m)
 
 
-def test_platoon_tracks_plan_to_mp_in_the_fake() -> None:
+def test_platoon_follows_the_plan_to_mp_and_merges() -> None:
     sim, ctl = FakeFacade(), controller()
     ramp_queue(sim, 4)
-    mainline(sim, 12, first_x_m=-1500.0, spacing_m=66.0)
+    mainline(sim, 30, first_x_m=-1500.0, spacing_m=66.0)
     ctl.start(sim)
-    sim.advance(ctl, 140.0)
+    sim.advance(ctl, 160.0)
     cycle = ctl.cycles[0]
     for m in cycle.members:
         assert m.mp_time_s == pytest.approx(m.mp_target_s, abs=0.05)
         assert m.mp_speed_mps == pytest.approx(PLAN.v_c, abs=0.3)
-        assert m.merge_requested and not m.failed
-    assert ctl.summary()["merge_failures"] == 0
+        assert m.merge_requested and m.phase == "done"
+        assert sim.fleet.get(m.veh) is None or sim.fleet[m.veh].speed_mode != SPEED_MODE_TRAJECTORY
+    summary = ctl.summary()
+    assert summary["merge_failures"] == 0 and summary["guard_interventions"] == 0
+    assert summary["arrival_error_s"] < 0.05
 
 
 def test_shockwave_time_separates_cycles() -> None:
@@ -157,3 +169,19 @@ def test_waiting_position_that_does_not_fit_is_an_error() -> None:
     short = dataclasses.replace(CorridorGeometry(), ramp_m=280.0)
     with pytest.raises(ConfigError, match="does not fit on the 280 m ramp"):
         controller().start(FakeFacade(short))
+
+
+@pytest.mark.parametrize("row", load_paper().table4, ids=lambda r: r.name)
+def test_planned_platoon_trajectories_never_close_in(row: object) -> None:
+    """Safety by design: from their queue places, consecutive members never come closer than CC0."""
+    demand = row.demand  # type: ignore[attr-defined]
+    plan = plan_for(PARAMS, demand.main_vph, demand.ramp_vph)
+    ctl = CoMCController(plan, PARAMS, 1)
+    t_f = 100.0
+    members = []
+    for j in range(plan.n):
+        x0 = ctl.place_x_m(j)
+        target = t_f - (plan.n - j) * plan.h_c
+        members.append(Member(f"m{j}", j, x0, target + 2 * x0 / plan.v_c, plan.v_c**2 / (-2 * x0), target))
+    gap = min_planned_gap_m(members, plan.v_c, PARAMS.length, 0.05)
+    assert gap >= PARAMS.cc0

@@ -58,7 +58,8 @@ def test_negative_flow_names_key_and_range(tmp_path: Path) -> None:
 
 def test_ramp_too_short_for_braking_plus_waiting(tmp_path: Path) -> None:
     path = _write(tmp_path, "[network]\nramp_m = 300.0\n[demand]\nmain_vph = 1600.0\nramp_vph = 300.0\n")
-    need = braking_distance_m(load_scenario("1A").planner) + 300.0
+    defaults = load_scenario("1A")
+    need = braking_distance_m(defaults.planner) + defaults.control.max_hold_distance_m
     with pytest.raises(
         ConfigError, match=rf"bad\.toml \[network\] ramp_m = 300 m is too short; allowed ramp_m >= {need:.1f}"
     ):

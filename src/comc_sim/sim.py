@@ -320,13 +320,37 @@ class Simulation:
         # TraCI reports the gap minus the follower's minGap; add it back for the physical gap.
         return str(found[0]), float(found[1]) + float(libsumo.vehicle.getMinGap(veh))
 
-    def hold(self, veh: str, x_m: float) -> None:
-        """Stop a ramp vehicle with its front bumper at ``x_m`` (< 0) on the ramp."""
+    def departed(self) -> list[str]:
+        """Vehicles that entered the network in the last simulation step."""
+        return list(libsumo.simulation.getDepartedIDList())
+
+    def hold(self, veh: str, x_m: float) -> bool:
+        """Stop a ramp vehicle with its front bumper at ``x_m`` (< 0) on the ramp.
+
+        False (and no stop) when SUMO refuses because the vehicle is too close to brake for it.
+        """
         if not -self._geometry.ramp_m < x_m < 0:
             raise ValueError(f"hold position {x_m} m is not on the ramp (-{self._geometry.ramp_m:g}, 0)")
-        libsumo.vehicle.setStop(
-            veh, RAMP, pos=self._geometry.ramp_m + x_m, laneIndex=0, duration=HOLD_DURATION_S
-        )
+        try:
+            libsumo.vehicle.setStop(
+                veh, RAMP, pos=self._geometry.ramp_m + x_m, laneIndex=0, duration=HOLD_DURATION_S
+            )
+        except libsumo.TraCIException:
+            return False
+        return True
+
+    def move_hold(self, veh: str, x_m: float) -> bool:
+        """Move a held vehicle's stop downstream to ``x_m`` (resuming it first if it stands there)."""
+        if libsumo.vehicle.isStopped(veh):
+            libsumo.vehicle.resume(veh)
+            return self.hold(veh, x_m)
+        try:
+            libsumo.vehicle.replaceStop(
+                veh, 0, RAMP, pos=self._geometry.ramp_m + x_m, laneIndex=0, duration=HOLD_DURATION_S
+            )
+        except libsumo.TraCIException:
+            return False
+        return True
 
     def release(self, veh: str) -> None:
         """Resume a held vehicle."""

@@ -16,7 +16,7 @@ from comc_sim.config import ConfigError, from_mapping, read_toml
 from comc_sim.network import CorridorGeometry
 from comc_sim.scenario import PlannerParams, PlannerSpec, VehicleSpec, builtin_scenario_dir, to_kmh
 
-TABLES = ("planner", "vehicle", "w99", "lane_change", "network", "control", "demand", "run", "sumo")
+TABLES = ("planner", "vehicle", "w99", "lane_change", "network", "control", "comc", "demand", "run", "sumo")
 """Tables a scenario file may hold (besides the top-level ``extends`` and ``name``)."""
 
 
@@ -64,6 +64,29 @@ class ControlSpec:
 
     max_hold_distance_m: float = field(default=200.0, metadata={"range": (0.0, 5000.0), "unit": "m"})
     """Largest distance upstream of MP at which a ramp vehicle may be held (the planner's S)."""
+
+
+@dataclass(frozen=True)
+class CoMCSpec:
+    """How the CoMC controller executes its plan: the choices the paper leaves open."""
+
+    variant: str = "tabulated"
+    """Reading of the planner's gap constraint a: "tabulated" or "printed"."""
+    acceptance_probability: float = field(default=1.0, metadata={"range": (0.0, 1.0)})
+    """Probability that an appointed mainline vehicle accepts; a refusal passes the request on."""
+    facilitator_decel_mps2: float = field(
+        default=1.0, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"}
+    )
+    """Deceleration of F to v_C, ending at SC (the model treats the speed change as a step)."""
+    enforce_shockwave_gap: bool = True
+    """Constraint b at run time: a cooperation begins at least T_sw after the previous one."""
+    queue_period_s: float = field(default=0.5, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "s"})
+    """Period of the queue tasks (retrying refused holds, counting, appointing)."""
+
+    def validate(self) -> None:
+        """Known variants only."""
+        if self.variant not in ("tabulated", "printed"):
+            raise ConfigError(f"variant = {self.variant!r}; allowed tabulated, printed")
 
 
 @dataclass(frozen=True)
@@ -139,6 +162,7 @@ class SimScenario:
     lane_change: LaneChangeSpec
     network: CorridorGeometry
     control: ControlSpec
+    comc: CoMCSpec
     demand: DemandSpec
     run: RunSpec
     sumo: SumoSpec
@@ -274,6 +298,7 @@ def load_scenario(name_or_path: str | Path) -> SimScenario:
         lane_change=from_mapping(LaneChangeSpec, data.get("lane_change", {}), f"{where} [lane_change]"),
         network=network,
         control=control,
+        comc=from_mapping(CoMCSpec, data.get("comc", {}), f"{where} [comc]"),
         demand=from_mapping(DemandSpec, data["demand"], f"{where} [demand]"),
         run=run,
         sumo=from_mapping(SumoSpec, data.get("sumo", {}), f"{where} [sumo]"),

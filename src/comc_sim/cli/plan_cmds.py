@@ -48,7 +48,9 @@ def check_variant(variant: str) -> Variant:
 
 def format_plan(plan: Plan) -> str:
     """A plan as the text a traffic engineer needs to execute and check it."""
-    head = f"CoMC plan for mainline {plan.main_vph:.0f} veh/h, ramp {plan.ramp_vph:.0f} veh/h ({plan.variant})"
+    head = (
+        f"CoMC plan for mainline {plan.main_vph:.0f} veh/h, ramp {plan.ramp_vph:.0f} veh/h ({plan.variant})"
+    )
     if not plan.feasible:
         return f"{head}\n  infeasible: {plan.reason}"
     rows = [
@@ -99,7 +101,8 @@ def table4_text(variant: Variant, params_path: Path | None) -> str:
         v = to_kmh(plan.v_c)
         d_pct = 100 * (plan.d - row.paper.d_m) / row.paper.d_m
         lines.append(
-            f"{row.name:4}{row.demand.main_vph:7.0f}{row.demand.ramp_vph:7.0f} | {plan.n:3d}{row.paper.n:6d} | "
+            f"{row.name:4}{row.demand.main_vph:7.0f}{row.demand.ramp_vph:7.0f} | "
+            f"{plan.n:3d}{row.paper.n:6d} | "
             f"{v:9.2f}{row.paper.v_c_kmh:8.2f}{v - row.paper.v_c_kmh:+7.2f} | "
             f"{plan.d:7.1f}{row.paper.d_m:6.0f}{d_pct:+8.2f} | {plan.delay_veh_s_per_h:10.0f}"
         )
@@ -112,7 +115,9 @@ def plan(
     ramp: Annotated[float | None, typer.Option("--ramp", help="Ramp arrival flow (veh/h).")] = None,
     variant: VariantOption = "tabulated",
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
-    table4: Annotated[bool, typer.Option("--table4", help="Our six plans beside the paper's Table IV.")] = False,
+    table4: Annotated[
+        bool, typer.Option("--table4", help="Our six plans beside the paper's Table IV.")
+    ] = False,
     params: ParamsOption = None,
 ) -> None:
     """Compute the optimal CoMC plan (n, v_C, d) for a demand pair; exit 2 if none is feasible."""

@@ -49,7 +49,7 @@ def run_cmd(
     out_dir = out or Path("runs") / f"{sc.name}-{controller}-s{seed}"
     from comc_sim.sim import run_scenario
 
-    result = run_scenario(sc, CONTROLLERS[controller](sc), seed, out_dir, progress=progress)
+    result = run_scenario(sc, CONTROLLERS[controller](sc, seed), seed, out_dir, progress=progress)
     keys = (
         "mainline_delay_s", "ramp_delay_s", "overall_delay_s", "throughput_vph",
         "vehicles_completed", "insertion_backlog", "collisions", "teleports", "emergency_brakes", "wall_s",

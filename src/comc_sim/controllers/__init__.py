@@ -7,16 +7,27 @@ from collections.abc import Callable
 from comc_sim.controllers.base import BaseController, Controller, Facade
 from comc_sim.simscenario import SimScenario
 
-ControllerFactory = Callable[[SimScenario], Controller]
-"""Builds a controller for a scenario."""
+ControllerFactory = Callable[[SimScenario, int], Controller]
+"""Builds a controller for a scenario and a run's seed."""
 
 
-def _base(scenario: SimScenario) -> Controller:
+def _base(scenario: SimScenario, seed: int) -> Controller:
     """The do-nothing base case."""
     return BaseController()
 
 
-CONTROLLERS: dict[str, ControllerFactory] = {"base": _base}
+def _comc(scenario: SimScenario, seed: int) -> Controller:
+    """CoMC with the planner's optimum for the scenario's demand (the base case if infeasible)."""
+    from comc_sim.controllers.comc import CoMCController
+    from comc_sim.planner import Variant, plan_for
+
+    params = scenario.planner_params()
+    variant: Variant = "printed" if scenario.comc.variant == "printed" else "tabulated"
+    plan = plan_for(params, scenario.demand.main_vph, scenario.demand.ramp_vph, variant)
+    return CoMCController(plan, params, seed, scenario.comc)
+
+
+CONTROLLERS: dict[str, ControllerFactory] = {"base": _base, "comc": _comc}
 """Registered controllers by name."""
 
 __all__ = ["CONTROLLERS", "BaseController", "Controller", "ControllerFactory", "Facade"]

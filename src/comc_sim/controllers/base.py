@@ -56,8 +56,19 @@ class Facade(Protocol):
         """(id, net gap m) of the leader on the own lane, or None."""
         ...
 
-    def hold(self, veh: str, x_m: float) -> None:
-        """Stop a ramp vehicle with its front bumper at ``x_m`` (< 0), via a SUMO stop."""
+    def departed(self) -> list[str]:
+        """Vehicles that entered the network in the last simulation step."""
+        ...
+
+    def hold(self, veh: str, x_m: float) -> bool:
+        """Stop a ramp vehicle with its front bumper at ``x_m`` (< 0), via a SUMO stop.
+
+        False when SUMO refuses (too close to brake for it); the vehicle then drives on unheld.
+        """
+        ...
+
+    def move_hold(self, veh: str, x_m: float) -> bool:
+        """Move a held vehicle's stop downstream to ``x_m`` (a queue moving up); False if refused."""
         ...
 
     def release(self, veh: str) -> None:

@@ -1,20 +1,24 @@
 """The CoMC controller: the five steps of Section II-A, executed through the controller facade.
 
-1. Ramp vehicles stop at the waiting position WP, S metres upstream of MP (eq. 17), and register.
-2. When n are waiting (and at least T_sw has passed since the last cooperation began, constraint
-   b), the control centre appoints the facilitating vehicle F: the next mainline vehicle that can
-   still reach v_C by the speed-change position SC, d upstream of MP.
-3. F accepts (with probability ``acceptance_probability``; otherwise the request passes to the
-   next vehicle), decelerates to v_C by SC and holds v_C to EM, d' past MP. Its followers react
-   through the car-following model only.
-4. When F passes SC the platoon is released: each member follows a constant-acceleration
-   trajectory from its standing position that reaches MP at v_C, member j at
-   T_F - (n - j) h_C, where T_F = t_SC + d / v_C is F's arrival at MP (eqs. 15-16).
-5. The members merge into the created gap on the acceleration lane, hold v_C to EM and then
-   drive normally.
+1. Each arriving ramp vehicle gets a stop at its place in the queue at the waiting position WP,
+   S metres upstream of MP (eq. 17): the first at WP, the next one standstill spacing behind, and
+   so on. SUMO brakes it there at its ``decel`` (= b). It registers with the control centre.
+2. When the first n queue places are occupied by standing vehicles (and, per constraint b, the
+   cooperation would begin at least T_sw after the last one began), the control centre appoints
+   the facilitating vehicle F: the next mainline vehicle that can still reach v_C by the
+   speed-change position SC, d upstream of MP.
+3. F accepts (with probability ``acceptance_probability``; a refusal passes the request to the next
+   vehicle), brakes to v_C so that it reaches SC at v_C, and holds v_C to EM, d' past MP. Its
+   followers react through the car-following model only: state C is an outcome, not a command.
+4. When F passes SC the platoon is released: member j accelerates from its standing position at
+   the constant rate that brings it to v_C at MP at T_F - (n - j) h_C, where T_F = t_SC + d / v_C
+   is F's arrival at MP (eqs. 15-16); the leader's rate is eq. (16).
+5. Each member changes to the through lane into the created gap as soon as it is on the
+   acceleration lane, holds v_C to EM and is then handed back to the car-following model.
 
-The controller only talks to :class:`~comc_sim.controllers.base.Facade`, so it runs against the
-real SUMO and against a fake alike.
+The controller is event-driven: it reads and commands only the vehicles taking part in a cycle,
+so it costs little per simulation step. It talks to :class:`~comc_sim.controllers.base.Facade`
+only, so it runs against the real SUMO and against a fake alike.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from comc_sim.config import ConfigError
 from comc_sim.controllers.base import Facade
 from comc_sim.planner import Plan
 from comc_sim.scenario import PlannerParams
+from comc_sim.simscenario import CoMCSpec
 
 LC_MODE_NONE = 0
 """SUMO lane-change mode: no lane changes at all (ramp vehicles before their merge)."""
@@ -42,21 +47,16 @@ LC_MODE_DEFAULT = 1621
 """SUMO's default lane-change mode, given back after the merge or when a merge fails."""
 
 SPEED_MODE_TRAJECTORY = 30
-"""SUMO speed mode of a released member until it has merged: acceleration and deceleration limits,
-right of way, but not the car-following model's safe speed (bit 0), which would re-impose W99's
-own following behaviour on the planned platoon. The controller keeps its own gap guard instead."""
+"""SUMO speed mode of a released member until it has merged: acceleration and deceleration limits
+and right of way, but not the car-following safe speed (bit 0), which would re-impose W99's own
+following behaviour on the planned platoon (members then lag 0.1 s per position). Safe by design
+(the planned trajectories never close in, see ``min_planned_gap_m``) and checked by a gap guard."""
 
 SPEED_MODE_DEFAULT = 31
 """SUMO's default speed mode (all checks), given back once a member is on the through lane."""
 
-GUARD_GAP_M = 1.0
-"""Net gap to the vehicle ahead below which the gap guard stops a member from closing in (m)."""
-
-GUARD_TIME_S = 1.0
-"""Time the gap guard gives a member to close its excess gap (s): v <= v_lead + (gap - 1 m) / 1 s."""
-
-STOPPED_MPS = 0.1
-"""Speed under which a ramp vehicle counts as waiting (m/s)."""
+QUEUE_MARGIN_M = 0.5
+"""Extra net gap between queued vehicles beyond CC0 (m): their places are L + CC0 + 0.5 m apart."""
 
 MERGE_REQUEST_S = 5.0
 """How long a commanded lane change stays requested (s)."""
@@ -64,43 +64,38 @@ MERGE_REQUEST_S = 5.0
 MERGE_GIVE_UP_BEFORE_END_M = 5.0
 """A member still on the acceleration lane this close to its end has failed to merge (m)."""
 
+GUARD_GAP_S = 0.5
+"""Gap guard: a member whose net gap to the vehicle ahead falls below CC0 + 0.5 s * v is handed
+back to SUMO's safe car-following at once (counted as ``guard_interventions``)."""
 
-@dataclass(frozen=True)
-class CoMCSettings:
-    """Execution settings the paper leaves open (defaults chosen and documented here)."""
-
-    acceptance_probability: float = 1.0
-    """Probability that an appointed mainline vehicle accepts; a refusal passes the request on."""
-    facilitator_decel_mps2: float = 1.0
-    """Deceleration of F from its speed to v_C, finished at SC (the model treats it as a step)."""
-    queue_period_s: float = 0.5
-    """Period of the queue tasks (hold, braking into the queue, counting, appointing), in s; F and
-    the released platoon are steered at every decision (0.1 s)."""
+MP_WINDOW_S = 1.5
+"""Members and F are watched this long around their planned passage of MP (s)."""
 
 
 @dataclass
 class Member:
-    """One platoon member and its commanded trajectory."""
+    """One platoon member and its planned trajectory (positions relative to MP)."""
 
     veh: str
     index: int
     x0_m: float
-    """Standing position at release (front bumper, relative to MP)."""
+    """Standing position at release (front bumper)."""
     start_s: float
-    """Time it starts to accelerate."""
+    """Time the member starts to accelerate (a simulation step)."""
     accel_mps2: float
     mp_target_s: float
     """Planned arrival at MP."""
+    phase: Literal["waiting", "moving", "merged", "failed", "done"] = "waiting"
     mp_time_s: float = math.nan
     mp_speed_mps: float = math.nan
     merge_x_m: float = math.nan
     merge_requested: bool = False
-    failed: bool = False
-    done: bool = False
+    guarded: bool = False
+    x_est_m: float = math.nan
     last_x_m: float = math.nan
 
     def x_nominal(self, t_s: float, v_c: float) -> float:
-        """Planned position at time ``t_s``: standing, accelerating at ``accel_mps2``, then at v_C."""
+        """Planned position at ``t_s``: standing, accelerating at ``accel_mps2``, then at v_C."""
         if t_s <= self.start_s:
             return self.x0_m
         if t_s <= self.mp_target_s:
@@ -108,7 +103,7 @@ class Member:
         return (t_s - self.mp_target_s) * v_c
 
 
-Phase = Literal["appointed", "released", "finished", "aborted"]
+Phase = Literal["appointed", "braking", "released", "finished", "aborted"]
 
 
 @dataclass
@@ -122,16 +117,26 @@ class Cycle:
     waiting_at_appointment: int
     phase: Phase = "appointed"
     facilitator_leader: str | None = None
+    brake_start_s: float = math.nan
     sc_time_s: float = math.nan
+    sc_x_m: float = math.nan
     sc_speed_mps: float = math.nan
     f_mp_planned_s: float = math.nan
     f_mp_time_s: float = math.nan
     leader_mp_time_s: float = math.nan
+    leader_mp_expected_s: float = math.nan
+    f_em_s: float = math.nan
     f_done: bool = False
     members: list[Member] = field(default_factory=list)
     last_f_x_m: float = math.nan
     last_leader_x_m: float = math.nan
-    leader_past_mp: bool = False
+
+
+def crossing_time(t_s: float, dt_s: float, x_prev: float, x_now: float, at: float) -> float | None:
+    """Time at which a position moving from ``x_prev`` (at t - dt) to ``x_now`` (at t) passed ``at``."""
+    if math.isnan(x_prev) or not (x_prev < at <= x_now):
+        return None
+    return t_s - dt_s + dt_s * (at - x_prev) / (x_now - x_prev)
 
 
 def mean_or_nan(values: list[float]) -> float:
@@ -140,11 +145,14 @@ def mean_or_nan(values: list[float]) -> float:
     return float(np.mean(finite)) if finite else math.nan
 
 
-def crossing_time(t_s: float, dt_s: float, x_prev: float, x_now: float, at: float) -> float | None:
-    """Time at which a position moving from ``x_prev`` (at t - dt) to ``x_now`` (at t) passed ``at``."""
-    if math.isnan(x_prev) or not (x_prev < at <= x_now):
-        return None
-    return t_s - dt_s + dt_s * (at - x_prev) / (x_now - x_prev)
+def min_planned_gap_m(members: list[Member], v_c: float, length_m: float, dt_s: float) -> float:
+    """Smallest net gap between consecutive members along their planned trajectories (m)."""
+    if len(members) < 2:
+        return math.inf
+    t_end = members[-1].mp_target_s + 1.0
+    times = np.arange(members[0].start_s, t_end, dt_s)
+    xs = np.array([[m.x_nominal(float(t), v_c) for t in times] for m in members])
+    return float(np.min(xs[:-1] - xs[1:]) - length_m)
 
 
 class CoMCController:
@@ -155,35 +163,32 @@ class CoMCController:
         plan: Plan,
         params: PlannerParams,
         seed: int,
-        settings: CoMCSettings | None = None,
+        settings: CoMCSpec | None = None,
         decision_period_s: float = 0.1,
     ) -> None:
         """``plan`` from :func:`comc_sim.planner.plan_for`; an infeasible plan makes this the base case."""
         self.plan = plan
-        self.settings = settings or CoMCSettings()
-        self.d_prime_m = params.d_prime
-        self.vehicle_length_m = params.length
-        self.cc0_m = params.cc0
-        self.cc1_s = params.cc1
-        self.braking_mps2 = params.b
-        self._approaching: set[str] = set()
-        self._slow_every = max(1, round(self.settings.queue_period_s / decision_period_s))
-        self._calls = 0
-        self._ramp: list[str] = []
-        self._active: list[Cycle] = []
+        self.params = params
+        self.settings = settings or CoMCSpec()
         self.decision_period_s = decision_period_s
         self._rng = np.random.default_rng(np.random.SeedSequence([seed, 0xC03C]))
         self.active = plan.feasible
         self.inactive_reason = "" if plan.feasible else f"plan infeasible: {plan.reason}"
         self.cycles: list[Cycle] = []
-        self._members: dict[str, Member] = {}
-        self._held: set[str] = set()
-        self._seen_ramp: set[str] = set()
+        self.queue: list[str] = []
+        """Registered ramp vehicles not yet released, downstream-first; queue[k] holds place k."""
+        self._unheld: list[str] = []
         self._appointed_ever: set[str] = set()
         self._last_release_s = -math.inf
+        self._place_spacing_m = params.length + params.cc0 + QUEUE_MARGIN_M
         self._wait_x_m = -plan.wait_position_m if plan.feasible else math.nan
         self._sc_x_m = -plan.d if plan.feasible else math.nan
         self._decel_x_m = math.nan
+        self._slow_every = max(1, round(self.settings.queue_period_s / decision_period_s))
+        self._calls = 0
+        self._active: list[Cycle] = []
+        self.guard_interventions = 0
+        self.holds_refused = 0
 
     # ---- set-up ------------------------------------------------------------------------------
     def start(self, sim: Facade) -> None:
@@ -192,11 +197,12 @@ class CoMCController:
             return
         geo = sim.geometry()
         p = self.plan
-        braking_m = p.braking_distance_m
-        if p.wait_position_m + braking_m > geo.ramp_m:
+        room_m = geo.ramp_m - p.braking_distance_m
+        if p.wait_position_m > room_m:
             raise ConfigError(
-                f"waiting position S = {p.wait_position_m:.1f} m plus braking distance {braking_m:.1f} m "
-                f"does not fit on the {geo.ramp_m:.0f} m ramp (allowed S <= {geo.ramp_m - braking_m:.1f} m)"
+                f"waiting position S = {p.wait_position_m:.1f} m plus braking distance "
+                f"{p.braking_distance_m:.1f} m does not fit on the {geo.ramp_m:.0f} m ramp "
+                f"(allowed S <= {room_m:.1f} m)"
             )
         v_o = geo.main_speed_mps
         decel_m = max(0.0, (v_o**2 - p.v_c**2) / (2 * self.settings.facilitator_decel_mps2))
@@ -206,89 +212,89 @@ class CoMCController:
                 f"speed-change distance d = {p.d:.0f} m plus the facilitator's braking {decel_m:.0f} m "
                 f"does not fit on the {geo.upstream_m:.0f} m upstream mainline"
             )
-        if self.d_prime_m > geo.acc_lane_m + geo.downstream_m:
-            raise ConfigError(f"EM at d' = {self.d_prime_m:.1f} m lies beyond the end of the corridor")
+        if self.params.d_prime > geo.acc_lane_m + geo.downstream_m:
+            raise ConfigError(
+                f"EM at d' = {self.params.d_prime:.1f} m lies beyond the end of the corridor"
+            )
+
+    def place_x_m(self, k: int) -> float:
+        """Front-bumper position of queue place k: WP, then one standstill spacing behind per place."""
+        return self._wait_x_m - k * self._place_spacing_m
 
     # ---- the decision step ---------------------------------------------------------------------
     def step(self, sim: Facade) -> None:
-        """One decision: hold, count and appoint every ``queue_period_s``; F and platoon every call."""
+        """One decision: register arrivals, count and appoint, steer F and the released platoons."""
         if not self.active:
             return
         now = sim.time_s()
         slow = self._calls % self._slow_every == 0
         self._calls += 1
+        for veh in sim.departed():
+            if sim.stream(veh) == "ramp":
+                self._register(sim, veh)
         if slow:
-            self._ramp = sim.vehicles("ramp")
-            self._register(sim, self._ramp)
-            self._hold_queue_head(sim, self._ramp)
-            self._brake_into_queue(sim, self._ramp)
-            if not self.cycles or self.cycles[-1].phase != "appointed":
-                self._maybe_appoint(sim, now, self._ramp)
+            self._hold_unheld(sim)
+            if not self.cycles or self.cycles[-1].phase not in ("appointed", "braking"):
+                self._maybe_appoint(sim, now)
         for cycle in self._active:
-            self._drive_cycle(sim, now, cycle, self._ramp, slow)
-        self._active = [c for c in self._active if c.phase in ("appointed", "released")]
+            self._drive_cycle(sim, now, cycle, slow)
+        self._active = [c for c in self._active if c.phase in ("appointed", "braking", "released")]
 
-    def _register(self, sim: Facade, ramp: list[str]) -> None:
-        """Step 1: a new ramp vehicle registers and may not change lanes until its merge."""
-        for veh in ramp:
-            if veh not in self._seen_ramp:
-                self._seen_ramp.add(veh)
-                sim.set_lane_change_mode(veh, LC_MODE_NONE)
+    def _register(self, sim: Facade, veh: str) -> None:
+        """Step 1: a new ramp vehicle may not change lanes and gets a stop at its queue place."""
+        sim.set_lane_change_mode(veh, LC_MODE_NONE)
+        self.queue.append(veh)
+        self._unheld.append(veh)
+        self._hold_unheld(sim)
 
-    def _queue(self, ramp: list[str]) -> list[str]:
-        """Ramp vehicles not in a released platoon, downstream-first."""
-        return [v for v in ramp if v not in self._members]
+    def _hold_unheld(self, sim: Facade) -> None:
+        """Give the stop at its queue place to every registered vehicle that has none yet.
 
-    def _hold_queue_head(self, sim: Facade, ramp: list[str]) -> None:
-        """Step 1: the first vehicle of the queue gets the stop at WP; the others queue behind it."""
-        queue = self._queue(ramp)
-        if queue and queue[0] not in self._held:
-            sim.hold(queue[0], self._wait_x_m)
-            self._held.add(queue[0])
-
-    def _brake_into_queue(self, sim: Facade, ramp: list[str]) -> None:
-        """Step 1 for the vehicles behind the head: brake at b to a stop behind a standing vehicle.
-
-        The speed is held for one queue period T and capped so that the vehicle can still stop
-        within the room left, gap - CC0, at the braking rate b: v T + v^2 / (2 b) <= room. Left to
-        itself, W99 closes in on a standing queue hard enough to need emergency braking now and then.
+        A vehicle entering behind a long queue may be too close to brake for its place: SUMO then
+        refuses the stop, the vehicle follows the queue by car-following and is asked again.
         """
-        b, period = self.braking_mps2, self.settings.queue_period_s
-        for i, veh in enumerate(self._queue(ramp)):
-            ahead = sim.leader(veh) if i > 0 else None  # the head brakes for its stop at WP
-            if ahead is not None and sim.speed_mps(ahead[0]) < STOPPED_MPS:
-                room = max(0.0, ahead[1] - self.cc0_m)
-                sim.set_speed(veh, b * (math.sqrt(period**2 + 2.0 * room / b) - period))
-                self._approaching.add(veh)
-            elif veh in self._approaching:
-                sim.set_speed(veh, None)
-                self._approaching.discard(veh)
+        still: list[str] = []
+        for veh in self._unheld:
+            if veh not in self.queue:
+                continue
+            if sim.hold(veh, self.place_x_m(self.queue.index(veh))):
+                continue
+            self.holds_refused += 1
+            still.append(veh)
+        self._unheld = still
 
-    def waiting(self, sim: Facade, ramp: list[str]) -> list[str]:
-        """Step 2: the registered vehicles standing in the queue, downstream-first.
+    def waiting(self, sim: Facade) -> int:
+        """Step 2: how many queue places from the front are occupied by vehicles standing at them."""
+        count = 0
+        for veh in self.queue:
+            if veh in self._unheld or not sim.is_stopped(veh):
+                break
+            count += 1
+        return count
 
-        None while the queue's head has not yet reached its stop at WP (the queue is moving up).
-        """
-        queue = self._queue(ramp)
-        if not queue or not sim.is_stopped(queue[0]):
-            return []
-        return [v for v in queue if sim.speed_mps(v) < STOPPED_MPS]
-
-    def _maybe_appoint(self, sim: Facade, now: float, ramp: list[str]) -> None:
+    def _maybe_appoint(self, sim: Facade, now: float) -> None:
         """Steps 2-3: with n waiting, appoint F; a refusal passes the request to the next vehicle."""
-        waiting = self.waiting(sim, ramp)
-        if len(waiting) < self.plan.n:
+        waiting = self.waiting(sim)
+        if waiting < self.plan.n:
             return
-        declined: list[str] = []
-        # Candidates, in the order they will reach SC: mainline vehicles still upstream of the point
-        # where F must begin to brake, whose passage of SC keeps constraint b (T_sw since the last).
-        for veh in sim.vehicles("main"):
+        gap_s = self.plan.t_sw if self.settings.enforce_shockwave_gap else 0.0
+        earliest_sc_s = self._last_release_s + gap_s
+        geo = sim.geometry()
+        if now + (self._sc_x_m + geo.upstream_m) / geo.main_speed_mps < earliest_sc_s:
+            return  # every vehicle now on the mainline would pass SC too soon after the last release
+        # Candidates: mainline vehicles still upstream of the point where F must begin to brake,
+        # whose passage of SC keeps constraint b. Scanned from the upstream end (only the few
+        # vehicles there are read), then offered the request in the order they will reach SC.
+        candidates: list[str] = []
+        for veh in reversed(sim.vehicles("main")):
             x = sim.x_m(veh)
-            if x >= self._decel_x_m or veh in self._appointed_ever:
-                continue
-            speed = max(sim.speed_mps(veh), 1.0)
-            if now + (self._sc_x_m - x) / speed < self._last_release_s + self.plan.t_sw:
-                continue
+            sc_eta_s = now + (self._sc_x_m - x) / max(sim.speed_mps(veh), 1.0)
+            if x >= self._decel_x_m or sc_eta_s < earliest_sc_s:
+                break
+            if veh not in self._appointed_ever:
+                candidates.append(veh)
+        declined: list[str] = []
+        for veh in reversed(candidates):
             self._appointed_ever.add(veh)
             if self._rng.random() < self.settings.acceptance_probability:
                 cycle = Cycle(
@@ -296,176 +302,173 @@ class CoMCController:
                     appointed_s=now,
                     facilitator=veh,
                     declined=declined,
-                    waiting_at_appointment=len(waiting),
+                    waiting_at_appointment=waiting,
                 )
                 self.cycles.append(cycle)
                 self._active.append(cycle)
                 return
             declined.append(veh)
 
-    def _drive_cycle(self, sim: Facade, now: float, cycle: Cycle, ramp: list[str], slow: bool) -> None:
-        """Steps 3-5 for one cycle; vehicles that left the network are noticed on ``slow`` calls."""
+    # ---- one cycle -----------------------------------------------------------------------------
+    def _drive_cycle(self, sim: Facade, now: float, cycle: Cycle, slow: bool) -> None:
+        """Steps 3-5 for one cycle."""
         dt = max(sim.step_length_s(), self.decision_period_s)
-        p = self.plan
-        mainline = set(sim.vehicles("main")) if slow else None
-        f = cycle.facilitator
-        if not cycle.f_done:
-            if mainline is not None and f not in mainline:
-                cycle.f_done = True
-                if cycle.phase == "appointed":
-                    cycle.phase = "aborted"
-                    return
-            else:
-                x_f = sim.x_m(f)
-                if cycle.phase == "appointed":
-                    if x_f >= self._decel_x_m:
-                        # brake on the profile v^2 = v_C^2 + 2 b (x_SC - x), reaching v_C at SC
-                        to_sc = max(0.0, self._sc_x_m - x_f - sim.speed_mps(f) * dt)
-                        target = math.sqrt(p.v_c**2 + 2 * self.settings.facilitator_decel_mps2 * to_sc)
-                        sim.set_speed(f, min(target, max(sim.speed_mps(f), p.v_c)))
-                    t_sc = crossing_time(now, dt, cycle.last_f_x_m, x_f, self._sc_x_m)
-                    if t_sc is None and x_f >= self._sc_x_m and math.isnan(cycle.last_f_x_m):
-                        t_sc = now
-                    if t_sc is not None:
-                        self._release(sim, now, cycle, t_sc, ramp)
-                        sim.set_speed(f, p.v_c)
-                        cycle.sc_speed_mps = sim.speed_mps(f)
-                        leader = sim.leader(f)
-                        cycle.facilitator_leader = leader[0] if leader else None
-                t_mp = crossing_time(now, dt, cycle.last_f_x_m, x_f, 0.0)
-                if t_mp is not None:
-                    cycle.f_mp_time_s = t_mp
-                if cycle.phase == "released" and x_f >= self.d_prime_m:
-                    sim.set_speed(f, None)
-                    cycle.f_done = True
-                cycle.last_f_x_m = x_f
-        lead = cycle.facilitator_leader
-        if lead is not None and not cycle.leader_past_mp:
-            if mainline is not None and lead not in mainline:
-                cycle.leader_past_mp = True
-            else:
-                x_l = sim.x_m(lead)
-                t_l = crossing_time(now, dt, cycle.last_leader_x_m, x_l, 0.0)
-                if t_l is not None:
-                    cycle.leader_mp_time_s = t_l
-                cycle.leader_past_mp = x_l > 0
-                cycle.last_leader_x_m = x_l
+        if cycle.phase in ("appointed", "braking"):
+            self._approach_sc(sim, now, dt, cycle)
         if cycle.phase == "released":
-            self._steer_platoon(sim, now, dt, cycle, ramp if slow else None)
-            if cycle.f_done and all(m.done for m in cycle.members):
+            self._watch_mainline(sim, now, dt, cycle)
+            self._steer_platoon(sim, now, dt, cycle, slow)
+            if cycle.f_done and all(m.phase == "done" for m in cycle.members):
                 cycle.phase = "finished"
 
-    def _release(self, sim: Facade, now: float, cycle: Cycle, t_sc: float, ramp: list[str]) -> None:
-        """Step 4: schedule the first n waiting vehicles so member j reaches MP at T_F - (n - j) h_C."""
+    def _approach_sc(self, sim: Facade, now: float, dt: float, cycle: Cycle) -> None:
+        """Step 3: F brakes at ``facilitator_decel_mps2`` to reach v_C exactly at SC; then release."""
+        p, f = self.plan, cycle.facilitator
+        x_f = sim.x_m(f)
+        if cycle.phase == "appointed":
+            v_f = sim.speed_mps(f)
+            to_sc = self._sc_x_m - x_f
+            b = self.settings.facilitator_decel_mps2
+            braking_m = (v_f**2 - p.v_c**2) / (2 * b)
+            if to_sc - v_f * dt <= braking_m:  # brake now, or the next step would be too late
+                # A linear speed change that covers exactly the distance left to SC: v_C at SC.
+                if v_f > p.v_c and to_sc > 0:
+                    sim.slow_down(f, p.v_c, 2 * to_sc / (v_f + p.v_c))
+                cycle.phase, cycle.brake_start_s = "braking", now
+        t_sc = crossing_time(now, dt, cycle.last_f_x_m, x_f, self._sc_x_m)
+        cycle.last_f_x_m = x_f
+        if t_sc is not None:
+            sim.set_speed(f, p.v_c)
+            cycle.sc_speed_mps = sim.speed_mps(f)
+            leader = sim.leader(f)
+            if leader is not None:
+                cycle.facilitator_leader = leader[0]
+                x_l, v_l = x_f + leader[1] + self.params.length, sim.speed_mps(leader[0])
+                cycle.last_leader_x_m = x_l
+                cycle.leader_mp_expected_s = now + (-x_l / v_l if x_l < 0 and v_l > 0 else 0.0)
+            self._release(sim, cycle, t_sc)
+
+    def _release(self, sim: Facade, cycle: Cycle, t_sc: float) -> None:
+        """Step 4: schedule the first n queue places so member j reaches MP at T_F - (n - j) h_C."""
         p = self.plan
         cycle.sc_time_s = t_sc
         cycle.f_mp_planned_s = t_sc + p.d / p.v_c
+        cycle.f_em_s = t_sc + (p.d + self.params.d_prime) / p.v_c
         cycle.phase = "released"
         self._last_release_s = t_sc
-        waiting = self.waiting(sim, ramp)[: p.n]
-        for j, veh in enumerate(waiting):
+        released, self.queue = self.queue[: p.n], self.queue[p.n :]
+        for j, veh in enumerate(released):
             x0 = sim.x_m(veh)
             distance = max(-x0, 1.0)
-            duration = 2 * distance / p.v_c  # constant acceleration from standstill to v_C at MP
-            # Member j reaches MP (n - j) h_C before F. The leader's start is F's passage of SC, up to
-            # one step in the past: the tracking below makes up for that fraction of a step.
             target = cycle.f_mp_planned_s - (p.n - j) * p.h_c
-            member = Member(
-                veh=veh,
-                index=j,
-                x0_m=x0,
-                start_s=target - duration,
-                accel_mps2=p.v_c**2 / (2 * distance),
-                mp_target_s=target,
-                last_x_m=x0,
+            # Constant acceleration from standstill to v_C at MP: a = v_C^2 / (2 D), t = 2 D / v_C.
+            # The start is F's passage of SC for the leader (eq. 15), up to a step in the past.
+            cycle.members.append(
+                Member(
+                    veh=veh,
+                    index=j,
+                    x0_m=x0,
+                    start_s=target - 2 * distance / p.v_c,
+                    accel_mps2=p.v_c**2 / (2 * distance),
+                    mp_target_s=target,
+                    x_est_m=x0,
+                    last_x_m=x0,
+                )
             )
-            cycle.members.append(member)
-            self._members[veh] = member
-            sim.set_speed_mode(veh, SPEED_MODE_TRAJECTORY)
-            sim.set_speed(veh, 0.0)
-            self._approaching.discard(veh)
-            if veh in self._held:
-                sim.release(veh)
-                self._held.discard(veh)
+        # The queue moves up: every remaining vehicle gets the place n positions further forward.
+        for k, veh in enumerate(self.queue):
+            if veh not in self._unheld and not sim.move_hold(veh, self.place_x_m(k)):
+                self._unheld.append(veh)
 
-    def _steer_platoon(
-        self, sim: Facade, now: float, dt: float, cycle: Cycle, ramp: list[str] | None
-    ) -> None:
-        """Step 5: track each member's trajectory, merge it on the acceleration lane, hand it back at EM.
+    def _watch_mainline(self, sim: Facade, now: float, dt: float, cycle: Cycle) -> None:
+        """Record F's and its leader's passage of MP (near the planned times); F holds v_C to EM."""
+        if not cycle.f_done:
+            if now >= cycle.f_em_s:
+                sim.set_speed(cycle.facilitator, None)
+                cycle.f_done = True
+            elif math.isnan(cycle.f_mp_time_s) and now >= cycle.f_mp_planned_s - MP_WINDOW_S:
+                x_f = sim.x_m(cycle.facilitator)
+                cycle.f_mp_time_s = crossing_time(now, dt, cycle.last_f_x_m, x_f, 0.0) or math.nan
+                cycle.last_f_x_m = x_f
+        lead = cycle.facilitator_leader
+        if (
+            lead is not None
+            and math.isnan(cycle.leader_mp_time_s)
+            and cycle.last_leader_x_m < 0
+            and now >= cycle.leader_mp_expected_s - MP_WINDOW_S
+        ):
+            x_l = sim.x_m(lead)
+            cycle.leader_mp_time_s = crossing_time(now, dt, cycle.last_leader_x_m, x_l, 0.0) or math.nan
+            cycle.last_leader_x_m = x_l
 
-        ``ramp`` (given on the slow calls) tells which members are still in the network.
-        """
+    def _steer_platoon(self, sim: Facade, now: float, dt: float, cycle: Cycle, slow: bool) -> None:
+        """Step 5: drive each member on its planned trajectory, merge it, hand it back at EM."""
         p = self.plan
-        present = set(ramp) if ramp is not None else None
-        geo = sim.geometry()
-        ahead: tuple[float, float] | None = None  # (x, speed) of the member ahead on the ramp lane
+        ahead_x = math.inf  # position of the member ahead on the ramp lane, for the gap guard
         for m in cycle.members:
-            if m.done:
+            if m.phase == "done":
                 continue
-            if present is not None and m.veh not in present:
-                m.done = True
-                continue
-            x = sim.x_m(m.veh)
-            speed = sim.speed_mps(m.veh)
-            t_mp = crossing_time(now, dt, m.last_x_m, x, 0.0)
-            if t_mp is not None:
-                m.mp_time_s = t_mp
-                m.mp_speed_mps = speed
-            m.last_x_m = x
-            if m.failed:
-                if x >= self.d_prime_m:
-                    m.done = True
-                continue
-            if x >= self.d_prime_m:
+            if m.phase == "waiting":
+                if now + dt <= m.start_s:
+                    ahead_x = m.x0_m
+                    continue
+                sim.release(m.veh)
+                sim.set_speed_mode(m.veh, SPEED_MODE_TRAJECTORY)
+                m.phase = "moving"
+            near_mp = abs(now - m.mp_target_s) <= MP_WINDOW_S
+            needs_x = slow or near_mp or m.merge_requested or m.phase in ("merged", "failed")
+            if needs_x:
+                x = sim.x_m(m.veh)
+                t_mp = crossing_time(now, dt, m.last_x_m, x, 0.0)
+                if t_mp is not None:
+                    m.mp_time_s, m.mp_speed_mps = t_mp, sim.speed_mps(m.veh)
+                m.last_x_m = m.x_est_m = x
+            if m.phase == "moving":
+                self._track(sim, now, dt, m, ahead_x if needs_x else math.inf)
+                ahead_x = m.x_est_m
+                if m.x_est_m >= 0:
+                    self._merge(sim, cycle, m)
+            elif m.phase == "merged" and now >= m.mp_target_s + self.params.d_prime / p.v_c:
                 sim.set_speed(m.veh, None)
-                m.done = True
-                continue
-            if now + dt > m.start_s:
-                # Dead-beat tracking of the planned trajectory, capped by the gap guard against the
-                # vehicle ahead on the ramp lane: the member ahead, or for the first one, the leader.
-                command = max(0.0, (m.x_nominal(now + dt, p.v_c) - x) / dt)
-                if ahead is None and m.index == 0:
-                    found = sim.leader(m.veh)
-                    if found is not None:
-                        ahead = (x + found[1] + self.vehicle_length_m, sim.speed_mps(found[0]))
-                if ahead is not None:
-                    gap = ahead[0] - self.vehicle_length_m - x
-                    command = min(command, max(0.0, ahead[1] + (gap - GUARD_GAP_M) / GUARD_TIME_S))
-                sim.set_speed(m.veh, command)
-            if math.isnan(m.merge_x_m):
-                ahead = (x, speed)
-            if sim.on_acceleration_lane(m.veh):
-                if not m.merge_requested and self._merge_gap_ok(sim, cycle, m, x):
-                    sim.set_lane_change_mode(m.veh, LC_MODE_MERGE)
-                    sim.change_lane(m.veh, 1, MERGE_REQUEST_S)
-                    m.merge_requested = True
-                elif x > geo.acc_lane_m - MERGE_GIVE_UP_BEFORE_END_M:
-                    self._fail(sim, m)
-            elif m.merge_requested and math.isnan(m.merge_x_m):
-                m.merge_x_m = x
-                sim.set_lane_change_mode(m.veh, LC_MODE_DEFAULT)
-                sim.set_speed_mode(m.veh, SPEED_MODE_DEFAULT)
+                m.phase = "done"
+            elif m.phase == "failed" and m.last_x_m >= self.params.d_prime:
+                m.phase = "done"
 
-    def _merge_gap_ok(self, sim: Facade, cycle: Cycle, m: Member, x: float) -> bool:
-        """True once F, the next vehicle behind the member on the through lane, is far enough back.
+    def _track(self, sim: Facade, now: float, dt: float, m: Member, ahead_x: float) -> None:
+        """Dead-beat tracking of the planned position on an estimate, re-synchronised when read."""
+        v_c = self.plan.v_c
+        command = max(0.0, (m.x_nominal(now + dt, v_c) - m.x_est_m) / dt)
+        gap = ahead_x - self.params.length - m.x_est_m
+        if gap < self.params.cc0 + GUARD_GAP_S * command and not m.guarded:
+            # Closer than planned to the member ahead: hand over to SUMO's safe car-following.
+            m.guarded = True
+            self.guard_interventions += 1
+            sim.set_speed_mode(m.veh, SPEED_MODE_DEFAULT)
+        sim.set_speed(m.veh, command)
+        m.x_est_m += command * dt
 
-        Far enough: a net gap of at least CC0 + CC1 * v_F / 2, half the W99 following distance.
-        """
-        f = cycle.facilitator
-        if cycle.f_done:
-            return True
-        x_f = sim.x_m(f)
-        if x_f > x:
-            return False
-        net_gap = x - self.vehicle_length_m - x_f
-        return net_gap >= self.cc0_m + 0.5 * self.cc1_s * sim.speed_mps(f)
-
-    def _fail(self, sim: Facade, m: Member) -> None:
-        """A member that could not merge is handed back to SUMO's own merging."""
-        m.failed = True
-        sim.set_lane_change_mode(m.veh, LC_MODE_DEFAULT)
-        sim.set_speed_mode(m.veh, SPEED_MODE_DEFAULT)
-        sim.set_speed(m.veh, None)
+    def _merge(self, sim: Facade, cycle: Cycle, m: Member) -> None:
+        """Change to the through lane once F, the next vehicle behind there, is far enough back."""
+        if not m.merge_requested:
+            if not cycle.f_done:
+                x_f = sim.x_m(cycle.facilitator)
+                net_gap = m.x_est_m - self.params.length - x_f
+                if net_gap < self.params.cc0 + 0.5 * self.params.cc1 * sim.speed_mps(cycle.facilitator):
+                    return
+            sim.set_lane_change_mode(m.veh, LC_MODE_MERGE)
+            sim.change_lane(m.veh, 1, MERGE_REQUEST_S)
+            m.merge_requested = True
+            return
+        if not sim.on_acceleration_lane(m.veh):
+            m.merge_x_m = m.x_est_m
+            m.phase = "merged"
+            sim.set_lane_change_mode(m.veh, LC_MODE_DEFAULT)
+            sim.set_speed_mode(m.veh, SPEED_MODE_DEFAULT)
+        elif m.x_est_m > sim.geometry().acc_lane_m - MERGE_GIVE_UP_BEFORE_END_M:
+            m.phase = "failed"
+            sim.set_lane_change_mode(m.veh, LC_MODE_DEFAULT)
+            sim.set_speed_mode(m.veh, SPEED_MODE_DEFAULT)
+            sim.set_speed(m.veh, None)
 
     # ---- results -----------------------------------------------------------------------------
     def tables(self) -> dict[str, pd.DataFrame]:
@@ -476,7 +479,7 @@ class CoMCController:
             members = c.members
             mp_times = [m.mp_time_s for m in members]
             headways = np.diff(mp_times) if len(mp_times) > 1 else np.array([])
-            leader = members[0] if members else None
+            lead = members[0] if members else None
             rows.append(
                 {
                     "cycle": c.index,
@@ -493,10 +496,10 @@ class CoMCController:
                     "facilitator_speed_at_sc_kmh": c.sc_speed_mps * 3.6,
                     "facilitator_mp_planned_s": c.f_mp_planned_s,
                     "facilitator_mp_s": c.f_mp_time_s,
-                    "leader_mp_planned_s": leader.mp_target_s if leader else math.nan,
-                    "leader_mp_s": leader.mp_time_s if leader else math.nan,
-                    "leader_arrival_error_s": (leader.mp_time_s - leader.mp_target_s) if leader else math.nan,
-                    "leader_speed_at_mp_kmh": leader.mp_speed_mps * 3.6 if leader else math.nan,
+                    "leader_mp_planned_s": lead.mp_target_s if lead else math.nan,
+                    "leader_mp_s": lead.mp_time_s if lead else math.nan,
+                    "leader_arrival_error_s": (lead.mp_time_s - lead.mp_target_s) if lead else math.nan,
+                    "leader_speed_at_mp_kmh": lead.mp_speed_mps * 3.6 if lead else math.nan,
                     "mean_member_speed_at_mp_kmh": mean_or_nan([m.mp_speed_mps for m in members]) * 3.6,
                     "planned_h_c_s": p.h_c,
                     "headways_at_mp_s": ",".join(f"{h:.3f}" for h in headways),
@@ -507,31 +510,31 @@ class CoMCController:
                     "gap_at_mp_s": c.f_mp_time_s - c.leader_mp_time_s,
                     "g_create_s": p.g_create,
                     "merge_positions_m": ",".join(f"{m.merge_x_m:.1f}" for m in members),
-                    "merge_failures": sum(m.failed for m in members),
-                    "failed_members": ",".join(m.veh for m in members if m.failed),
+                    "merge_failures": sum(m.phase == "failed" for m in members),
+                    "failed_members": ",".join(m.veh for m in members if m.phase == "failed"),
+                    "guarded_members": ",".join(m.veh for m in members if m.guarded),
                 }
             )
         return {"cycles": pd.DataFrame(rows)}
 
     def summary(self) -> dict[str, object]:
         """CoMC figures for ``summary.json``."""
-        out: dict[str, object] = {
+        released = [c for c in self.cycles if c.members]
+        leaders = [c.members[0] for c in released if math.isfinite(c.members[0].mp_time_s)]
+        sizes = [len(c.members) for c in released]
+        members = [m for c in released for m in c.members]
+        return {
             "controller": "comc",
             "comc_active": self.active,
             "comc_inactive_reason": self.inactive_reason,
             "plan": self.plan.as_json(),
+            "cycles": len(released),
+            "cycles_aborted": sum(c.phase == "aborted" for c in self.cycles),
+            "requests_declined": sum(len(c.declined) for c in self.cycles),
+            "mean_platoon_size": float(np.mean(sizes)) if sizes else math.nan,
+            "arrival_error_s": mean_or_nan([abs(m.mp_time_s - m.mp_target_s) for m in leaders]),
+            "merge_failures": sum(m.phase == "failed" for m in members),
+            "guard_interventions": self.guard_interventions,
+            "holds_refused": self.holds_refused,
+            "ramp_queue_at_end": len(self.queue),
         }
-        released = [c for c in self.cycles if c.members]
-        leaders = [c.members[0] for c in released if not math.isnan(c.members[0].mp_time_s)]
-        sizes = [len(c.members) for c in released]
-        out.update(
-            cycles=len(released),
-            cycles_aborted=sum(c.phase == "aborted" for c in self.cycles),
-            requests_declined=sum(len(c.declined) for c in self.cycles),
-            mean_platoon_size=float(np.mean(sizes)) if sizes else math.nan,
-            arrival_error_s=float(np.mean([abs(m.mp_time_s - m.mp_target_s) for m in leaders]))
-            if leaders
-            else math.nan,
-            merge_failures=sum(m.failed for c in released for m in c.members),
-        )
-        return out

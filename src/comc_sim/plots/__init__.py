@@ -1,0 +1,1 @@
+"""Figures: the only place matplotlib is imported."""

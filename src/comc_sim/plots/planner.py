@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -12,9 +13,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from comc_sim.planner import VARIANTS, Model, Variant, max_ramp_flow, solve, vc_curve
-from comc_sim.scenario import SECONDS_PER_HOUR, PlannerParams, Table4Row, to_kmh
+from comc_sim.scenario import KMH_PER_MPS, SECONDS_PER_HOUR, PlannerParams, Table4Row, to_kmh
 
-PAPER_RC = {
+PAPER_RC: Any = {
     "font.family": "serif",
     "font.size": 9,
     "axes.titlesize": 9,
@@ -53,11 +54,11 @@ def plot_vc_curve(
             seg = seg[shown[seg]]
             if len(seg) < 2:
                 continue
-            ax.plot(to_kmh(speeds[seg]), values[seg] / 1000.0, color="k", lw=1.0)
-            if to_kmh(speeds[seg[-1]] - speeds[seg[0]]) >= 2.0:
+            ax.plot(speeds[seg] * KMH_PER_MPS, values[seg] / 1000.0, color="k", lw=1.0)
+            if to_kmh(float(speeds[seg[-1]] - speeds[seg[0]])) >= 2.0:
                 ax.annotate(
                     f"n={ns[seg[0]]}",
-                    (to_kmh(speeds[seg[0]]), values[seg[0]] / 1000.0),
+                    (to_kmh(float(speeds[seg[0]])), values[seg[0]] / 1000.0),
                     textcoords="offset points",
                     xytext=(2, 4),
                     fontsize=6,
