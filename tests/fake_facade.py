@@ -123,6 +123,14 @@ class FakeFacade:
         k, x = min(ahead, key=lambda kx: kx[1])
         return k, x - me.x_m - 4.37
 
+    def through_lane_neighbours(self, veh: str) -> tuple[tuple[str, float] | None, tuple[str, float] | None]:
+        me = self.fleet[veh]
+        others = [(k, v.x_m) for k, v in self.fleet.items() if k != veh and self._lane_key(v) == "through"]
+        ahead = [(k, x - me.x_m - 4.37) for k, x in others if x >= me.x_m]
+        behind = [(k, me.x_m - 4.37 - x) for k, x in others if x < me.x_m]
+        pick = lambda pairs: min(pairs, key=lambda p: p[1]) if pairs else None  # noqa: E731
+        return pick(ahead), pick(behind)
+
     def departed(self) -> list[str]:
         return list(self._departed)
 

@@ -324,6 +324,20 @@ class Simulation:
         """Vehicles that entered the network in the last simulation step."""
         return list(libsumo.simulation.getDepartedIDList())
 
+    def through_lane_neighbours(self, veh: str) -> tuple[tuple[str, float] | None, tuple[str, float] | None]:
+        """(leader, follower) on the lane to the left, each (id, net bumper-to-bumper gap m) or None."""
+        found: list[tuple[str, float] | None] = []
+        for mode, gap_owner in ((0b010, veh), (0b000, None)):  # left leaders, then left followers
+            near = libsumo.vehicle.getNeighbors(veh, mode)
+            if not near:
+                found.append(None)
+                continue
+            other, gap = min(near, key=lambda pair: pair[1])
+            # TraCI reports the gap minus the follower's minGap; add it back for the physical gap.
+            follower = gap_owner if gap_owner is not None else other
+            found.append((str(other), float(gap) + float(libsumo.vehicle.getMinGap(follower))))
+        return found[0], found[1]
+
     def hold(self, veh: str, x_m: float) -> bool:
         """Stop a ramp vehicle with its front bumper at ``x_m`` (< 0) on the ramp.
 

@@ -56,6 +56,10 @@ class Facade(Protocol):
         """(id, net gap m) of the leader on the own lane, or None."""
         ...
 
+    def through_lane_neighbours(self, veh: str) -> tuple[tuple[str, float] | None, tuple[str, float] | None]:
+        """(leader, follower) on the lane to the left, each (id, net bumper-to-bumper gap m) or None."""
+        ...
+
     def departed(self) -> list[str]:
         """Vehicles that entered the network in the last simulation step."""
         ...

@@ -47,19 +47,16 @@ LC_MODE_DEFAULT = 1621
 """SUMO's default lane-change mode, given back after the merge or when a merge fails."""
 
 SPEED_MODE_TRAJECTORY = 30
-"""SUMO speed mode of a released member until it has merged: acceleration and deceleration limits
+"""SUMO speed mode of a released member on the ramp, up to MP: acceleration and deceleration limits
 and right of way, but not the car-following safe speed (bit 0), which would re-impose W99's own
 following behaviour on the planned platoon (members then lag 0.1 s per position). Safe by design
 (the planned trajectories never close in, see ``min_planned_gap_m``) and checked by a gap guard."""
 
 SPEED_MODE_DEFAULT = 31
-"""SUMO's default speed mode (all checks), given back once a member is on the through lane."""
+"""SUMO's default speed mode (all checks), given back to a member when it reaches MP."""
 
 QUEUE_MARGIN_M = 0.5
 """Extra net gap between queued vehicles beyond CC0 (m): their places are L + CC0 + 0.5 m apart."""
-
-MERGE_REQUEST_S = 5.0
-"""How long a commanded lane change stays requested (s)."""
 
 MERGE_GIVE_UP_BEFORE_END_M = 5.0
 """A member still on the acceleration lane this close to its end has failed to merge (m)."""
@@ -91,6 +88,9 @@ class Member:
     merge_x_m: float = math.nan
     merge_requested: bool = False
     guarded: bool = False
+    """The gap guard handed this member to SUMO's safe car-following before MP."""
+    safe_mode: bool = False
+    """SUMO's safe speed is on again (from MP, or from a guard intervention)."""
     x_est_m: float = math.nan
     last_x_m: float = math.nan
 
@@ -213,9 +213,7 @@ class CoMCController:
                 f"does not fit on the {geo.upstream_m:.0f} m upstream mainline"
             )
         if self.params.d_prime > geo.acc_lane_m + geo.downstream_m:
-            raise ConfigError(
-                f"EM at d' = {self.params.d_prime:.1f} m lies beyond the end of the corridor"
-            )
+            raise ConfigError(f"EM at d' = {self.params.d_prime:.1f} m lies beyond the end of the corridor")
 
     def place_x_m(self, k: int) -> float:
         """Front-bumper position of queue place k: WP, then one standstill spacing behind per place."""
@@ -416,7 +414,7 @@ class CoMCController:
                 sim.set_speed_mode(m.veh, SPEED_MODE_TRAJECTORY)
                 m.phase = "moving"
             near_mp = abs(now - m.mp_target_s) <= MP_WINDOW_S
-            needs_x = slow or near_mp or m.merge_requested or m.phase in ("merged", "failed")
+            needs_x = slow or near_mp or m.x_est_m >= 0 or m.phase in ("merged", "failed")
             if needs_x:
                 x = sim.x_m(m.veh)
                 t_mp = crossing_time(now, dt, m.last_x_m, x, 0.0)
@@ -439,36 +437,57 @@ class CoMCController:
         v_c = self.plan.v_c
         command = max(0.0, (m.x_nominal(now + dt, v_c) - m.x_est_m) / dt)
         gap = ahead_x - self.params.length - m.x_est_m
-        if gap < self.params.cc0 + GUARD_GAP_S * command and not m.guarded:
+        if gap < self.params.cc0 + GUARD_GAP_S * command and not m.safe_mode:
             # Closer than planned to the member ahead: hand over to SUMO's safe car-following.
-            m.guarded = True
+            m.guarded = m.safe_mode = True
             self.guard_interventions += 1
             sim.set_speed_mode(m.veh, SPEED_MODE_DEFAULT)
         sim.set_speed(m.veh, command)
         m.x_est_m += command * dt
 
     def _merge(self, sim: Facade, cycle: Cycle, m: Member) -> None:
-        """Change to the through lane once F, the next vehicle behind there, is far enough back."""
-        if not m.merge_requested:
-            if not cycle.f_done:
-                x_f = sim.x_m(cycle.facilitator)
-                net_gap = m.x_est_m - self.params.length - x_f
-                if net_gap < self.params.cc0 + 0.5 * self.params.cc1 * sim.speed_mps(cycle.facilitator):
-                    return
-            sim.set_lane_change_mode(m.veh, LC_MODE_MERGE)
-            sim.change_lane(m.veh, 1, MERGE_REQUEST_S)
-            m.merge_requested = True
-            return
-        if not sim.on_acceleration_lane(m.veh):
-            m.merge_x_m = m.x_est_m
-            m.phase = "merged"
-            sim.set_lane_change_mode(m.veh, LC_MODE_DEFAULT)
-            sim.set_speed_mode(m.veh, SPEED_MODE_DEFAULT)
-        elif m.x_est_m > sim.geometry().acc_lane_m - MERGE_GIVE_UP_BEFORE_END_M:
-            m.phase = "failed"
+        """On the acceleration lane: SUMO's safe speed back on, then change lanes into a free gap.
+
+        Free: enough net gap (:meth:`_merge_gap_m`) to the vehicle ahead and to the one behind on the
+        through lane; in the created gap, as planned, that is always the case.
+        """
+        if m.x_est_m > sim.geometry().acc_lane_m - MERGE_GIVE_UP_BEFORE_END_M and sim.on_acceleration_lane(
+            m.veh
+        ):
+            m.phase = "failed"  # handed back to SUMO's own merging at the end of the lane
             sim.set_lane_change_mode(m.veh, LC_MODE_DEFAULT)
             sim.set_speed_mode(m.veh, SPEED_MODE_DEFAULT)
             sim.set_speed(m.veh, None)
+            return
+        if not m.safe_mode:
+            m.safe_mode = True  # from MP on, SUMO's car-following keeps the member safe
+            sim.set_speed_mode(m.veh, SPEED_MODE_DEFAULT)
+            sim.set_lane_change_mode(m.veh, LC_MODE_MERGE)
+        if not sim.on_acceleration_lane(m.veh):
+            if m.merge_requested:  # the change has happened
+                m.merge_x_m = m.x_est_m
+                m.phase = "merged"
+                sim.set_lane_change_mode(m.veh, LC_MODE_DEFAULT)
+            return  # still on the ramp
+        # Ask for the change one step at a time, and only while the gaps are free, so SUMO never
+        # carries out an old request into a gap that has closed since.
+        ahead, behind = sim.through_lane_neighbours(m.veh)
+        v = sim.speed_mps(m.veh)
+        if ahead is not None and ahead[1] < self._merge_gap_m(v, sim.speed_mps(ahead[0])):
+            return
+        if behind is not None and behind[1] < self._merge_gap_m(sim.speed_mps(behind[0]), v):
+            return
+        sim.change_lane(m.veh, 1, max(sim.step_length_s(), self.decision_period_s))
+        m.merge_requested = True
+
+    def _merge_gap_m(self, follower_mps: float, leader_mps: float) -> float:
+        """Net gap a lane change needs between a follower and its new leader (m).
+
+        Half the W99 following distance, CC0 + CC1 v / 2, plus the distance to shed any closing
+        speed at the braking rate b.
+        """
+        closing = max(0.0, follower_mps - leader_mps)
+        return self.params.cc0 + 0.5 * self.params.cc1 * follower_mps + closing**2 / (2 * self.params.b)
 
     # ---- results -----------------------------------------------------------------------------
     def tables(self) -> dict[str, pd.DataFrame]:
