@@ -22,6 +22,8 @@ class FakeVehicle:
     lane: int = 0
     hold_x_m: float | None = None
     command_mps: float | None = None
+    accel_mps2: float = 0.0
+    accel_until_s: float = -1.0
     lc_mode: int = 1621
     speed_mode: int = 31
     calls: list[str] = field(default_factory=list)
@@ -56,7 +58,9 @@ class FakeFacade:
     def _move(self) -> None:
         order = sorted(self.fleet.items(), key=lambda kv: -kv[1].x_m)
         for veh, v in order:
-            if v.command_mps is not None:
+            if self.now_s < v.accel_until_s - 1e-9:
+                speed = v.speed_mps + v.accel_mps2 * self.dt_s
+            elif v.command_mps is not None:
                 speed = v.command_mps
             else:
                 speed = (
@@ -159,7 +163,8 @@ class FakeFacade:
         self.fleet[veh].command_mps = speed_mps
 
     def set_acceleration(self, veh: str, accel_mps2: float, duration_s: float) -> None:
-        raise NotImplementedError
+        self.fleet[veh].accel_mps2 = accel_mps2
+        self.fleet[veh].accel_until_s = self.now_s + duration_s
 
     def set_speed_mode(self, veh: str, mode: int) -> None:
         self.fleet[veh].speed_mode = mode

@@ -118,7 +118,8 @@ def test_release_when_f_passes_sc_schedules_the_platoon_at_h_c() -> None:
     for j, m in enumerate(members):
         assert m.mp_target_s == pytest.approx(f_mp - (PLAN.n - j) * PLAN.h_c, abs=1e-9)
         assert m.accel_mps2 <= PARAMS.a_max
-    assert members[0].accel_mps2 == pytest.approx(PLAN.a, rel=1e-3)  # eq. (16) for the leader
+    # eq. (16) for the leader, up to the correction for SUMO's step-wise position update (< 1 %)
+    assert members[0].accel_mps2 == pytest.approx(PLAN.a, rel=0.01)
     assert [e[2] for e in sim.log if e[1] == "release"] == [m.veh for m in members]
     assert [e[2] for e in sim.log if e[1] == "move_hold"] == ["ramp.4"]  # the queue moved up
     assert sim.fleet["ramp.4"].hold_x_m == pytest.approx(-PLAN.wait_position_m)

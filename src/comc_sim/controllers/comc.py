@@ -87,6 +87,10 @@ class Member:
     mp_speed_mps: float = math.nan
     merge_x_m: float = math.nan
     merge_requested: bool = False
+    accel_end_s: float = math.nan
+    """End of the commanded acceleration (a simulation step at or just after MP)."""
+    cruising: bool = False
+    """Holding v_C after the acceleration."""
     guarded: bool = False
     """The gap guard handed this member to SUMO's safe car-following before MP."""
     safe_mode: bool = False
@@ -400,21 +404,25 @@ class CoMCController:
             cycle.last_leader_x_m = x_l
 
     def _steer_platoon(self, sim: Facade, now: float, dt: float, cycle: Cycle, slow: bool) -> None:
-        """Step 5: drive each member on its planned trajectory, merge it, hand it back at EM."""
+        """Step 5: launch each member on its planned trajectory, merge it, hand it back at EM.
+
+        Members are read only where it matters (around MP, on the acceleration lane) and on the
+        ``slow`` calls, when the gap guard compares each with the member ahead.
+        """
         p = self.plan
-        ahead_x = math.inf  # position of the member ahead on the ramp lane, for the gap guard
+        ahead_x = math.inf  # fresh position of the member ahead on the ramp lane, for the gap guard
         for m in cycle.members:
             if m.phase == "done":
                 continue
             if m.phase == "waiting":
-                if now + dt <= m.start_s:
+                if now + 0.5 * dt < m.start_s:
                     ahead_x = m.x0_m
                     continue
-                sim.release(m.veh)
-                sim.set_speed_mode(m.veh, SPEED_MODE_TRAJECTORY)
-                m.phase = "moving"
-            near_mp = abs(now - m.mp_target_s) <= MP_WINDOW_S
-            needs_x = slow or near_mp or m.x_est_m >= 0 or m.phase in ("merged", "failed")
+                self._launch(sim, now, dt, m)
+            if m.phase == "moving":
+                needs_x = slow or now >= m.mp_target_s - MP_WINDOW_S
+            else:  # merged members leave control at a known time; failed ones where they pass EM
+                needs_x = m.phase == "failed" and slow
             if needs_x:
                 x = sim.x_m(m.veh)
                 t_mp = crossing_time(now, dt, m.last_x_m, x, 0.0)
@@ -422,28 +430,49 @@ class CoMCController:
                     m.mp_time_s, m.mp_speed_mps = t_mp, sim.speed_mps(m.veh)
                 m.last_x_m = m.x_est_m = x
             if m.phase == "moving":
-                self._track(sim, now, dt, m, ahead_x if needs_x else math.inf)
-                ahead_x = m.x_est_m
-                if m.x_est_m >= 0:
-                    self._merge(sim, cycle, m)
+                if not m.cruising and now >= m.accel_end_s - 1e-9:
+                    sim.set_speed(m.veh, p.v_c)  # at MP: hold v_C (eq. 18) to EM
+                    m.cruising = True
+                if needs_x:
+                    self._guard(sim, m, ahead_x)
+                    ahead_x = m.x_est_m
+                    if m.x_est_m >= 0:
+                        self._merge(sim, cycle, m)
+                else:
+                    ahead_x = math.inf
             elif m.phase == "merged" and now >= m.mp_target_s + self.params.d_prime / p.v_c:
                 sim.set_speed(m.veh, None)
                 m.phase = "done"
             elif m.phase == "failed" and m.last_x_m >= self.params.d_prime:
                 m.phase = "done"
 
-    def _track(self, sim: Facade, now: float, dt: float, m: Member, ahead_x: float) -> None:
-        """Dead-beat tracking of the planned position on an estimate, re-synchronised when read."""
-        v_c = self.plan.v_c
-        command = max(0.0, (m.x_nominal(now + dt, v_c) - m.x_est_m) / dt)
+    def _launch(self, sim: Facade, now: float, dt: float, m: Member) -> None:
+        """Start a member's constant acceleration so that it passes MP at its planned time.
+
+        SUMO moves a vehicle by v(t + dt) dt each step, so after N steps at acceleration a it has
+        covered a dt^2 N (N + 1) / 2: the rate is chosen to cover the distance to MP exactly in the
+        N = (T_j - now) / dt steps left (it differs from v_C^2 / 2D by well under 1 %).
+        """
+        steps = max((m.mp_target_s - now) / dt, 1.0)
+        m.accel_mps2 = 2 * (-m.x0_m) / (dt * dt * steps * (steps + 1))
+        whole = math.ceil(steps - 1e-9)
+        sim.release(m.veh)
+        sim.set_speed_mode(m.veh, SPEED_MODE_TRAJECTORY)
+        sim.set_acceleration(m.veh, m.accel_mps2, whole * dt)
+        m.accel_end_s = now + whole * dt
+        m.phase = "moving"
+
+    def _guard(self, sim: Facade, m: Member, ahead_x: float) -> None:
+        """Hand a member to SUMO's safe car-following if it is closer than planned to the one ahead."""
+        if m.safe_mode:
+            return
+        if math.isinf(ahead_x):
+            return
         gap = ahead_x - self.params.length - m.x_est_m
-        if gap < self.params.cc0 + GUARD_GAP_S * command and not m.safe_mode:
-            # Closer than planned to the member ahead: hand over to SUMO's safe car-following.
+        if gap < self.params.cc0 + GUARD_GAP_S * sim.speed_mps(m.veh):
             m.guarded = m.safe_mode = True
             self.guard_interventions += 1
             sim.set_speed_mode(m.veh, SPEED_MODE_DEFAULT)
-        sim.set_speed(m.veh, command)
-        m.x_est_m += command * dt
 
     def _merge(self, sim: Facade, cycle: Cycle, m: Member) -> None:
         """On the acceleration lane: SUMO's safe speed back on, then change lanes into a free gap.
