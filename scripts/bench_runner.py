@@ -1,7 +1,8 @@
 """Benchmark: wall time of ``comc run`` (libsumo + all recorders + tables) against plain ``sumo``.
 
 Both replay the same ``sumo.sumocfg`` (same demand, seed and SUMO outputs); the ratio is the cost of
-the Python runner, its controller hook and the derived tables. Target: at most 1.3. For reference it
+the Python runner, its controller hook and the derived tables. Target: at most 1.3 for the base case,
+1.5 for CoMC (``--controller comc``; the replay is the same uncontrolled demand). For reference it
 also times libsumo advancing the same configuration in one ``simulationStep`` call (no Python loop,
 no tables): the part of the ratio that is libsumo itself.
 
@@ -41,6 +42,12 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--duration", type=float, default=7200.0)
     parser.add_argument("--repeat", type=int, default=1)
+    parser.add_argument(
+        "--controller",
+        default="base",
+        choices=("base", "comc"),
+        help="controller of the timed run (target 1.3x for base, 1.5x for comc)",
+    )
     args = parser.parse_args()
     comc = str(Path(sys.executable).parent / "comc")
     runner_s, sumo_s, floor_s = [], [], []
@@ -54,7 +61,7 @@ def main() -> None:
                         "run",
                         args.scenario,
                         "--controller",
-                        "base",
+                        args.controller,
                         "--seed",
                         str(args.seed),
                         "--duration",
@@ -85,6 +92,7 @@ def main() -> None:
         json.dumps(
             {
                 "scenario": args.scenario,
+                "controller": args.controller,
                 "seed": args.seed,
                 "duration_s": args.duration,
                 "repeat": args.repeat,
@@ -93,7 +101,7 @@ def main() -> None:
                 "ratio": round(runner / bare, 3),
                 "libsumo_only_wall_s": round(floor_wall, 3),
                 "libsumo_only_ratio": round(floor_wall / bare, 3),
-                "target": 1.3,
+                "target": 1.3 if args.controller == "base" else 1.5,
                 "runner_inner_wall_s": summary["wall_s"],
                 "vehicles_completed": summary["vehicles_completed"],
             },

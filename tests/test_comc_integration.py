@@ -1,0 +1,94 @@
+"""CoMC on the real SUMO and the real network: safety, coordination accuracy, outputs, fallback."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from comc_sim.cli import app
+from comc_sim.controllers import CONTROLLERS
+from comc_sim.sim import run_scenario
+from comc_sim.simscenario import load_scenario
+
+pytestmark = pytest.mark.integration
+
+HORIZON_S = 900.0
+"""Long enough for about seven 2C cycles (I = 108 s) after the corridor has filled."""
+
+
+@pytest.fixture(scope="module")
+def run_2c(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, object], pd.DataFrame, Path]:
+    out = tmp_path_factory.mktemp("comc-2c")
+    sc = load_scenario("2C").with_duration(HORIZON_S)
+    summary = run_scenario(sc, CONTROLLERS["comc"](sc, 3), 3, out)
+    return summary, pd.read_parquet(out / "cycles.parquet"), out
+
+
+def test_comc_2c_is_safe(run_2c: tuple[dict[str, object], pd.DataFrame, Path]) -> None:
+    summary, _, _ = run_2c
+    assert summary["collisions"] == 0
+    assert summary["teleports"] == 0
+    assert summary["emergency_brakes"] == 0
+    assert summary["guard_interventions"] == 0
+
+
+def test_comc_2c_coordination_accuracy(run_2c: tuple[dict[str, object], pd.DataFrame, Path]) -> None:
+    summary, cycles, _ = run_2c
+    done = cycles[cycles["phase"] == "finished"]
+    assert len(done) >= 5
+    plan = summary["plan"]
+    assert isinstance(plan, dict)
+    assert (done["platoon_size"] == plan["n"]).all()
+    assert float(summary["arrival_error_s"]) < 1.0  # type: ignore[arg-type]
+    assert (done["leader_arrival_error_s"].abs() < 1.0).all()
+    assert ((done["leader_speed_at_mp_kmh"] - plan["v_c_kmh"]).abs() < 2.0).all()
+    assert ((done["mean_member_speed_at_mp_kmh"] - plan["v_c_kmh"]).abs() < 2.0).all()
+    assert (done["max_headway_error_s"] < 0.2).all()
+    assert ((done["facilitator_speed_at_sc_kmh"] - plan["v_c_kmh"]).abs() < 2.0).all()
+    assert summary["merge_failures"] == 0 and (done["merge_failures"] == 0).all()
+    positions = [float(x) for row in done["merge_positions_m"] for x in row.split(",")]
+    assert all(0.0 <= x <= 240.0 for x in positions)  # every member merged on the acceleration lane
+
+
+def test_comc_2c_cycles_respect_the_shockwave_time(
+    run_2c: tuple[dict[str, object], pd.DataFrame, Path],
+) -> None:
+    summary, cycles, _ = run_2c
+    plan = summary["plan"]
+    assert isinstance(plan, dict)
+    releases = cycles["release_s"].dropna().to_numpy()
+    assert (releases[1:] - releases[:-1] >= plan["t_sw_s"] - 1e-6).all()
+
+
+def test_comc_run_writes_base_outputs_plus_cycles(
+    run_2c: tuple[dict[str, object], pd.DataFrame, Path],
+) -> None:
+    summary, _, out = run_2c
+    for name in ("vehicles.parquet", "trajectories.parquet", "cross_sections.parquet", "cycles.parquet"):
+        assert (out / name).exists()
+    on_disk = json.loads((out / "summary.json").read_text())
+    for key in ("cycles", "mean_platoon_size", "arrival_error_s", "merge_failures", "comc_active"):
+        assert key in on_disk
+    assert on_disk["comc_active"] is True and on_disk["controller"] == "comc"
+    assert summary["vehicles_completed"] == on_disk["vehicles_completed"]
+
+
+def test_infeasible_plan_runs_as_base_and_says_so(tmp_path: Path) -> None:
+    sc = load_scenario("2C").with_duration(120.0).with_demand(1800.0, 1500.0)
+    summary = run_scenario(sc, CONTROLLERS["comc"](sc, 1), 1, tmp_path)
+    assert summary["comc_active"] is False
+    assert "more than CoMC can serve" in str(summary["comc_inactive_reason"])
+    assert summary["cycles"] == 0 and summary["vehicles_completed"] > 0
+
+
+def test_cli_runs_comc(tmp_path: Path) -> None:
+    result = CliRunner().invoke(
+        app,
+        ["run", "1A", "--controller", "comc", "--duration", "200", "--out", str(tmp_path), "--no-progress"],
+    )
+    assert result.exit_code == 0, result.output
+    assert json.loads((tmp_path / "summary.json").read_text())["controller"] == "comc"
