@@ -121,7 +121,9 @@ def test_release_when_f_passes_sc_schedules_the_platoon_at_h_c() -> None:
     # eq. (16) for the leader, up to the correction for SUMO's step-wise position update (< 1 %)
     assert members[0].accel_mps2 == pytest.approx(PLAN.a, rel=0.01)
     assert [e[2] for e in sim.log if e[1] == "release"] == [m.veh for m in members]
-    assert [e[2] for e in sim.log if e[1] == "move_hold"] == ["ramp.4"]  # the queue moved up
+    # the queue moved up: after the release only ramp.4's stop moved, forward, and it ends at WP
+    moved = [e for e in sim.log if e[1] == "move_hold" and e[0] >= cycle.sc_time_s]
+    assert {e[2] for e in moved} == {"ramp.4"}
     assert sim.fleet["ramp.4"].hold_x_m == pytest.approx(-PLAN.wait_position_m)
 
 

@@ -112,9 +112,7 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], where: str) -> T:
     for name, field in fields.items():
         key_where = f"{where}.{name}" if where else name
         if name not in data:
-            no_default = (
-                field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING
-            )
+            no_default = field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING
             if no_default:
                 raise ConfigError(f"{key_where}: missing (required)")
             continue

@@ -522,9 +522,7 @@ def vc_curve(model: Model, speeds: FloatArray) -> tuple[FloatArray, NDArray[np.i
     return d_best, n_best
 
 
-def plan_for(
-    params: PlannerParams, main_vph: float, ramp_vph: float, variant: Variant = "tabulated"
-) -> Plan:
+def plan_for(params: PlannerParams, main_vph: float, ramp_vph: float, variant: Variant = "tabulated") -> Plan:
     """Plan for a demand pair in veh/h (the usual entry point)."""
     model = Model(params, main_vph / SECONDS_PER_HOUR, ramp_vph / SECONDS_PER_HOUR, variant)
     return solve(model)

@@ -188,9 +188,7 @@ def load_paper(path: Path | None = None) -> PaperSpec:
         extra = sorted(set(row) - {"main_vph", "ramp_vph", "paper"})
         if extra:
             raise ConfigError(f"{where}: unknown key {extra[0]!r}; allowed: main_vph, ramp_vph, paper")
-        demand = from_mapping(
-            DemandPair, {k: row[k] for k in ("main_vph", "ramp_vph") if k in row}, where
-        )
+        demand = from_mapping(DemandPair, {k: row[k] for k in ("main_vph", "ramp_vph") if k in row}, where)
         paper = from_mapping(PaperPlan, row.get("paper", {}), f"{where}.paper")
         rows.append(Table4Row(name, demand, paper))
     return PaperSpec(params, tuple(rows))

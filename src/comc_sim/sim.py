@@ -48,7 +48,10 @@ EXIT_DETECTOR = metrics.EXIT
 """Instant induction loop at the end of the measured section (shared by both streams)."""
 
 HOLD_DURATION_S = 1e5
-"""Duration of a hold stop; ended by :meth:`Simulation.release`."""
+"""Duration of a hold (s): until released."""
+
+HOLD_MARGIN_M = 1.0
+"""A moving vehicle's hold is refused unless it can brake for it at its decel with this to spare (m)."""
 LEADER_LOOKAHEAD_M = 1000.0
 """How far :meth:`Simulation.leader` looks for a leader."""
 PROGRESS_EVERY_S = 60.0
@@ -345,6 +348,11 @@ class Simulation:
         """
         if not -self._geometry.ramp_m < x_m < 0:
             raise ValueError(f"hold position {x_m} m is not on the ramp (-{self._geometry.ramp_m:g}, 0)")
+        speed = float(libsumo.vehicle.getSpeed(veh))
+        room = x_m - self.x_m(veh)
+        margin = HOLD_MARGIN_M if speed > 0.1 else 0.0
+        if room < 0 or room < speed**2 / (2.0 * float(libsumo.vehicle.getDecel(veh))) + margin:
+            return False  # SUMO would accept it but later skip a stop it cannot brake for
         try:
             libsumo.vehicle.setStop(
                 veh, RAMP, pos=self._geometry.ramp_m + x_m, laneIndex=0, duration=HOLD_DURATION_S
@@ -367,8 +375,11 @@ class Simulation:
         return True
 
     def release(self, veh: str) -> None:
-        """Resume a held vehicle."""
-        libsumo.vehicle.resume(veh)
+        """Resume a vehicle standing at its hold, or drop a hold it has not reached yet."""
+        if libsumo.vehicle.isStopped(veh):
+            libsumo.vehicle.resume(veh)
+        elif libsumo.vehicle.getStops(veh, 1):
+            libsumo.vehicle.replaceStop(veh, 0, "")
 
     def is_stopped(self, veh: str) -> bool:
         """True while the vehicle stands at its stop."""

@@ -76,7 +76,7 @@ class Facade(Protocol):
         ...
 
     def release(self, veh: str) -> None:
-        """Resume a vehicle from its hold."""
+        """Resume a vehicle standing at its hold, or drop a hold it has not reached yet."""
         ...
 
     def is_stopped(self, veh: str) -> bool:

@@ -55,6 +55,9 @@ following behaviour on the planned platoon (members then lag 0.1 s per position)
 SPEED_MODE_DEFAULT = 31
 """SUMO's default speed mode (all checks), given back to a member when it reaches MP."""
 
+STOPPED_MPS = 0.1
+"""Speed under which a vehicle counts as standing (m/s)."""
+
 QUEUE_MARGIN_M = 0.5
 """Extra net gap between queued vehicles beyond CC0 (m): their places are L + CC0 + 0.5 m apart."""
 
@@ -181,7 +184,8 @@ class CoMCController:
         self.cycles: list[Cycle] = []
         self.queue: list[str] = []
         """Registered ramp vehicles not yet released, downstream-first; queue[k] holds place k."""
-        self._unheld: list[str] = []
+        self._target: dict[str, float] = {}
+        """Current stop of each queued vehicle (m, relative to MP)."""
         self._appointed_ever: set[str] = set()
         self._last_release_s = -math.inf
         self._place_spacing_m = params.length + params.cc0 + QUEUE_MARGIN_M
@@ -235,7 +239,7 @@ class CoMCController:
             if sim.stream(veh) == "ramp":
                 self._register(sim, veh)
         if slow:
-            self._hold_unheld(sim)
+            self._tidy_queue(sim)
             if not self.cycles or self.cycles[-1].phase not in ("appointed", "braking"):
                 self._maybe_appoint(sim, now)
         for cycle in self._active:
@@ -243,33 +247,82 @@ class CoMCController:
         self._active = [c for c in self._active if c.phase in ("appointed", "braking", "released")]
 
     def _register(self, sim: Facade, veh: str) -> None:
-        """Step 1: a new ramp vehicle may not change lanes and gets a stop at its queue place."""
+        """Step 1: a new ramp vehicle may not change lanes and gets a stop in the queue."""
         sim.set_lane_change_mode(veh, LC_MODE_NONE)
         self.queue.append(veh)
-        self._unheld.append(veh)
-        self._hold_unheld(sim)
+        k = len(self.queue) - 1
+        limit = self._front_limit() if k == 0 else self._rear_limit(sim, self.queue[k - 1])
+        self._stop_at(sim, veh, min(self.place_x_m(k), limit - self._place_spacing_m))
 
-    def _hold_unheld(self, sim: Facade) -> None:
-        """Give the stop at its queue place to every registered vehicle that has none yet.
+    def _tidy_queue(self, sim: Facade) -> None:
+        """Move the queue up, one standing vehicle at a time, and retry refused stops.
 
-        A vehicle entering behind a long queue may be too close to brake for its place: SUMO then
-        refuses the stop, the vehicle follows the queue by car-following and is asked again.
+        Queue vehicle k stops at its place k, but never closer than one place spacing behind where
+        the vehicle ahead stands or will stop, whichever is further back. A stop is moved forward
+        only while its vehicle stands (it resumes and drives to the new one), so no vehicle ever
+        closes in on a standing one without a stop of its own, which SUMO brakes to at b (left to
+        W99, a vehicle closing in on a standing queue needs an emergency brake now and then). A
+        vehicle entering behind a long queue may be too close to brake for its stop: SUMO refuses
+        it (``holds_refused``), the vehicle follows by car-following, and it is asked again here.
         """
-        still: list[str] = []
-        for veh in self._unheld:
-            if veh not in self.queue:
-                continue
-            if sim.hold(veh, self.place_x_m(self.queue.index(veh))):
-                continue
+        limit = self._front_limit()
+        for k, veh in enumerate(self.queue):
+            target = min(self.place_x_m(k), limit - self._place_spacing_m)
+            current = self._target.get(veh)
+            if current is None:
+                self._stop_at(sim, veh, target)
+            elif (target > current + 0.3 or target == self.place_x_m(k) != current) and sim.is_stopped(veh):
+                if sim.move_hold(veh, target):
+                    self._target[veh] = target
+                else:
+                    self.holds_refused += 1
+            limit = self._rear_limit(sim, veh)
+
+    def _front_limit(self) -> float:
+        """How far forward the queue's head may stop: behind the latest platoon's last member.
+
+        Until that member starts it stands where it waited; after, the head may go up to WP.
+        """
+        last = self.cycles[-1].members[-1] if self.cycles and self.cycles[-1].members else None
+        return last.x0_m if last is not None and last.phase == "waiting" else math.inf
+
+    def _rear_limit(self, sim: Facade, veh: str) -> float:
+        """Where the vehicle behind ``veh`` may stop up to (plus one place spacing).
+
+        ``veh``'s stop while it drives to it or stands there; where it stands if it stands short
+        of its stop, or has none.
+        """
+        stop = self._target.get(veh)
+        if stop is None:
+            return sim.x_m(veh)
+        if sim.speed_mps(veh) < STOPPED_MPS:
+            x = sim.x_m(veh)
+            if x < stop - 0.5:
+                return x
+        return stop
+
+    def _stop_at(self, sim: Facade, veh: str, target: float) -> None:
+        """Give ``veh`` its first stop; a refusal is counted and retried by :meth:`_tidy_queue`."""
+        if sim.hold(veh, target):
+            self._target[veh] = target
+        else:
             self.holds_refused += 1
-            still.append(veh)
-        self._unheld = still
 
     def waiting(self, sim: Facade) -> int:
-        """Step 2: how many queue places from the front are occupied by vehicles standing at them."""
-        count = 0
-        for veh in self.queue:
-            if veh in self._unheld or not sim.is_stopped(veh):
+        """Step 2: how many vehicles from the front of the queue stand waiting.
+
+        None until the head stands at WP (its place 0), where the plan's acceleration (eq. 16)
+        starts; then the standing vehicles behind it. They may stand a little off their places
+        (W99 creeps); each member's trajectory starts from where it stands.
+        """
+        if not self.queue:
+            return 0
+        head = self.queue[0]
+        if self._target.get(head) != self.place_x_m(0) or not sim.is_stopped(head):
+            return 0
+        count = 1
+        for veh in self.queue[1:]:
+            if sim.speed_mps(veh) >= STOPPED_MPS:
                 break
             count += 1
         return count
@@ -377,10 +430,9 @@ class CoMCController:
                     last_x_m=x0,
                 )
             )
-        # The queue moves up: every remaining vehicle gets the place n positions further forward.
-        for k, veh in enumerate(self.queue):
-            if veh not in self._unheld and not sim.move_hold(veh, self.place_x_m(k)):
-                self._unheld.append(veh)
+        for veh in released:
+            self._target.pop(veh, None)
+        # The queue moves up from the next queue period on (:meth:`_tidy_queue`).
 
     def _watch_mainline(self, sim: Facade, now: float, dt: float, cycle: Cycle) -> None:
         """Record F's and its leader's passage of MP (near the planned times); F holds v_C to EM."""

@@ -124,4 +124,3 @@ def plot_capacity(
         fig.savefig(out)
         plt.close(fig)
     return out
-

@@ -1,0 +1,271 @@
+"""Experiment batches: a grid of scenarios x controllers x seeds, one worker process per SUMO run.
+
+Nothing is lost when a batch is interrupted: each run works in a hidden ``.KEY.partial`` folder
+that is renamed to ``runs/KEY`` (an atomic rename) only after every file has been written, so a
+batch killed at any moment (Ctrl-C, kill -9, power cut) resumes where it was: completed runs are
+skipped, partial ones are redone. A run that fails is recorded in ``failed/KEY.json`` with its
+error and the batch goes on.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import shutil
+import traceback
+from collections.abc import Iterable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from comc_sim.config import ConfigError, from_mapping, read_toml
+from comc_sim.scenario import builtin_scenario_dir
+
+RUNS_DIR = "runs"
+"""Sub-folder of a batch with one folder per completed run."""
+
+FAILED_DIR = "failed"
+"""Sub-folder of a batch with one JSON record per failed run."""
+
+RAW_SUMO_OUTPUTS = ("sumo_fcd.parquet", "sumo_passages.parquet", "net-build")
+"""Large raw SUMO files a batch run does not keep (the derived tables hold what the report needs;
+``sumo.sumocfg`` in the run folder regenerates them)."""
+
+
+@dataclass(frozen=True)
+class BatchSpec:
+    """A grid of runs, as written in a batch TOML file."""
+
+    scenarios: tuple[str, ...]
+    """Scenario names (built-in) or TOML paths (relative to the spec file)."""
+    controllers: tuple[str, ...] = ("base", "comc")
+    seeds: tuple[int, ...] = (1,)
+    duration_s: float = field(default=0.0, metadata={"range": (0.0, 86400.0), "unit": "s"})
+    """Horizon of every run; 0 keeps each scenario's own."""
+    keep_raw: bool = False
+    """Keep SUMO's raw FCD and passage files in the run folders."""
+
+    def tasks(self) -> list[RunTask]:
+        """Every run of the grid, in a stable order."""
+        return [
+            RunTask(scenario, controller, seed, self.duration_s, self.keep_raw)
+            for scenario in self.scenarios
+            for controller in self.controllers
+            for seed in self.seeds
+        ]
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One SUMO run of a batch."""
+
+    scenario: str
+    controller: str
+    seed: int
+    duration_s: float = 0.0
+    keep_raw: bool = False
+
+    @property
+    def key(self) -> str:
+        """Folder name of the run: ``SCENARIO-CONTROLLER-sSEED``."""
+        return f"{Path(self.scenario).stem}-{self.controller}-s{self.seed}"
+
+
+def load_spec(path: Path) -> BatchSpec:
+    """Read a batch TOML: ``scenarios``, ``controllers``, ``seeds`` (a count or a list), ``duration_s``."""
+    data = read_toml(path)
+    where = str(path)
+    seeds = data.get("seeds", 1)
+    if isinstance(seeds, int) and not isinstance(seeds, bool):
+        if seeds < 1:
+            raise ConfigError(f"{where}: seeds = {seeds}: give a count >= 1 or a list of seeds")
+        data["seeds"] = list(range(1, seeds + 1))
+    elif not (isinstance(seeds, list) and seeds and all(isinstance(s, int) and s >= 0 for s in seeds)):
+        raise ConfigError(f"{where}: seeds must be a count >= 1 or a non-empty list of whole numbers >= 0")
+    if len(set(data["seeds"])) != len(data["seeds"]):
+        raise ConfigError(f"{where}: seeds repeat a seed: {data['seeds']}")
+    for key in ("scenarios", "controllers"):
+        value = data.get(key)
+        if key in data and not (isinstance(value, list) and value and all(isinstance(v, str) for v in value)):
+            raise ConfigError(f"{where}: {key} must be a non-empty list of names")
+    if "scenarios" not in data:
+        raise ConfigError(f"{where}: scenarios: missing (a list of scenario names or TOML paths)")
+    data["scenarios"] = [_scenario_ref(s, path.parent) for s in data["scenarios"]]
+    spec = from_mapping(BatchSpec, data, where)
+    from comc_sim.controllers import CONTROLLERS
+
+    for name in spec.controllers:
+        if name not in CONTROLLERS:
+            raise ConfigError(f"{where}: controllers: {name!r} unknown; registered: {', '.join(CONTROLLERS)}")
+    return spec
+
+
+def _scenario_ref(name: str, base: Path) -> str:
+    """A built-in scenario name stays a name; a path is made absolute relative to the spec file."""
+    if (builtin_scenario_dir() / f"{name}.toml").exists() and not name.endswith(".toml"):
+        return name
+    return str((base / name).resolve())
+
+
+def builtin_spec(name: str) -> Path:
+    """Path of a batch spec shipped in ``scenarios`` (``paper-batch``, ``quick-batch``)."""
+    return builtin_scenario_dir() / f"{name}.toml"
+
+
+# ---- one run, in a worker process ----------------------------------------------------------------
+def run_folder(batch_dir: Path, task: RunTask) -> Path:
+    """Where a completed run lives."""
+    return batch_dir / RUNS_DIR / task.key
+
+
+def is_complete(batch_dir: Path, task: RunTask) -> bool:
+    """A run is complete once its folder has been renamed into place (it then holds summary.json)."""
+    return (run_folder(batch_dir, task) / "summary.json").is_file()
+
+
+def run_task(task: RunTask, batch_dir: str) -> dict[str, Any]:
+    """Run one task into its folder (atomic rename on success); never raises for a failed run."""
+    from comc_sim.controllers import CONTROLLERS
+    from comc_sim.sim import run_scenario
+    from comc_sim.simscenario import load_scenario
+
+    root = Path(batch_dir)
+    final = run_folder(root, task)
+    if is_complete(root, task):
+        return {"key": task.key, "status": "skipped"}
+    partial = root / RUNS_DIR / f".{task.key}.partial-{os.getpid()}"
+    failed_record = root / FAILED_DIR / f"{task.key}.json"
+    shutil.rmtree(partial, ignore_errors=True)
+    try:
+        scenario = load_scenario(task.scenario)
+        if task.duration_s > 0:
+            scenario = scenario.with_duration(task.duration_s)
+        controller = CONTROLLERS[task.controller](scenario, task.seed)
+        summary = run_scenario(scenario, controller, task.seed, partial)
+        if not task.keep_raw:
+            for name in RAW_SUMO_OUTPUTS:
+                target = partial / name
+                if target.is_dir():
+                    shutil.rmtree(target)
+                else:
+                    target.unlink(missing_ok=True)
+        (partial / "task.json").write_text(json.dumps(asdict(task), indent=2) + "\n")
+        if final.exists():  # left by a crash between two renames of an earlier attempt
+            shutil.rmtree(final)
+        os.replace(partial, final)
+        failed_record.unlink(missing_ok=True)
+        return {"key": task.key, "status": "done", "wall_s": summary.get("wall_s")}
+    except Exception as err:  # a failed run is a result: record it, let the batch go on
+        shutil.rmtree(partial, ignore_errors=True)
+        failed_record.parent.mkdir(parents=True, exist_ok=True)
+        record = {"key": task.key, "task": asdict(task), "error": f"{type(err).__name__}: {err}"}
+        record["traceback"] = traceback.format_exc()
+        failed_record.write_text(json.dumps(record, indent=2) + "\n")
+        return {"key": task.key, "status": "failed", "error": record["error"]}
+
+
+# ---- the batch ---------------------------------------------------------------------------------
+@dataclass
+class BatchResult:
+    """What a batch did: how many runs were done, skipped (already complete) and failed."""
+
+    done: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+    failed: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """True when no run failed."""
+        return not self.failed
+
+
+def prepare(batch_dir: Path, spec: BatchSpec) -> list[RunTask]:
+    """Create the batch folder, write the resolved spec, clear partial runs; return the runs to do."""
+    (batch_dir / RUNS_DIR).mkdir(parents=True, exist_ok=True)
+    (batch_dir / "batch.json").write_text(json.dumps(asdict(spec), indent=2) + "\n")
+    for partial in (batch_dir / RUNS_DIR).glob(".*.partial-*"):
+        shutil.rmtree(partial, ignore_errors=True)
+    return spec.tasks()
+
+
+def run_batch(
+    spec: BatchSpec,
+    batch_dir: Path,
+    jobs: int | None = None,
+    scheduler: str | None = None,
+    progress: bool = True,
+) -> BatchResult:
+    """Run every task not yet complete, ``jobs`` processes at a time (or on a Dask cluster)."""
+    tasks = prepare(batch_dir, spec)
+    result = BatchResult()
+    todo = []
+    for task in tasks:
+        if is_complete(batch_dir, task):
+            result.skipped.append(task.key)
+        else:
+            todo.append(task)
+    outcomes = (
+        _on_dask(todo, batch_dir, scheduler)
+        if scheduler is not None
+        else _on_processes(todo, batch_dir, jobs or os.cpu_count() or 1)
+    )
+    with tqdm(total=len(tasks), initial=len(result.skipped), unit="run", disable=not progress) as bar:
+        bar.set_postfix(failed=0)
+        for outcome in outcomes:
+            status = outcome["status"]
+            if status == "failed":
+                result.failed[outcome["key"]] = outcome["error"]
+            elif status == "skipped":
+                result.skipped.append(outcome["key"])
+            else:
+                result.done.append(outcome["key"])
+            bar.update(1)
+            bar.set_postfix(failed=len(result.failed))
+    (batch_dir / "batch-status.json").write_text(json.dumps(asdict(result), indent=2) + "\n")
+    return result
+
+
+def _on_processes(tasks: list[RunTask], batch_dir: Path, jobs: int) -> Iterator[dict[str, Any]]:
+    """One spawned worker process per concurrent run (libsumo allows one simulation per process)."""
+    if not tasks:
+        return
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context) as pool:
+        futures = [pool.submit(run_task, task, str(batch_dir)) for task in tasks]
+        try:
+            yield from _results(futures, tasks)
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
+
+
+def _results(futures: Iterable[Future[dict[str, Any]]], tasks: list[RunTask]) -> Iterator[dict[str, Any]]:
+    keys = {id(f): t.key for f, t in zip(futures, tasks, strict=True)}
+    for future in as_completed(list(futures)):
+        try:
+            yield future.result()
+        except Exception as err:  # the worker process itself died
+            yield {"key": keys[id(future)], "status": "failed", "error": f"worker died: {err}"}
+
+
+def _on_dask(tasks: list[RunTask], batch_dir: Path, address: str) -> Iterator[dict[str, Any]]:
+    """The same runs on an existing Dask distributed cluster (workers need one thread each)."""
+    try:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+    except ImportError as err:  # pragma: no cover - depends on the optional extra
+        raise ConfigError("--scheduler needs the optional Dask extra: pip install 'comc-sim[dask]'") from err
+    if not tasks:
+        return
+    with Client(address) as client:  # type: ignore[no-untyped-call]
+        futures = [
+            client.submit(run_task, task, str(batch_dir), key=f"comc-{task.key}", pure=False)
+            for task in tasks
+        ]
+        for future in dask_completed(futures):  # type: ignore[no-untyped-call]
+            yield future.result()

@@ -1,0 +1,300 @@
+"""Batch reports: Tables V and VI over seeds with 95 % confidence intervals, beside the paper's.
+
+Pure functions over the run folders of a batch (their ``summary.json``); the figures are drawn by
+:mod:`comc_sim.plots.report`. ``write_report`` puts CSV and Markdown tables, the figures and
+``report.md`` into the batch folder.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from comc_sim.batch import FAILED_DIR, RUNS_DIR
+from comc_sim.config import read_toml
+from comc_sim.scenario import builtin_scenario_dir
+
+STREAMS = ("mainline", "ramp", "overall")
+"""The three columns of Tables V and VI."""
+
+MEASURES = {"travel_time": "Travel time", "delay": "Delay"}
+"""Measure key -> table title (Table V: travel time, Table VI: delay)."""
+
+CONFIDENCE = 0.95
+"""Level of the seed-to-seed confidence intervals (Student t over the seeds)."""
+
+
+def load_runs(batch_dir: Path) -> pd.DataFrame:
+    """One row per completed run: its task (scenario, controller, seed) and its summary figures."""
+    rows = []
+    for summary_path in sorted((batch_dir / RUNS_DIR).glob("*/summary.json")):
+        summary = json.loads(summary_path.read_text())
+        task_path = summary_path.parent / "task.json"
+        task = json.loads(task_path.read_text()) if task_path.exists() else {}
+        rows.append(
+            {
+                "run": summary_path.parent.name,
+                "scenario": Path(task.get("scenario", summary.get("scenario", "?"))).stem,
+                "controller": task.get("controller", summary.get("controller", "?")),
+                "seed": task.get("seed", summary.get("seed")),
+                **{k: v for k, v in summary.items() if not isinstance(v, dict | list)},
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def load_failures(batch_dir: Path) -> pd.DataFrame:
+    """One row per failed run with its error."""
+    rows = [json.loads(p.read_text()) for p in sorted((batch_dir / FAILED_DIR).glob("*.json"))]
+    return pd.DataFrame([{"run": r["key"], "error": r["error"]} for r in rows], columns=["run", "error"])
+
+
+def ci_halfwidth(values: pd.Series, level: float = CONFIDENCE) -> float:
+    """Half-width of the Student-t confidence interval of the mean (NaN with fewer than two values)."""
+    clean = values.dropna().astype(float)
+    n = len(clean)
+    if n < 2:
+        return math.nan
+    return float(stats.t.ppf(0.5 + level / 2, n - 1) * clean.std(ddof=1) / math.sqrt(n))
+
+
+def aggregate(runs: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
+    """Mean, CI half-width and number of seeds of ``columns`` per scenario and controller."""
+    out = []
+    for (scenario, controller), group in runs.groupby(["scenario", "controller"], sort=True):
+        row: dict[str, Any] = {"scenario": scenario, "controller": controller, "seeds": len(group)}
+        for col in columns:
+            row[col] = float(group[col].astype(float).mean())
+            row[f"{col}_ci95"] = ci_halfwidth(group[col])
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+@dataclass(frozen=True)
+class PaperResults:
+    """Tables V and VI and the 2C throughput of the paper, as ``[measure][controller][scenario]``."""
+
+    values: dict[str, dict[str, dict[str, Any]]]
+
+    def get(self, measure: str, controller: str, scenario: str, stream: str) -> float:
+        """One published number, NaN where the paper has none."""
+        row = self.values.get(f"{measure}_s", {}).get(controller, {}).get(scenario)
+        if row is None:
+            return math.nan
+        return float(row[STREAMS.index(stream)])
+
+    def throughput(self, controller: str, scenario: str) -> float:
+        """The published throughput (veh/h), NaN where the paper gives none."""
+        value = self.values.get("throughput_vph", {}).get(controller, {}).get(scenario)
+        return math.nan if value is None else float(value)
+
+
+def load_paper_results(path: Path | None = None) -> PaperResults:
+    """``scenarios/paper-results.toml``."""
+    return PaperResults(read_toml(path or builtin_scenario_dir() / "paper-results.toml"))
+
+
+def results_table(agg: pd.DataFrame, paper: PaperResults, measure: str) -> pd.DataFrame:
+    """Table V (``travel_time``) or VI (``delay``): ours (mean, CI) and the paper's, per scenario."""
+    rows = []
+    for _, r in agg.iterrows():
+        row: dict[str, Any] = {"scenario": r["scenario"], "controller": r["controller"], "seeds": r["seeds"]}
+        for stream in STREAMS:
+            col = f"{stream}_{measure}_s"
+            row[col] = r[col]
+            row[f"{col}_ci95"] = r[f"{col}_ci95"]
+            row[f"paper_{col}"] = paper.get(measure, str(r["controller"]), str(r["scenario"]), stream)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def change_table(agg: pd.DataFrame, paper: PaperResults) -> pd.DataFrame:
+    """Change of CoMC against base in % (ours and the paper's), per scenario, measure and stream."""
+    rows = []
+    for scenario, group in agg.groupby("scenario", sort=True):
+        by = {str(r["controller"]): r for _, r in group.iterrows()}
+        if "base" not in by or "comc" not in by:
+            continue
+        for measure in MEASURES:
+            for stream in STREAMS:
+                col = f"{stream}_{measure}_s"
+                base, comc = float(by["base"][col]), float(by["comc"][col])
+                p_base = paper.get(measure, "base", str(scenario), stream)
+                p_comc = paper.get(measure, "comc", str(scenario), stream)
+                rows.append(
+                    {
+                        "scenario": scenario,
+                        "measure": measure,
+                        "stream": stream,
+                        "base": base,
+                        "comc": comc,
+                        "change_pct": 100 * (comc - base) / base if base else math.nan,
+                        "paper_change_pct": 100 * (p_comc - p_base) / p_base if p_base else math.nan,
+                    }
+                )
+    return pd.DataFrame(rows)
+
+
+METRIC_COLUMNS = [f"{s}_{m}_s" for m in MEASURES for s in STREAMS] + [
+    "throughput_vph",
+    "vehicles_completed",
+    "insertion_backlog",
+    "mean_insertion_delay_s",
+]
+"""Summary figures averaged over seeds."""
+
+SAFETY_COLUMNS = ["collisions", "teleports", "emergency_brakes"]
+"""Safety counts, summed over seeds."""
+
+COMC_COLUMNS = ["cycles", "mean_platoon_size", "arrival_error_s", "merge_failures", "guard_interventions"]
+"""CoMC execution figures, averaged over the CoMC runs."""
+
+
+def fmt(value: float, ci: float = math.nan, digits: int = 2) -> str:
+    """``12.34 ± 0.56`` (or just the value without a CI; "-" for NaN)."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    text = f"{value:.{digits}f}"
+    return text if math.isnan(ci) else f"{text} ± {ci:.{digits}f}"
+
+
+def markdown_results(table: pd.DataFrame, measure: str) -> str:
+    """Table V/VI as Markdown: ours with the 95 % CI over seeds, the paper's in brackets."""
+    head = " | ".join(f"{s} {MEASURES[measure].lower()} (s) [paper]" for s in STREAMS)
+    lines = [f"| scenario | case | seeds | {head} |", "|---|---|---|" + "---|" * len(STREAMS)]
+    for _, r in table.iterrows():
+        cells = []
+        for stream in STREAMS:
+            col = f"{stream}_{measure}_s"
+            cells.append(f"{fmt(r[col], r[f'{col}_ci95'])} [{fmt(r[f'paper_{col}'])}]")
+        case = "CoMC" if r["controller"] == "comc" else str(r["controller"])
+        lines.append(f"| {r['scenario']} | {case} | {r['seeds']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def markdown_changes(changes: pd.DataFrame) -> str:
+    """Fig. 8 as a table: change of CoMC against base, ours and the paper's."""
+    lines = [
+        "| scenario | measure | mainline % [paper] | ramp % [paper] | overall % [paper] |",
+        "|---|---|---|---|---|",
+    ]
+    for (scenario, measure), group in changes.groupby(["scenario", "measure"], sort=True):
+        by = {r["stream"]: r for _, r in group.iterrows()}
+        cells = [
+            f"{fmt(by[s]['change_pct'], digits=1)} [{fmt(by[s]['paper_change_pct'], digits=1)}]"
+            for s in STREAMS
+        ]
+        lines.append(f"| {scenario} | {MEASURES[str(measure)].lower()} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def markdown_frame(frame: pd.DataFrame, digits: int = 2) -> str:
+    """A small DataFrame as a Markdown table."""
+    cols = list(frame.columns)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for _, r in frame.iterrows():
+        cells = [fmt(v, digits=digits) if isinstance(v, float) else str(v) for v in r.tolist()]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def throughput_table(agg: pd.DataFrame, paper: PaperResults) -> pd.DataFrame:
+    """Throughput (veh/h) per scenario and controller, with its CI and the paper's where given."""
+    out = agg[["scenario", "controller", "seeds", "throughput_vph", "throughput_vph_ci95"]].copy()
+    out["paper_throughput_vph"] = [
+        paper.throughput(str(c), str(s)) for s, c in zip(out["scenario"], out["controller"], strict=True)
+    ]
+    return out
+
+
+def safety_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """Collisions, teleports and emergency brakes summed over seeds, per scenario and controller."""
+    present = [c for c in SAFETY_COLUMNS if c in runs]
+    return runs.groupby(["scenario", "controller"], sort=True)[present].sum().reset_index()
+
+
+def comc_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """CoMC's execution figures (cycles, platoon size, arrival error, merge failures) per scenario."""
+    comc = runs[runs["controller"] == "comc"]
+    present = [c for c in COMC_COLUMNS if c in comc]
+    if comc.empty or not present:
+        return pd.DataFrame(columns=["scenario", *present])
+    return comc.groupby("scenario", sort=True)[present].mean(numeric_only=True).reset_index()
+
+
+def write_report(batch_dir: Path, figures: bool = True) -> Path:
+    """Aggregate a batch into CSV and Markdown tables, figures and ``report.md``; return its path."""
+    runs = load_runs(batch_dir)
+    if runs.empty:
+        raise FileNotFoundError(f"{batch_dir}: no completed runs (runs/*/summary.json)")
+    paper = load_paper_results()
+    agg = aggregate(runs, [c for c in METRIC_COLUMNS if c in runs])
+    table5 = results_table(agg, paper, "travel_time")
+    table6 = results_table(agg, paper, "delay")
+    changes = change_table(agg, paper)
+    throughput = throughput_table(agg, paper)
+    safety = safety_table(runs)
+    execution = comc_table(runs)
+    failures = load_failures(batch_dir)
+    runs.to_csv(batch_dir / "runs.csv", index=False)
+    table5.to_csv(batch_dir / "table5_travel_time.csv", index=False)
+    table6.to_csv(batch_dir / "table6_delay.csv", index=False)
+    changes.to_csv(batch_dir / "changes.csv", index=False)
+    throughput.to_csv(batch_dir / "throughput.csv", index=False)
+    safety.to_csv(batch_dir / "safety.csv", index=False)
+    images: dict[str, list[str]] = {}
+    if figures:
+        from comc_sim.plots.report import report_figures
+
+        images = report_figures(batch_dir, runs, changes)
+    seeds = sorted({int(s) for s in runs["seed"]})
+    horizons = sorted({float(d) for d in runs.get("duration_s", pd.Series([np.nan])).dropna()})
+    parts = [
+        "# comc-sim batch report",
+        "",
+        f"Batch folder `{batch_dir.name}`: {len(runs)} completed runs, {len(failures)} failed; "
+        f"seeds {seeds}; horizon {', '.join(f'{h:.0f} s' for h in horizons)}; "
+        f"SUMO {', '.join(sorted(set(map(str, runs.get('sumo_version', ['?'])))))}.",
+        "Ours: mean over seeds ± half-width of the 95 % confidence interval (Student t); the paper's "
+        "VISSIM values in brackets. Travel time and delay over the measured section (the trip "
+        "without its first and last 100 m), delay = travel time - ideal time at the design speeds.",
+        "",
+        "## Table V: travel time",
+        "",
+        markdown_results(table5, "travel_time"),
+        "",
+        "## Table VI: delay",
+        "",
+        markdown_results(table6, "delay"),
+        "",
+        "## Fig. 8: change with CoMC against base",
+        "",
+        markdown_changes(changes),
+        "",
+        "## Throughput (veh/h leaving the merge area)",
+        "",
+        markdown_frame(throughput, digits=1),
+        "",
+        "## Safety (sums over seeds)",
+        "",
+        markdown_frame(safety, digits=0),
+        "",
+        "## CoMC execution (means over seeds)",
+        "",
+        markdown_frame(execution, digits=3),
+        "",
+    ]
+    if not failures.empty:
+        parts += ["## Failed runs", "", markdown_frame(failures), ""]
+    for title, files in images.items():
+        parts += [f"## {title}", ""] + [f"![{Path(f).stem}]({f})" for f in files] + [""]
+    report = batch_dir / "report.md"
+    report.write_text("\n".join(parts))
+    return report
