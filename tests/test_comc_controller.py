@@ -10,6 +10,7 @@ import pytest
 from comc_sim.config import ConfigError
 from comc_sim.controllers.comc import (
     LC_MODE_NONE,
+    QUEUE_MARGIN_M,
     SPEED_MODE_TRAJECTORY,
     CoMCController,
     Member,
@@ -50,7 +51,7 @@ def test_each_arrival_stops_at_its_queue_place_behind_wp() -> None:
     ctl.start(sim)
     sim.advance(ctl, 60.0)
     assert [e[2] for e in sim.log if e[1] == "hold"] == ["ramp.0", "ramp.1", "ramp.2"]
-    spacing = PARAMS.length + PARAMS.cc0 + 0.5
+    spacing = PARAMS.length + PARAMS.cc0 + QUEUE_MARGIN_M
     for k in range(3):
         assert sim.x_m(f"ramp.{k}") == pytest.approx(-PLAN.wait_position_m - k * spacing)
         assert sim.fleet[f"ramp.{k}"].lc_mode == LC_MODE_NONE

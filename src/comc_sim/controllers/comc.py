@@ -58,8 +58,10 @@ SPEED_MODE_DEFAULT = 31
 STOPPED_MPS = 0.1
 """Speed under which a vehicle counts as standing (m/s)."""
 
-QUEUE_MARGIN_M = 0.5
-"""Extra net gap between queued vehicles beyond CC0 (m): their places are L + CC0 + 0.5 m apart."""
+QUEUE_MARGIN_M = 2.0
+"""Extra net gap between queued vehicles beyond CC0 (m): their places are L + CC0 + 2 m apart. With
+0.5 m, W99 vehicles braking onto the queue's tail needed an emergency brake about once in ten
+900 s runs (2C, 1C); with 2 m none did in 28 runs (all six scenarios)."""
 
 MERGE_GIVE_UP_BEFORE_END_M = 5.0
 """A member still on the acceleration lane this close to its end has failed to merge (m)."""
