@@ -201,19 +201,24 @@ NETCONVERT_OPTIONS = (
 speeds to 4 decimals (the default 2 would turn 120 km/h into 33.33 m/s)."""
 
 
-def netconvert_binary() -> str:
-    """Path of the netconvert shipped with the eclipse-sumo wheel (or on PATH)."""
+def sumo_tool(name: str) -> str:
+    """Path of a SUMO program (``sumo``, ``netconvert``) from the eclipse-sumo wheel, or on PATH."""
     try:
         sumo = importlib.import_module("sumo")
-        candidate = Path(sumo.SUMO_HOME) / "bin" / "netconvert"
+        candidate = Path(sumo.SUMO_HOME) / "bin" / name
         if candidate.exists():
             return str(candidate)
     except ImportError:  # pragma: no cover - eclipse-sumo is a dependency
         pass
-    found = shutil.which("netconvert")
+    found = shutil.which(name)
     if found is None:
-        raise RuntimeError("netconvert not found: install eclipse-sumo")
+        raise RuntimeError(f"{name} not found: install eclipse-sumo")
     return found
+
+
+def netconvert_binary() -> str:
+    """Path of netconvert."""
+    return sumo_tool("netconvert")
 
 
 def build_network(geometry: CorridorGeometry, out_dir: Path) -> Path:

@@ -10,7 +10,6 @@ needs every step it advances SUMO in chunks of the controller's decision period.
 from __future__ import annotations
 
 import contextlib
-import importlib
 import io
 import json
 import math
@@ -30,7 +29,7 @@ with contextlib.redirect_stdout(io.StringIO()):
 from comc_sim import metrics, records
 from comc_sim.controllers.base import Controller
 from comc_sim.demand import Arrival, routes_xml, stream_of, write_routes
-from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry, network_for
+from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry, network_for, sumo_tool
 from comc_sim.simscenario import SimScenario
 
 NET_FILE = "corridor.net.xml"
@@ -65,17 +64,7 @@ def sumo_version() -> str:
 
 def sumo_binary() -> str:
     """The plain ``sumo`` binary of the eclipse-sumo wheel (or on PATH)."""
-    try:
-        sumo = importlib.import_module("sumo")
-        candidate = Path(sumo.SUMO_HOME) / "bin" / "sumo"
-        if candidate.exists():
-            return str(candidate)
-    except ImportError:  # pragma: no cover - eclipse-sumo is a dependency
-        pass
-    found = shutil.which("sumo")
-    if found is None:
-        raise RuntimeError("sumo binary not found: install eclipse-sumo")
-    return found
+    return sumo_tool("sumo")
 
 
 def mainline_position(geometry: CorridorGeometry, dist_m: float) -> tuple[str, float]:

@@ -80,10 +80,13 @@ def plot_delay_change(changes: pd.DataFrame, out: Path) -> Path:
             ax.axhline(0, color="k", lw=0.6)
             ax.set_xticks(x, scenarios)
             ax.set_title(f"change in {title} (%)")
-        axes[0].legend(frameon=False, loc="lower left")
-        axes[1].scatter([], [], marker="_", s=90, color="k", lw=1.5, label="paper")
-        axes[1].legend(frameon=False, loc="lower left")
-        fig.tight_layout()
+        handles, labels = axes[0].get_legend_handles_labels()
+        paper = axes[0].scatter([], [], marker="_", s=90, color="k", lw=1.5)
+        fig.tight_layout(rect=(0, 0, 1, 0.9))
+        fig.legend(
+            [*handles, paper], [*labels, "paper"], loc="upper center", ncol=4, frameon=False,
+            bbox_to_anchor=(0.5, 1.0),
+        )  # fmt: skip
         fig.savefig(out)
         plt.close(fig)
     return out
