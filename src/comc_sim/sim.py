@@ -285,8 +285,14 @@ class Simulation:
         return stream_of(veh)
 
     def x_m(self, veh: str) -> float:
-        """Front bumper's signed distance along its path to MP (negative upstream)."""
-        return self._edge_start[libsumo.vehicle.getRoadID(veh)] + float(libsumo.vehicle.getLanePosition(veh))
+        """Front bumper's signed distance along its path to MP (negative upstream).
+
+        NaN while SUMO teleports the vehicle (it is on no road then).
+        """
+        start = self._edge_start.get(libsumo.vehicle.getRoadID(veh))
+        if start is None:
+            return math.nan
+        return start + float(libsumo.vehicle.getLanePosition(veh))
 
     def speed_mps(self, veh: str) -> float:
         """Current speed (m/s)."""

@@ -63,8 +63,9 @@ QUEUE_MARGIN_M = 2.0
 0.5 m, W99 vehicles braking onto the queue's tail needed an emergency brake about once in ten
 900 s runs (2C, 1C); with 2 m none did in 28 runs (all six scenarios)."""
 
-MERGE_GIVE_UP_BEFORE_END_M = 5.0
-"""A member still on the acceleration lane this close to its end has failed to merge (m)."""
+MERGE_GIVE_UP_BEFORE_END_M = 20.0
+"""A member still on the acceleration lane when only its braking distance plus this is left to the
+lane's end has failed to merge and is handed to SUMO's own merging (m)."""
 
 GUARD_GAP_S = 0.5
 """Gap guard: a member whose net gap to the vehicle ahead falls below CC0 + 0.5 s * v is handed
@@ -96,6 +97,8 @@ class Member:
     """End of the commanded acceleration (a simulation step at or just after MP)."""
     cruising: bool = False
     """Holding v_C after the acceleration."""
+    failed: bool = False
+    """Could not merge into the created gap (kept after the member is done)."""
     guarded: bool = False
     """The gap guard handed this member to SUMO's safe car-following before MP."""
     safe_mode: bool = False
@@ -134,6 +137,10 @@ class Cycle:
     f_mp_time_s: float = math.nan
     leader_mp_time_s: float = math.nan
     leader_mp_expected_s: float = math.nan
+    predicted_gap_s: float = math.nan
+    leader_speed_mps: float = math.nan
+    """Speed of F's leader when F passed SC."""
+    """Gap at MP between F's leader and F, predicted at release from the leader's speed (s)."""
     f_em_s: float = math.nan
     f_done: bool = False
     members: list[Member] = field(default_factory=list)
@@ -285,7 +292,8 @@ class CoMCController:
 
         Until that member starts it stands where it waited; after, the head may go up to WP.
         """
-        last = self.cycles[-1].members[-1] if self.cycles and self.cycles[-1].members else None
+        platoons = [c for c in self.cycles if c.members]
+        last = platoons[-1].members[-1] if platoons else None
         return last.x0_m if last is not None and last.phase == "waiting" else math.inf
 
     def _rear_limit(self, sim: Facade, veh: str) -> float:
@@ -397,27 +405,50 @@ class CoMCController:
         if t_sc is not None:
             sim.set_speed(f, p.v_c)
             cycle.sc_speed_mps = sim.speed_mps(f)
+            cycle.sc_time_s = t_sc
+            cycle.f_mp_planned_s = t_sc + p.d / p.v_c
+            cycle.f_em_s = t_sc + (p.d + self.params.d_prime) / p.v_c
+            self._last_release_s = t_sc
             leader = sim.leader(f)
             if leader is not None:
                 cycle.facilitator_leader = leader[0]
-                x_l, v_l = x_f + leader[1] + self.params.length, sim.speed_mps(leader[0])
-                cycle.last_leader_x_m = x_l
-                cycle.leader_mp_expected_s = now + (-x_l / v_l if x_l < 0 and v_l > 0 else 0.0)
-            self._release(sim, cycle, t_sc)
+                x_l, v_l = x_f + leader[1] + self.params.length, max(sim.speed_mps(leader[0]), 0.1)
+                cycle.last_leader_x_m, cycle.leader_speed_mps = x_l, v_l
+                cycle.leader_mp_expected_s = now - x_l / v_l  # at its present speed
+            size = self._platoon_that_fits(cycle)
+            if size == 0:  # no room ahead of F: the cooperation is called off, nobody is released
+                cycle.phase = "aborted"
+                sim.set_speed(f, None)
+                cycle.f_done = True
+                return
+            self._release(sim, cycle, size)
 
-    def _release(self, sim: Facade, cycle: Cycle, t_sc: float) -> None:
-        """Step 4: schedule the first n queue places so member j reaches MP at T_F - (n - j) h_C."""
+    def _platoon_that_fits(self, cycle: Cycle) -> int:
+        """How many of the n planned members fit into the gap F's leader will actually leave at MP.
+
+        The plan assumes F's leader keeps v_O (eq. 23); if it is slower (a disturbance left over from
+        earlier), the gap at MP is T_F - T_leader, predicted from the leader's present speed, and
+        only as many members are released as the gap constraint a allows; the others wait.
+        """
         p = self.plan
-        cycle.sc_time_s = t_sc
-        cycle.f_mp_planned_s = t_sc + p.d / p.v_c
-        cycle.f_em_s = t_sc + (p.d + self.params.d_prime) / p.v_c
+        cycle.predicted_gap_s = cycle.f_mp_planned_s - cycle.leader_mp_expected_s
+        if cycle.facilitator_leader is None or not math.isfinite(cycle.predicted_gap_s):
+            return p.n
+        if cycle.leader_speed_mps < p.v_c:
+            return 0  # the mainline ahead of F is slower than the platoon: it would close the gap
+        spare = p.g_require - p.n * p.h_c  # h_O (tabulated) or h_C (printed), beyond n h_C
+        fits = math.floor((cycle.predicted_gap_s - spare) / p.h_c + 1e-9)
+        return max(0, min(p.n, fits))
+
+    def _release(self, sim: Facade, cycle: Cycle, size: int) -> None:
+        """Step 4: schedule the first ``size`` waiting; member j reaches MP at T_F - (size - j) h_C."""
+        p = self.plan
         cycle.phase = "released"
-        self._last_release_s = t_sc
-        released, self.queue = self.queue[: p.n], self.queue[p.n :]
+        released, self.queue = self.queue[:size], self.queue[size:]
         for j, veh in enumerate(released):
             x0 = sim.x_m(veh)
             distance = max(-x0, 1.0)
-            target = cycle.f_mp_planned_s - (p.n - j) * p.h_c
+            target = cycle.f_mp_planned_s - (size - j) * p.h_c
             # Constant acceleration from standstill to v_C at MP: a = v_C^2 / (2 D), t = 2 D / v_C.
             # The start is F's passage of SC for the leader (eq. 15), up to a step in the past.
             cycle.members.append(
@@ -479,6 +510,9 @@ class CoMCController:
                 needs_x = m.phase == "failed" and slow
             if needs_x:
                 x = sim.x_m(m.veh)
+                if math.isnan(x):  # teleported by SUMO (stuck too long): out of control, counted
+                    m.phase, m.failed = "done", True
+                    continue
                 t_mp = crossing_time(now, dt, m.last_x_m, x, 0.0)
                 if t_mp is not None:
                     m.mp_time_s, m.mp_speed_mps = t_mp, sim.speed_mps(m.veh)
@@ -534,14 +568,6 @@ class CoMCController:
         Free: enough net gap (:meth:`_merge_gap_m`) to the vehicle ahead and to the one behind on the
         through lane; in the created gap, as planned, that is always the case.
         """
-        if m.x_est_m > sim.geometry().acc_lane_m - MERGE_GIVE_UP_BEFORE_END_M and sim.on_acceleration_lane(
-            m.veh
-        ):
-            m.phase = "failed"  # handed back to SUMO's own merging at the end of the lane
-            sim.set_lane_change_mode(m.veh, LC_MODE_DEFAULT)
-            sim.set_speed_mode(m.veh, SPEED_MODE_DEFAULT)
-            sim.set_speed(m.veh, None)
-            return
         if not m.safe_mode:
             m.safe_mode = True  # from MP on, SUMO's car-following keeps the member safe
             sim.set_speed_mode(m.veh, SPEED_MODE_DEFAULT)
@@ -552,10 +578,20 @@ class CoMCController:
                 m.phase = "merged"
                 sim.set_lane_change_mode(m.veh, LC_MODE_DEFAULT)
             return  # still on the ramp
+        v = sim.speed_mps(m.veh)
+        to_end = sim.geometry().acc_lane_m - m.x_est_m
+        if to_end < v**2 / (2 * self.params.b) + MERGE_GIVE_UP_BEFORE_END_M:
+            # No free gap while there was room to brake: SUMO's own merging takes over, early
+            # enough to stop at the end of the lane at b if it has to.
+            m.phase, m.failed = "failed", True
+            sim.set_lane_change_mode(m.veh, LC_MODE_DEFAULT)
+            sim.set_speed(m.veh, None)
+            return
         # Ask for the change one step at a time, and only while the gaps are free, so SUMO never
         # carries out an old request into a gap that has closed since.
         ahead, behind = sim.through_lane_neighbours(m.veh)
-        v = sim.speed_mps(m.veh)
+        if ahead is not None:  # match the through lane's speed (at most v_C): the gap ahead can open
+            sim.set_speed(m.veh, min(self.plan.v_c, sim.speed_mps(ahead[0])))
         if ahead is not None and ahead[1] < self._merge_gap_m(v, sim.speed_mps(ahead[0])):
             return
         if behind is not None and behind[1] < self._merge_gap_m(sim.speed_mps(behind[0]), v):
@@ -610,10 +646,11 @@ class CoMCController:
                         float(np.max(np.abs(headways - p.h_c))) if len(headways) else math.nan
                     ),
                     "gap_at_mp_s": c.f_mp_time_s - c.leader_mp_time_s,
+                    "predicted_gap_at_mp_s": c.predicted_gap_s,
                     "g_create_s": p.g_create,
                     "merge_positions_m": ",".join(f"{m.merge_x_m:.1f}" for m in members),
-                    "merge_failures": sum(m.phase == "failed" for m in members),
-                    "failed_members": ",".join(m.veh for m in members if m.phase == "failed"),
+                    "merge_failures": sum(m.failed for m in members),
+                    "failed_members": ",".join(m.veh for m in members if m.failed),
                     "guarded_members": ",".join(m.veh for m in members if m.guarded),
                 }
             )
@@ -635,7 +672,7 @@ class CoMCController:
             "requests_declined": sum(len(c.declined) for c in self.cycles),
             "mean_platoon_size": float(np.mean(sizes)) if sizes else math.nan,
             "arrival_error_s": mean_or_nan([abs(m.mp_time_s - m.mp_target_s) for m in leaders]),
-            "merge_failures": sum(m.phase == "failed" for m in members),
+            "merge_failures": sum(m.failed for m in members),
             "guard_interventions": self.guard_interventions,
             "holds_refused": self.holds_refused,
             "ramp_queue_at_end": len(self.queue),
