@@ -36,7 +36,8 @@ def ramp_queue(sim: FakeFacade, count: int) -> None:
         sim.add(f"ramp.{i}", "ramp", -PLAN.wait_position_m - 60.0 - 150.0 * i)
 
 
-def mainline(sim: FakeFacade, count: int, first_x_m: float = -1000.0, spacing_m: float = 66.0) -> None:
+def mainline(sim: FakeFacade, count: int, first_x_m: float = -1000.0, spacing_m: float = 80.0) -> None:
+    """Mainline vehicles at a fixed spacing; 80 m at 120 km/h is a 2.4 s headway, above 1A's h_O."""
     for i in range(count):
         sim.add(f"main.{i}", "main", first_x_m - spacing_m * i)
 
@@ -70,7 +71,7 @@ def test_n_waiting_appoints_the_next_vehicle_able_to_brake_before_sc() -> None:
     braking_m = (PARAMS.v_o**2 - PLAN.v_c**2) / (2 * 1.0)
     decel_x = -PLAN.d - braking_m
     # the appointed vehicle was the most downstream one still upstream of its braking point
-    x_at = {f"main.{i}": -700.0 - 66.0 * i + PARAMS.v_o * cycle.appointed_s for i in range(40)}
+    x_at = {f"main.{i}": -700.0 - 80.0 * i + PARAMS.v_o * cycle.appointed_s for i in range(40)}
     eligible = [v for v, x in x_at.items() if x < decel_x]
     assert cycle.facilitator == eligible[0]
     assert cycle.declined == []
@@ -81,7 +82,7 @@ def test_refusal_passes_the_request_to_the_next_vehicle() -> None:
     for seed in range(6):
         sim, ctl = FakeFacade(), controller(acceptance=0.5, seed=seed)
         ramp_queue(sim, 4)
-        mainline(sim, 60, first_x_m=-1500.0, spacing_m=30.0)
+        mainline(sim, 60, first_x_m=-1500.0, spacing_m=80.0)
         ctl.start(sim)
         sim.advance(ctl, 60.0)
         ours = [[*c.declined, c.facilitator] for c in ctl.cycles]
@@ -94,10 +95,21 @@ def test_refusal_passes_the_request_to_the_next_vehicle() -> None:
         assert numbers == list(range(numbers[0], numbers[0] + len(chain)))
 
 
+def test_a_vehicle_with_too_short_a_gap_ahead_is_passed_over() -> None:
+    sim, ctl = FakeFacade(), controller()
+    ramp_queue(sim, 4)
+    # 60 m at 120 km/h is 1.8 s, under 1A's h_O = 2.25 s (with 80 m, the test above, one is appointed)
+    mainline(sim, 40, first_x_m=-700.0, spacing_m=60.0)
+    ctl.start(sim)
+    sim.advance(ctl, 45.0)
+    assert ctl.waiting(sim) >= PLAN.n
+    assert ctl.cycles == []
+
+
 def test_nobody_accepting_means_no_cycle() -> None:
     sim, ctl = FakeFacade(), controller(acceptance=0.0)
     ramp_queue(sim, 4)
-    mainline(sim, 10, first_x_m=-1600.0, spacing_m=30.0)
+    mainline(sim, 10, first_x_m=-1600.0, spacing_m=80.0)
     ctl.start(sim)
     sim.advance(ctl, 60.0)
     assert ctl.cycles == []
@@ -107,7 +119,7 @@ def test_nobody_accepting_means_no_cycle() -> None:
 def test_release_when_f_passes_sc_schedules_the_platoon_at_h_c() -> None:
     sim, ctl = FakeFacade(), controller()
     ramp_queue(sim, 5)
-    mainline(sim, 30, first_x_m=-1500.0, spacing_m=66.0)
+    mainline(sim, 30, first_x_m=-1500.0, spacing_m=80.0)
     ctl.start(sim)
     sim.advance(ctl, 100.0)
     cycle = ctl.cycles[0]
@@ -131,7 +143,7 @@ def test_release_when_f_passes_sc_schedules_the_platoon_at_h_c() -> None:
 def test_platoon_follows_the_plan_to_mp_and_merges() -> None:
     sim, ctl = FakeFacade(), controller()
     ramp_queue(sim, 4)
-    mainline(sim, 30, first_x_m=-1500.0, spacing_m=66.0)
+    mainline(sim, 30, first_x_m=-1500.0, spacing_m=80.0)
     ctl.start(sim)
     sim.advance(ctl, 160.0)
     cycle = ctl.cycles[0]
@@ -148,7 +160,7 @@ def test_platoon_follows_the_plan_to_mp_and_merges() -> None:
 def test_shockwave_time_separates_cycles() -> None:
     sim, ctl = FakeFacade(), controller()
     ramp_queue(sim, 12)
-    mainline(sim, 150, first_x_m=-300.0, spacing_m=66.0)
+    mainline(sim, 150, first_x_m=-300.0, spacing_m=80.0)
     ctl.start(sim)
     sim.advance(ctl, 260.0)
     releases = [c.sc_time_s for c in ctl.cycles if c.members]

@@ -359,7 +359,17 @@ class CoMCController:
             if veh not in self._appointed_ever:
                 candidates.append(veh)
         declined: list[str] = []
+        p = self.plan
+        # The created gap is the headway ahead of F plus d / v_C - d / v_O (eq. 23); the plan counts
+        # on a headway of h_O, which only about a third of Poisson headways reach: pass over a
+        # vehicle whose gap ahead is too short for the whole platoon.
+        needed_headway_s = p.g_require - (p.d / p.v_c - p.d / self.params.v_o)
         for veh in reversed(candidates):
+            ahead = sim.leader(veh)
+            if ahead is not None:
+                headway_s = (ahead[1] + self.params.length) / max(sim.speed_mps(veh), 1.0)
+                if headway_s < needed_headway_s:
+                    continue
             self._appointed_ever.add(veh)
             if self._rng.random() < self.settings.acceptance_probability:
                 cycle = Cycle(
