@@ -136,8 +136,3 @@ def check_fields(instance: Any, where: str = "") -> None:
         value = getattr(instance, field.name)
         if isinstance(value, int | float) and not isinstance(value, bool):
             check_range(float(value), field, f"{where}.{field.name}" if where else field.name)
-
-
-def to_dict(instance: Any) -> dict[str, Any]:
-    """A dataclass as plain data (for writing the resolved configuration next to run outputs)."""
-    return dataclasses.asdict(instance)

@@ -129,7 +129,6 @@ class Cycle:
     waiting_at_appointment: int
     phase: Phase = "appointed"
     facilitator_leader: str | None = None
-    brake_start_s: float = math.nan
     sc_time_s: float = math.nan
     sc_x_m: float = math.nan
     sc_speed_mps: float = math.nan
@@ -409,7 +408,7 @@ class CoMCController:
                 # A linear speed change that covers exactly the distance left to SC: v_C at SC.
                 if v_f > p.v_c and to_sc > 0:
                     sim.slow_down(f, p.v_c, 2 * to_sc / (v_f + p.v_c))
-                cycle.phase, cycle.brake_start_s = "braking", now
+                cycle.phase = "braking"
         t_sc = crossing_time(now, dt, cycle.last_f_x_m, x_f, self._sc_x_m)
         cycle.last_f_x_m = x_f
         if t_sc is not None:
@@ -600,10 +599,12 @@ class CoMCController:
         # Ask for the change one step at a time, and only while the gaps are free, so SUMO never
         # carries out an old request into a gap that has closed since.
         ahead, behind = sim.through_lane_neighbours(m.veh)
-        if ahead is not None:  # match the through lane's speed (at most v_C): the gap ahead can open
-            sim.set_speed(m.veh, min(self.plan.v_c, sim.speed_mps(ahead[0])))
-        if ahead is not None and ahead[1] < self._merge_gap_m(v, sim.speed_mps(ahead[0])):
-            return
+        if ahead is not None:
+            ahead_speed = sim.speed_mps(ahead[0])
+            # match the through lane's speed (at most v_C), so the gap ahead can open
+            sim.set_speed(m.veh, min(self.plan.v_c, ahead_speed))
+            if ahead[1] < self._merge_gap_m(v, ahead_speed):
+                return
         if behind is not None and behind[1] < self._merge_gap_m(sim.speed_mps(behind[0]), v):
             return
         sim.change_lane(m.veh, 1, max(sim.step_length_s(), self.decision_period_s))
