@@ -47,13 +47,18 @@ LC_MODE_DEFAULT = 1621
 """SUMO's default lane-change mode, given back after the merge or when a merge fails."""
 
 SPEED_MODE_TRAJECTORY = 30
-"""SUMO speed mode of a released member on the ramp, up to MP: acceleration and deceleration limits
-and right of way, but not the car-following safe speed (bit 0), which would re-impose W99's own
-following behaviour on the planned platoon (members then lag 0.1 s per position). Safe by design
-(the planned trajectories never close in, see ``min_planned_gap_m``) and checked by a gap guard."""
+"""SUMO speed mode of a released member from its release to EM, and of F from SC to EM:
+acceleration and deceleration limits and right of way, but not the car-following safe speed
+(bit 0), which would re-impose W99's own following behaviour on the planned platoon. On the ramp
+members then lag 0.1 s per position; past MP, at h_C, every member sits exactly on W99's lower
+following threshold CC0 + CC1 v and W99 brakes it (the 15th member of a 2C platoon fell from
+83 to 63 km/h before EM, F to 62 km/h: the seed of stop-and-go). Safe by design (the planned
+trajectories never close in, see ``min_planned_gap_m``; past MP all chain vehicles hold the same
+v_C) and checked by gap guards (:meth:`CoMCController._guard`, :meth:`CoMCController._guard_chain`)."""
 
 SPEED_MODE_DEFAULT = 31
-"""SUMO's default speed mode (all checks), given back to a member when it reaches MP."""
+"""SUMO's default speed mode (all checks), given back to a member and to F at EM, or when a guard
+intervenes."""
 
 STOPPED_MPS = 0.1
 """Speed under which a vehicle counts as standing (m/s)."""
@@ -70,6 +75,14 @@ lane's end has failed to merge and is handed to SUMO's own merging (m)."""
 GUARD_GAP_S = 0.5
 """Gap guard: a member whose net gap to the vehicle ahead falls below CC0 + 0.5 s * v is handed
 back to SUMO's safe car-following at once (counted as ``guard_interventions``)."""
+
+CHAIN_DECEL_MPS2 = 1.0
+"""Chain guard: a chain vehicle (member past MP, F past SC) closing in on a slower vehicle ahead is
+handed back to W99 while the gap still exceeds CC0 + CC1 v by what it needs to shed the closing
+speed at this rate plus one second of it (m/s^2)."""
+
+CHAIN_CLOSING_MPS = 0.1
+"""Closing speeds below this count as following at the same speed (m/s)."""
 
 MP_WINDOW_S = 1.5
 """Members and F are watched this long around their planned passage of MP (s)."""
@@ -102,7 +115,10 @@ class Member:
     guarded: bool = False
     """The gap guard handed this member to SUMO's safe car-following before MP."""
     safe_mode: bool = False
-    """SUMO's safe speed is on again (from MP, or from a guard intervention)."""
+    """SUMO's safe speed is on again (at EM, on a failed merge, or from a guard intervention)."""
+    follows_chain: bool = False
+    """At the last chain check its leader was the chain vehicle ahead of it, at the same speed."""
+    merge_mode_set: bool = False
     x_est_m: float = math.nan
     last_x_m: float = math.nan
 
@@ -142,6 +158,9 @@ class Cycle:
     """Gap at MP between F's leader and F, predicted at release from the leader's speed (s)."""
     f_em_s: float = math.nan
     f_done: bool = False
+    f_chained: bool = False
+    """F holds v_C in ``SPEED_MODE_TRAJECTORY`` (from SC, until EM or a chain-guard intervention)."""
+    f_follows_chain: bool = False
     members: list[Member] = field(default_factory=list)
     last_f_x_m: float = math.nan
     last_leader_x_m: float = math.nan
@@ -204,6 +223,7 @@ class CoMCController:
         self._calls = 0
         self._active: list[Cycle] = []
         self.guard_interventions = 0
+        self.chain_interventions = 0
         self.holds_refused = 0
 
     # ---- set-up ------------------------------------------------------------------------------
@@ -431,6 +451,8 @@ class CoMCController:
                 cycle.f_done = True
                 return
             self._release(sim, cycle, size)
+            sim.set_speed_mode(f, SPEED_MODE_TRAJECTORY)  # F holds v_C exactly, as the platoon does
+            cycle.f_chained = True
 
     def _platoon_that_fits(self, cycle: Cycle) -> int:
         """How many of the n planned members fit into the gap F's leader will actually leave at MP.
@@ -481,6 +503,9 @@ class CoMCController:
         if not cycle.f_done:
             if now >= cycle.f_em_s:
                 sim.set_speed(cycle.facilitator, None)
+                if cycle.f_chained:
+                    sim.set_speed_mode(cycle.facilitator, SPEED_MODE_DEFAULT)
+                    cycle.f_chained = False
                 cycle.f_done = True
             elif math.isnan(cycle.f_mp_time_s) and now >= cycle.f_mp_planned_s - MP_WINDOW_S:
                 x_f = sim.x_m(cycle.facilitator)
@@ -501,7 +526,8 @@ class CoMCController:
         """Step 5: launch each member on its planned trajectory, merge it, hand it back at EM.
 
         Members are read only where it matters (around MP, on the acceleration lane) and on the
-        ``slow`` calls, when the gap guard compares each with the member ahead.
+        ``slow`` calls, when the ramp gap guard compares each with the member ahead. Past MP the
+        members and F form a chain holding v_C, watched by :meth:`_guard_chain`.
         """
         p = self.plan
         ahead_x = math.inf  # fresh position of the member ahead on the ramp lane, for the gap guard
@@ -515,8 +541,8 @@ class CoMCController:
                 self._launch(sim, now, dt, m)
             if m.phase == "moving":
                 needs_x = slow or now >= m.mp_target_s - MP_WINDOW_S
-            else:  # merged members leave control at a known time; failed ones where they pass EM
-                needs_x = m.phase == "failed" and slow
+            else:  # merged members leave control at a known time; failed ones keep trying to merge
+                needs_x = m.phase == "failed"
             if needs_x:
                 x = sim.x_m(m.veh)
                 if math.isnan(x):  # teleported by SUMO (stuck too long): out of control, counted
@@ -531,17 +557,20 @@ class CoMCController:
                     sim.set_speed(m.veh, p.v_c)  # at MP: hold v_C (eq. 18) to EM
                     m.cruising = True
                 if needs_x:
-                    self._guard(sim, m, ahead_x)
+                    if m.x_est_m < 0:
+                        self._guard(sim, m, ahead_x)
                     ahead_x = m.x_est_m
                     if m.x_est_m >= 0:
-                        self._merge(sim, cycle, m)
+                        self._merge(sim, m)
                 else:
                     ahead_x = math.inf
             elif m.phase == "merged" and now >= m.mp_target_s + self.params.d_prime / p.v_c:
-                sim.set_speed(m.veh, None)
+                sim.set_speed(m.veh, None)  # at EM: back to normal driving
+                self._to_safe_mode(sim, m)
                 m.phase = "done"
-            elif m.phase == "failed" and m.last_x_m >= self.params.d_prime:
-                m.phase = "done"
+            elif m.phase == "failed":
+                self._merge_late(sim, m)
+        self._guard_chain(sim, cycle, slow)
 
     def _launch(self, sim: Facade, now: float, dt: float, m: Member) -> None:
         """Start a member's constant acceleration so that it passes MP at its planned time.
@@ -559,27 +588,90 @@ class CoMCController:
         m.accel_end_s = now + whole * dt
         m.phase = "moving"
 
+    def _to_safe_mode(self, sim: Facade, m: Member) -> None:
+        """Give a member SUMO's safe car-following back (once)."""
+        if not m.safe_mode:
+            m.safe_mode = True
+            sim.set_speed_mode(m.veh, SPEED_MODE_DEFAULT)
+
     def _guard(self, sim: Facade, m: Member, ahead_x: float) -> None:
-        """Hand a member to SUMO's safe car-following if it is closer than planned to the one ahead."""
-        if m.safe_mode:
-            return
-        if math.isinf(ahead_x):
+        """On the ramp: hand a member to SUMO's safe car-following if it is closer than planned."""
+        if m.safe_mode or math.isinf(ahead_x):
             return
         gap = ahead_x - self.params.length - m.x_est_m
         if gap < self.params.cc0 + GUARD_GAP_S * sim.speed_mps(m.veh):
-            m.guarded = m.safe_mode = True
+            m.guarded = True
             self.guard_interventions += 1
-            sim.set_speed_mode(m.veh, SPEED_MODE_DEFAULT)
+            self._to_safe_mode(sim, m)
 
-    def _merge(self, sim: Facade, cycle: Cycle, m: Member) -> None:
-        """On the acceleration lane: SUMO's safe speed back on, then change lanes into a free gap.
+    def _guard_chain(self, sim: Facade, cycle: Cycle, slow: bool) -> None:
+        """Past MP, watch the chain of members and F that hold v_C without W99's safe speed.
+
+        The chain, front to back, is the members past MP, then F (from SC). A chain vehicle whose
+        leader is the chain vehicle just ahead of it, itself holding v_C, keeps its gap: it is
+        checked on the ``slow`` calls only. Every other one (the chain's front, F before the
+        platoon is ahead of it, a member still on the acceleration lane) is checked each step and
+        handed back to W99 when it closes in on a slower vehicle (:meth:`_chain_gap_ok`); the one
+        behind it then closes in on it and follows a step later. Counted as ``chain_interventions``.
+        """
+        pred: str | None = None
+        pred_held = False
+        for m in cycle.members:
+            if m.phase not in ("moving", "merged") or m.x_est_m < 0:
+                continue
+            held = not m.safe_mode
+            if held and (slow or not (m.follows_chain and pred_held)):
+                m.follows_chain, ok = self._chain_check(sim, m.veh, pred if pred_held else None)
+                if not ok:
+                    m.guarded = True
+                    self.chain_interventions += 1
+                    self._to_safe_mode(sim, m)
+                    held = False
+            pred, pred_held = m.veh, held
+        if cycle.f_chained and not cycle.f_done:
+            leading = pred if pred_held else None
+            if slow or not (cycle.f_follows_chain and pred_held):
+                cycle.f_follows_chain, ok = self._chain_check(sim, cycle.facilitator, leading)
+                if not ok:
+                    self.chain_interventions += 1
+                    cycle.f_chained = False
+                    sim.set_speed_mode(cycle.facilitator, SPEED_MODE_DEFAULT)
+
+    def _chain_check(self, sim: Facade, veh: str, held_ahead: str | None) -> tuple[bool, bool]:
+        """(follows the held chain vehicle ``held_ahead``, may keep holding v_C) for ``veh``."""
+        found = sim.leader(veh)
+        if found is None:
+            return False, True
+        if found[0] == held_ahead:
+            return True, True
+        return False, self._chain_gap_ok(sim.speed_mps(veh), sim.speed_mps(found[0]), found[1])
+
+    def _chain_gap_ok(self, speed_mps: float, leader_mps: float, gap_m: float) -> bool:
+        """Whether a vehicle holding ``speed_mps`` may go on holding it behind a leader.
+
+        No if the net gap is under CC0 + CC1 v / 2, or if it closes in on a slower leader and the
+        gap left above CC0 + CC1 v is less than the closing speed shed at ``CHAIN_DECEL_MPS2``
+        plus one second of it.
+        """
+        par = self.params
+        if gap_m < par.cc0 + 0.5 * par.cc1 * speed_mps:
+            return False
+        closing = speed_mps - leader_mps
+        if closing <= CHAIN_CLOSING_MPS:
+            return True
+        return gap_m >= par.cc0 + par.cc1 * speed_mps + closing**2 / (2 * CHAIN_DECEL_MPS2) + closing
+
+    def _merge(self, sim: Facade, m: Member) -> None:
+        """On the acceleration lane: change lanes into a free gap, still holding v_C.
 
         Free: enough net gap (:meth:`_merge_gap_m`) to the vehicle ahead and to the one behind on the
-        through lane; in the created gap, as planned, that is always the case.
+        through lane; in the created gap, as planned, that is always the case. A member that has
+        found none when only its braking distance plus ``MERGE_GIVE_UP_BEFORE_END_M`` is left has
+        failed: W99's safe speed brings it to a stop before the lane's end if need be, and it goes
+        on looking for a free gap (:meth:`_merge_late`).
         """
-        if not m.safe_mode:
-            m.safe_mode = True  # from MP on, SUMO's car-following keeps the member safe
-            sim.set_speed_mode(m.veh, SPEED_MODE_DEFAULT)
+        if not m.merge_mode_set:
+            m.merge_mode_set = True
             sim.set_lane_change_mode(m.veh, LC_MODE_MERGE)
         if not sim.on_acceleration_lane(m.veh):
             if m.merge_requested:  # the change has happened
@@ -590,19 +682,38 @@ class CoMCController:
         v = sim.speed_mps(m.veh)
         to_end = sim.geometry().acc_lane_m - m.x_est_m
         if to_end < v**2 / (2 * self.params.b) + MERGE_GIVE_UP_BEFORE_END_M:
-            # No free gap while there was room to brake: SUMO's own merging takes over, early
-            # enough to stop at the end of the lane at b if it has to.
             m.phase, m.failed = "failed", True
-            sim.set_lane_change_mode(m.veh, LC_MODE_DEFAULT)
+            self._to_safe_mode(sim, m)
             sim.set_speed(m.veh, None)
             return
-        # Ask for the change one step at a time, and only while the gaps are free, so SUMO never
-        # carries out an old request into a gap that has closed since.
+        self._change_if_free(sim, m, v)
+
+    def _merge_late(self, sim: Facade, m: Member) -> None:
+        """A failed member: safe car-following, and a lane change only into a free gap."""
+        if not sim.on_acceleration_lane(m.veh):
+            if m.x_est_m >= 0 and m.merge_requested:
+                m.merge_x_m = m.x_est_m
+                sim.set_lane_change_mode(m.veh, LC_MODE_DEFAULT)
+                sim.set_speed(m.veh, None)
+                m.phase = "done"
+            return
+        self._change_if_free(sim, m, sim.speed_mps(m.veh))
+
+    def _change_if_free(self, sim: Facade, m: Member, v: float) -> None:
+        """Ask for the change to the through lane for one step, if the gaps there are free.
+
+        One step at a time, so SUMO never carries out an old request into a gap that has closed
+        since; a member behind a slower through-lane vehicle matches its speed (in W99's safe
+        mode), so the gap ahead can open.
+        """
         ahead, behind = sim.through_lane_neighbours(m.veh)
         if ahead is not None:
             ahead_speed = sim.speed_mps(ahead[0])
-            # match the through lane's speed (at most v_C), so the gap ahead can open
-            sim.set_speed(m.veh, min(self.plan.v_c, ahead_speed))
+            if ahead_speed < self.plan.v_c - CHAIN_CLOSING_MPS:
+                # Every vehicle of the chain holds exactly v_C (that is what makes it safe without
+                # W99's safe speed): a member that must be slower is handed back to W99 first.
+                self._to_safe_mode(sim, m)
+                sim.set_speed(m.veh, ahead_speed)
             if ahead[1] < self._merge_gap_m(v, ahead_speed):
                 return
         if behind is not None and behind[1] < self._merge_gap_m(sim.speed_mps(behind[0]), v):
@@ -685,6 +796,7 @@ class CoMCController:
             "arrival_error_s": mean_or_nan([abs(m.mp_time_s - m.mp_target_s) for m in leaders]),
             "merge_failures": sum(m.failed for m in members),
             "guard_interventions": self.guard_interventions,
+            "chain_interventions": self.chain_interventions,
             "holds_refused": self.holds_refused,
             "ramp_queue_at_end": len(self.queue),
         }
