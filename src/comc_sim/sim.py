@@ -287,9 +287,13 @@ class Simulation:
     def x_m(self, veh: str) -> float:
         """Front bumper's signed distance along its path to MP (negative upstream).
 
-        NaN while SUMO teleports the vehicle (it is on no road then).
+        NaN while SUMO teleports the vehicle (it is on no road then) or once it has left.
         """
-        start = self._edge_start.get(libsumo.vehicle.getRoadID(veh))
+        try:
+            road = libsumo.vehicle.getRoadID(veh)
+        except libsumo.TraCIException:  # no longer in the network
+            return math.nan
+        start = self._edge_start.get(road)
         if start is None:
             return math.nan
         return start + float(libsumo.vehicle.getLanePosition(veh))
@@ -336,22 +340,31 @@ class Simulation:
             found.append((str(other), float(gap) + float(libsumo.vehicle.getMinGap(follower))))
         return found[0], found[1]
 
+    def _hold_place(self, x_m: float) -> tuple[str, float]:
+        """(edge, lane position) of a hold at ``x_m``: on the ramp (< 0) or the acceleration lane (> 0)."""
+        geo = self._geometry
+        if -geo.ramp_m < x_m < 0:
+            return RAMP, geo.ramp_m + x_m
+        if 0 < x_m < geo.acc_lane_m:
+            return ACC, x_m
+        raise ValueError(
+            f"hold position {x_m} m is neither on the ramp (-{geo.ramp_m:g}, 0) "
+            f"nor on the acceleration lane (0, {geo.acc_lane_m:g})"
+        )
+
     def hold(self, veh: str, x_m: float) -> bool:
-        """Stop a ramp vehicle with its front bumper at ``x_m`` (< 0) on the ramp.
+        """Stop a ramp vehicle with its front bumper at ``x_m``, on the ramp or the acceleration lane.
 
         False (and no stop) when SUMO refuses because the vehicle is too close to brake for it.
         """
-        if not -self._geometry.ramp_m < x_m < 0:
-            raise ValueError(f"hold position {x_m} m is not on the ramp (-{self._geometry.ramp_m:g}, 0)")
+        edge, pos = self._hold_place(x_m)
         speed = float(libsumo.vehicle.getSpeed(veh))
         room = x_m - self.x_m(veh)
         margin = HOLD_MARGIN_M if speed > 0.1 else 0.0
         if room < 0 or room < speed**2 / (2.0 * float(libsumo.vehicle.getDecel(veh))) + margin:
             return False  # SUMO would accept it but later skip a stop it cannot brake for
         try:
-            libsumo.vehicle.setStop(
-                veh, RAMP, pos=self._geometry.ramp_m + x_m, laneIndex=0, duration=HOLD_DURATION_S
-            )
+            libsumo.vehicle.setStop(veh, edge, pos=pos, laneIndex=0, duration=HOLD_DURATION_S)
         except libsumo.TraCIException:
             return False
         return True
@@ -361,10 +374,9 @@ class Simulation:
         if libsumo.vehicle.isStopped(veh):
             libsumo.vehicle.resume(veh)
             return self.hold(veh, x_m)
+        edge, pos = self._hold_place(x_m)
         try:
-            libsumo.vehicle.replaceStop(
-                veh, 0, RAMP, pos=self._geometry.ramp_m + x_m, laneIndex=0, duration=HOLD_DURATION_S
-            )
+            libsumo.vehicle.replaceStop(veh, 0, edge, pos=pos, laneIndex=0, duration=HOLD_DURATION_S)
         except libsumo.TraCIException:
             return False
         return True

@@ -82,6 +82,10 @@ class CoMCSpec:
     """Constraint b at run time: a cooperation begins at least T_sw after the previous one."""
     queue_period_s: float = field(default=0.5, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "s"})
     """Period of the queue tasks (retrying refused holds, counting, appointing)."""
+    extra_members: int = field(default=10, metadata={"range": (0, 60), "unit": "veh"})
+    """Members beyond the plan's n a created gap may take when more vehicles wait and the gap at MP
+    has room for them (0: always exactly n, as in the paper). With constraint b binding, n per
+    cycle serves the queue at most at its arrival rate (docs/controller.md)."""
 
     def validate(self) -> None:
         """Known variants only."""

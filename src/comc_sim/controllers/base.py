@@ -65,7 +65,9 @@ class Facade(Protocol):
         ...
 
     def hold(self, veh: str, x_m: float) -> bool:
-        """Stop a ramp vehicle with its front bumper at ``x_m`` (< 0), via a SUMO stop.
+        """Stop a ramp vehicle with its front bumper at ``x_m`` via a SUMO stop.
+
+        ``x_m`` lies on the ramp (x < 0) or on the acceleration lane (0 < x < its length).
 
         False when SUMO refuses (too close to brake for it); the vehicle then drives on unheld.
         """

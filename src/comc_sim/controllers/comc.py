@@ -84,6 +84,9 @@ speed at this rate plus one second of it (m/s^2)."""
 CHAIN_CLOSING_MPS = 0.1
 """Closing speeds below this count as following at the same speed (m/s)."""
 
+LANE_END_MARGIN_M = 1.0
+"""A failed member waiting for a gap stands this far before the end of the acceleration lane (m)."""
+
 MP_WINDOW_S = 1.5
 """Members and F are watched this long around their planned passage of MP (s)."""
 
@@ -101,6 +104,10 @@ class Member:
     accel_mps2: float
     mp_target_s: float
     """Planned arrival at MP."""
+    cruise_s: float = math.nan
+    """When the member reaches v_C: at MP (NaN) on the eq. (16) profile; earlier for a member
+    released later than that profile would start (a larger platoon), which accelerates harder and
+    then holds v_C to MP."""
     phase: Literal["waiting", "moving", "merged", "failed", "done"] = "waiting"
     mp_time_s: float = math.nan
     mp_speed_mps: float = math.nan
@@ -119,14 +126,17 @@ class Member:
     follows_chain: bool = False
     """At the last chain check its leader was the chain vehicle ahead of it, at the same speed."""
     merge_mode_set: bool = False
+    hold_released: bool = False
+    """A failed member's stop at the lane's end was dropped for a lane change request."""
     x_est_m: float = math.nan
     last_x_m: float = math.nan
 
     def x_nominal(self, t_s: float, v_c: float) -> float:
         """Planned position at ``t_s``: standing, accelerating at ``accel_mps2``, then at v_C."""
+        cruise_s = self.mp_target_s if math.isnan(self.cruise_s) else self.cruise_s
         if t_s <= self.start_s:
             return self.x0_m
-        if t_s <= self.mp_target_s:
+        if t_s <= cruise_s:
             return self.x0_m + 0.5 * self.accel_mps2 * (t_s - self.start_s) ** 2
         return (t_s - self.mp_target_s) * v_c
 
@@ -183,9 +193,12 @@ def min_planned_gap_m(members: list[Member], v_c: float, length_m: float, dt_s: 
     """Smallest net gap between consecutive members along their planned trajectories (m)."""
     if len(members) < 2:
         return math.inf
-    t_end = members[-1].mp_target_s + 1.0
-    times = np.arange(members[0].start_s, t_end, dt_s)
-    xs = np.array([[m.x_nominal(float(t), v_c) for t in times] for m in members])
+    t = np.arange(min(m.start_s for m in members), members[-1].mp_target_s + 1.0, dt_s)
+    xs = np.empty((len(members), len(t)))
+    for k, m in enumerate(members):  # Member.x_nominal over the whole time grid at once
+        cruise_s = m.mp_target_s if math.isnan(m.cruise_s) else m.cruise_s
+        moving = np.clip(t, m.start_s, cruise_s) - m.start_s
+        xs[k] = np.where(t <= cruise_s, m.x0_m + 0.5 * m.accel_mps2 * moving**2, (t - m.mp_target_s) * v_c)
     return float(np.min(xs[:-1] - xs[1:]) - length_m)
 
 
@@ -212,6 +225,8 @@ class CoMCController:
         self.queue: list[str] = []
         """Registered ramp vehicles not yet released, downstream-first; queue[k] holds place k."""
         self._target: dict[str, float] = {}
+        self._end_holds: dict[str, float] = {}
+        """Stops of failed members near the end of the acceleration lane (m from MP)."""
         """Current stop of each queued vehicle (m, relative to MP)."""
         self._appointed_ever: set[str] = set()
         self._last_release_s = -math.inf
@@ -444,7 +459,7 @@ class CoMCController:
                 x_l, v_l = x_f + leader[1] + self.params.length, max(sim.speed_mps(leader[0]), 0.1)
                 cycle.last_leader_x_m, cycle.leader_speed_mps = x_l, v_l
                 cycle.leader_mp_expected_s = now - x_l / v_l  # at its present speed
-            size = self._platoon_that_fits(cycle)
+            size = self._platoon_that_fits(sim, now, cycle)
             if size == 0:  # no room ahead of F: the cooperation is called off, nobody is released
                 cycle.phase = "aborted"
                 sim.set_speed(f, None)
@@ -454,46 +469,84 @@ class CoMCController:
             sim.set_speed_mode(f, SPEED_MODE_TRAJECTORY)  # F holds v_C exactly, as the platoon does
             cycle.f_chained = True
 
-    def _platoon_that_fits(self, cycle: Cycle) -> int:
-        """How many of the n planned members fit into the gap F's leader will actually leave at MP.
+    def _platoon_that_fits(self, sim: Facade, now: float, cycle: Cycle) -> int:
+        """How many of the waiting vehicles fit into the gap F's leader will actually leave at MP.
 
         The plan assumes F's leader keeps v_O (eq. 23); if it is slower (a disturbance left over from
         earlier), the gap at MP is T_F - T_leader, predicted from the leader's present speed, and
-        only as many members are released as the gap constraint a allows; the others wait.
+        only as many members are released as the gap constraint a allows; the others wait. If the
+        gap has room for more than n and more wait, up to ``extra_members`` more are released, as
+        long as their planned trajectories are within a_max and keep CC0 apart
+        (:meth:`_plan_members`).
         """
         p = self.plan
         cycle.predicted_gap_s = cycle.f_mp_planned_s - cycle.leader_mp_expected_s
+        most = min(p.n + self.settings.extra_members, max(p.n, self.waiting(sim)))
         if cycle.facilitator_leader is None or not math.isfinite(cycle.predicted_gap_s):
-            return p.n
-        if cycle.leader_speed_mps < p.v_c:
+            fits = most
+        elif cycle.leader_speed_mps < p.v_c:
             return 0  # the mainline ahead of F is slower than the platoon: it would close the gap
-        spare = p.g_require - p.n * p.h_c  # h_O (tabulated) or h_C (printed), beyond n h_C
-        fits = math.floor((cycle.predicted_gap_s - spare) / p.h_c + 1e-9)
-        return max(0, min(p.n, fits))
+        else:
+            spare = p.g_require - p.n * p.h_c  # h_O (tabulated) or h_C (printed), beyond n h_C
+            fits = math.floor((cycle.predicted_gap_s - spare) / p.h_c + 1e-9)
+        size = max(0, min(most, fits))
+        while size > p.n and not self._feasible(self._plan_members(sim, now, cycle, size)):
+            size -= 1
+        return size
 
-    def _release(self, sim: Facade, cycle: Cycle, size: int) -> None:
-        """Step 4: schedule the first ``size`` waiting; member j reaches MP at T_F - (size - j) h_C."""
+    def _plan_members(self, sim: Facade, now: float, cycle: Cycle, size: int) -> list[Member]:
+        """Trajectories of the first ``size`` queued vehicles: member j at MP at T_F - (size - j) h_C.
+
+        Each starts from where it stands with the constant acceleration that reaches v_C at MP
+        (eq. 16 for the leader), at the time that profile needs. In a platoon of more than n that
+        start would lie before the release: the leader then starts at once, accelerates harder and
+        holds v_C from the moment it reaches it, and every follower drives the leader's profile
+        delayed so that it passes MP h_C after the one ahead (it keeps at least its standing gap
+        plus about 0.8 s of its speed to the one ahead).
+        """
         p = self.plan
-        cycle.phase = "released"
-        released, self.queue = self.queue[:size], self.queue[size:]
-        for j, veh in enumerate(released):
-            x0 = sim.x_m(veh)
-            distance = max(-x0, 1.0)
-            target = cycle.f_mp_planned_s - (size - j) * p.h_c
-            # Constant acceleration from standstill to v_C at MP: a = v_C^2 / (2 D), t = 2 D / v_C.
-            # The start is F's passage of SC for the leader (eq. 15), up to a step in the past.
-            cycle.members.append(
+        xs = [sim.x_m(veh) for veh in self.queue[:size]]
+        targets = [cycle.f_mp_planned_s - (size - j) * p.h_c for j in range(size)]
+        lead_m = max(-xs[0], 1.0)
+        if targets[0] - 2 * lead_m / p.v_c >= now - 1e-9:  # eq. (16) for everybody
+            members = []
+            for j, (x0, target) in enumerate(zip(xs, targets, strict=True)):
+                distance = max(-x0, 1.0)
+                start, accel = target - 2 * distance / p.v_c, p.v_c**2 / (2 * distance)
+                members.append(Member(self.queue[j], j, x0, start, accel, target, x_est_m=x0, last_x_m=x0))
+            return members
+        room = p.v_c * (targets[0] - now) - lead_m  # distance "lost" to the acceleration phase
+        accel = p.v_c**2 / (2 * room) if room > 0 else math.inf
+        members = []
+        for j, (x0, target) in enumerate(zip(xs, targets, strict=True)):
+            delay = j * p.h_c - (xs[0] - x0) / p.v_c
+            members.append(
                 Member(
-                    veh=veh,
-                    index=j,
-                    x0_m=x0,
-                    start_s=target - 2 * distance / p.v_c,
-                    accel_mps2=p.v_c**2 / (2 * distance),
-                    mp_target_s=target,
+                    self.queue[j],
+                    j,
+                    x0,
+                    now + delay,
+                    accel,
+                    target,
+                    cruise_s=now + delay + p.v_c / accel,
                     x_est_m=x0,
                     last_x_m=x0,
                 )
             )
+        return members
+
+    def _feasible(self, members: list[Member]) -> bool:
+        """Within a_max, and consecutive members never closer than CC0 along their plans."""
+        par = self.params
+        if any(m.accel_mps2 > par.a_max for m in members):
+            return False
+        return min_planned_gap_m(members, self.plan.v_c, par.length, 0.1) >= par.cc0
+
+    def _release(self, sim: Facade, cycle: Cycle, size: int) -> None:
+        """Step 4: schedule the first ``size`` waiting; member j reaches MP at T_F - (size - j) h_C."""
+        cycle.phase = "released"
+        cycle.members = self._plan_members(sim, sim.time_s(), cycle, size)
+        released, self.queue = self.queue[:size], self.queue[size:]
         for veh in released:
             self._target.pop(veh, None)
         # The queue moves up from the next queue period on (:meth:`_tidy_queue`).
@@ -554,7 +607,7 @@ class CoMCController:
                 m.last_x_m = m.x_est_m = x
             if m.phase == "moving":
                 if not m.cruising and now >= m.accel_end_s - 1e-9:
-                    sim.set_speed(m.veh, p.v_c)  # at MP: hold v_C (eq. 18) to EM
+                    sim.set_speed(m.veh, p.v_c)  # at MP (or sooner): hold v_C (eq. 18) to EM
                     m.cruising = True
                 if needs_x:
                     if m.x_est_m < 0:
@@ -580,8 +633,15 @@ class CoMCController:
         N = (T_j - now) / dt steps left (it differs from v_C^2 / 2D by well under 1 %).
         """
         steps = max((m.mp_target_s - now) / dt, 1.0)
-        m.accel_mps2 = 2 * (-m.x0_m) / (dt * dt * steps * (steps + 1))
-        whole = math.ceil(steps - 1e-9)
+        distance = -m.x0_m
+        if math.isnan(m.cruise_s):
+            m.accel_mps2 = 2 * distance / (dt * dt * steps * (steps + 1))
+            whole = math.ceil(steps - 1e-9)
+        else:
+            # K steps at a to v_C = K a dt cover v_C dt (K + 1) / 2, the N - K steps at v_C the rest.
+            v_c = self.plan.v_c
+            whole = max(1, math.ceil(2 * steps + 1 - 2 * distance / (v_c * dt) - 1e-9))
+            m.accel_mps2 = v_c / (whole * dt)
         sim.release(m.veh)
         sim.set_speed_mode(m.veh, SPEED_MODE_TRAJECTORY)
         sim.set_acceleration(m.veh, m.accel_mps2, whole * dt)
@@ -685,26 +745,56 @@ class CoMCController:
             m.phase, m.failed = "failed", True
             self._to_safe_mode(sim, m)
             sim.set_speed(m.veh, None)
+            self._hold_at_lane_end(sim, m)
             return
-        self._change_if_free(sim, m, v)
+        if self._gap_free(sim, m, v):
+            self._request_change(sim, m)
+
+    def _hold_at_lane_end(self, sim: Facade, m: Member) -> None:
+        """Give a failed member a stop of its own near the end of the acceleration lane.
+
+        The first stands 1 m before the end, the next one place spacing behind the rearmost stop
+        still taken: W99 alone, closing in on a standing vehicle, keeps its speed once inside CC0 +
+        CC1 v (SUMO's MSCFModel_W99 sets no deceleration when the leader stands) and collided
+        with failed members already waiting there (2A, seed 1: 52 collisions in one run).
+        """
+        end = sim.geometry().acc_lane_m - LANE_END_MARGIN_M
+        place = min([end + self._place_spacing_m, *self._end_holds.values()]) - self._place_spacing_m
+        if place > m.x_est_m and sim.hold(m.veh, place):
+            self._end_holds[m.veh] = place
+        else:
+            self.holds_refused += 1
 
     def _merge_late(self, sim: Facade, m: Member) -> None:
-        """A failed member: safe car-following, and a lane change only into a free gap."""
+        """A failed member: safe car-following, its stop at the lane's end, a change into a free gap."""
         if not sim.on_acceleration_lane(m.veh):
             if m.x_est_m >= 0 and m.merge_requested:
                 m.merge_x_m = m.x_est_m
                 sim.set_lane_change_mode(m.veh, LC_MODE_DEFAULT)
                 sim.set_speed(m.veh, None)
                 m.phase = "done"
+                self._end_holds.pop(m.veh, None)
             return
-        self._change_if_free(sim, m, sim.speed_mps(m.veh))
+        if self._gap_free(sim, m, sim.speed_mps(m.veh)):
+            sim.release(m.veh)  # drop or leave its stop, for this step's change
+            m.hold_released = True
+            self._request_change(sim, m)
+        elif m.hold_released and m.veh in self._end_holds:
+            m.hold_released = not sim.hold(m.veh, self._end_holds[m.veh])  # the change did not happen
 
-    def _change_if_free(self, sim: Facade, m: Member, v: float) -> None:
-        """Ask for the change to the through lane for one step, if the gaps there are free.
+    def _request_change(self, sim: Facade, m: Member) -> None:
+        """Ask for the change to the through lane for one step only.
 
-        One step at a time, so SUMO never carries out an old request into a gap that has closed
-        since; a member behind a slower through-lane vehicle matches its speed (in W99's safe
-        mode), so the gap ahead can open.
+        So SUMO never carries out an old request into a gap that has closed since.
+        """
+        sim.change_lane(m.veh, 1, max(sim.step_length_s(), self.decision_period_s))
+        m.merge_requested = True
+
+    def _gap_free(self, sim: Facade, m: Member, v: float) -> bool:
+        """Whether the through lane has a free gap beside the member now.
+
+        A member behind a slower through-lane vehicle matches its speed (in W99's safe mode), so
+        the gap ahead can open.
         """
         ahead, behind = sim.through_lane_neighbours(m.veh)
         if ahead is not None:
@@ -715,11 +805,8 @@ class CoMCController:
                 self._to_safe_mode(sim, m)
                 sim.set_speed(m.veh, ahead_speed)
             if ahead[1] < self._merge_gap_m(v, ahead_speed):
-                return
-        if behind is not None and behind[1] < self._merge_gap_m(sim.speed_mps(behind[0]), v):
-            return
-        sim.change_lane(m.veh, 1, max(sim.step_length_s(), self.decision_period_s))
-        m.merge_requested = True
+                return False
+        return behind is None or behind[1] >= self._merge_gap_m(sim.speed_mps(behind[0]), v)
 
     def _merge_gap_m(self, follower_mps: float, leader_mps: float) -> float:
         """Net gap a lane change needs between a follower and its new leader (m).
