@@ -307,13 +307,18 @@ class CoMCController:
         W99, a vehicle closing in on a standing queue needs an emergency brake now and then). A
         vehicle entering behind a long queue may be too close to brake for its stop: SUMO refuses
         it (``holds_refused``), the vehicle follows by car-following, and it is asked again here.
+        Between appointment and release nobody moves up: the platoon is the vehicles standing at
+        F's passage of SC (a vehicle creeping to its new place then lagged its plan and failed).
         """
         limit = self._front_limit()
+        frozen = bool(self.cycles) and self.cycles[-1].phase in ("appointed", "braking")
         for k, veh in enumerate(self.queue):
             target = min(self.place_x_m(k), limit - self._place_spacing_m)
             current = self._target.get(veh)
             if current is None:
                 self._stop_at(sim, veh, target)
+            elif frozen:
+                pass  # who is released is decided at SC, from where they stand: nobody moves up now
             elif (target > current + 0.3 or target == self.place_x_m(k) != current) and sim.is_stopped(veh):
                 if sim.move_hold(veh, target):
                     self._target[veh] = target
@@ -356,8 +361,9 @@ class CoMCController:
         """Step 2: how many vehicles from the front of the queue stand waiting.
 
         None until the head stands at WP (its place 0), where the plan's acceleration (eq. 16)
-        starts; then the standing vehicles behind it. They may stand a little off their places
-        (W99 creeps); each member's trajectory starts from where it stands.
+        starts; then the vehicles standing at their stops behind it (one whose stop SUMO refused
+        and that only stands in the queue by car-following may start to creep at any time). They
+        may stand a little off their places; each member's trajectory starts from where it stands.
         """
         if not self.queue:
             return 0
@@ -366,7 +372,7 @@ class CoMCController:
             return 0
         count = 1
         for veh in self.queue[1:]:
-            if sim.speed_mps(veh) >= STOPPED_MPS:
+            if not sim.is_stopped(veh):
                 break
             count += 1
         return count
@@ -508,7 +514,8 @@ class CoMCController:
         xs = [sim.x_m(veh) for veh in self.queue[:size]]
         targets = [cycle.f_mp_planned_s - (size - j) * p.h_c for j in range(size)]
         lead_m = max(-xs[0], 1.0)
-        if targets[0] - 2 * lead_m / p.v_c >= now - 1e-9:  # eq. (16) for everybody
+        # eq. (16) for everybody; the leader's start is F's passage of SC, up to a step in the past
+        if targets[0] - 2 * lead_m / p.v_c >= now - max(sim.step_length_s(), self.decision_period_s):
             members = []
             for j, (x0, target) in enumerate(zip(xs, targets, strict=True)):
                 distance = max(-x0, 1.0)
