@@ -26,8 +26,10 @@ PARAMS = default_params()
 PLAN = plan_for(PARAMS, 1600, 300)  # n = 4, S = 256 m, d = 633 m
 
 
-def controller(acceptance: float = 1.0, seed: int = 7) -> CoMCController:
-    return CoMCController(PLAN, PARAMS, seed, CoMCSpec(acceptance_probability=acceptance))
+def controller(acceptance: float = 1.0, seed: int = 7, extra: int = 10) -> CoMCController:
+    return CoMCController(
+        PLAN, PARAMS, seed, CoMCSpec(acceptance_probability=acceptance, extra_members=extra)
+    )
 
 
 def ramp_queue(sim: FakeFacade, count: int) -> None:
@@ -201,3 +203,55 @@ def test_planned_platoon_trajectories_never_close_in(row: object) -> None:
         members.append(Member(f"m{j}", j, x0, target + 2 * x0 / plan.v_c, plan.v_c**2 / (-2 * x0), target))
     gap = min_planned_gap_m(members, plan.v_c, PARAMS.length, 0.05)
     assert gap >= PARAMS.cc0
+
+
+def wide_gap_cycle(extra: int) -> tuple[FakeFacade, CoMCController]:
+    """Eight ramp vehicles waiting and one mainline vehicle ahead of F by far more than h_O."""
+    sim, ctl = FakeFacade(), controller(extra=extra)
+    for i in range(8):
+        sim.add(f"ramp.{i}", "ramp", -PLAN.wait_position_m - 10.0 - 20.0 * i)
+    ctl.start(sim)
+    sim.advance(ctl, 30.0)  # all eight stand in the queue
+    sim.add("main.lead", "main", -800.0)  # past the point where F must begin to brake
+    mainline(sim, 20, first_x_m=-1400.0, spacing_m=80.0)  # main.lead is 600 m = 18 s ahead of them
+    sim.advance(ctl, 110.0)
+    return sim, ctl
+
+
+def test_a_wide_gap_takes_more_than_n_members_when_more_wait() -> None:
+    _, ctl = wide_gap_cycle(extra=10)
+    cycle = ctl.cycles[0]
+    assert cycle.facilitator == "main.0"
+    members = cycle.members
+    assert PLAN.n < len(members) <= 8
+    assert [m.veh for m in members] == [f"ramp.{j}" for j in range(len(members))]
+    f_mp = cycle.sc_time_s + PLAN.d / PLAN.v_c
+    for j, m in enumerate(members):
+        assert m.mp_target_s == pytest.approx(f_mp - (len(members) - j) * PLAN.h_c, abs=1e-9)
+        assert m.accel_mps2 <= PARAMS.a_max
+        assert m.start_s >= cycle.sc_time_s - 1e-9  # nobody starts before the release
+        assert m.mp_time_s == pytest.approx(m.mp_target_s, abs=0.1)
+        assert m.mp_speed_mps == pytest.approx(PLAN.v_c, abs=0.3)
+    assert min_planned_gap_m(members, PLAN.v_c, PARAMS.length, 0.05) >= PARAMS.cc0
+    assert ctl.summary()["guard_interventions"] == 0
+
+
+def test_extra_members_zero_keeps_the_papers_n() -> None:
+    _, ctl = wide_gap_cycle(extra=0)
+    assert len(ctl.cycles[0].members) == PLAN.n
+
+
+@pytest.mark.parametrize(
+    ("speed", "leader", "gap", "ok"),
+    [
+        (25.0, 25.0, 1.5 + 0.9 * 25.0, True),  # the platoon at h_C: same speed, W99's threshold
+        (25.0, 30.0, 13.0, True),  # a faster leader, beyond CC0 + CC1 v / 2
+        (25.0, 25.0, 1.5 + 0.45 * 25.0 - 0.1, False),  # cut in closer than CC0 + CC1 v / 2
+        (25.0, 22.0, 1.5 + 0.9 * 25.0 + 7.5, True),  # 3 m/s closing: needs 4.5 + 3 m more
+        (25.0, 22.0, 1.5 + 0.9 * 25.0 + 7.4, False),
+    ],
+)
+def test_chain_guard_hands_back_a_vehicle_closing_in(
+    speed: float, leader: float, gap: float, ok: bool
+) -> None:
+    assert controller()._chain_gap_ok(speed, leader, gap) is ok

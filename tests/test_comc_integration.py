@@ -42,7 +42,8 @@ def test_comc_2c_coordination_accuracy(run_2c: tuple[dict[str, object], pd.DataF
     assert len(done) >= 5
     plan = summary["plan"]
     assert isinstance(plan, dict)
-    assert (done["platoon_size"] == plan["n"]).all()
+    extra = load_scenario("2C").comc.extra_members
+    assert done["platoon_size"].between(plan["n"], plan["n"] + extra).all()
     assert float(summary["arrival_error_s"]) < 1.0  # type: ignore[arg-type]
     assert (done["leader_arrival_error_s"].abs() < 1.0).all()
     assert ((done["leader_speed_at_mp_kmh"] - plan["v_c_kmh"]).abs() < 2.0).all()
@@ -52,6 +53,22 @@ def test_comc_2c_coordination_accuracy(run_2c: tuple[dict[str, object], pd.DataF
     assert summary["merge_failures"] == 0 and (done["merge_failures"] == 0).all()
     positions = [float(x) for row in done["merge_positions_m"] for x in row.split(",")]
     assert all(0.0 <= x <= 240.0 for x in positions)  # every member merged on the acceleration lane
+
+
+def test_comc_2c_platoon_and_f_hold_v_c_past_mp(run_2c: tuple[dict[str, object], pd.DataFrame, Path]) -> None:
+    """From MP to near EM the merged members and F drive at v_C (W99 alone would brake them)."""
+    summary, cycles, out = run_2c
+    plan = summary["plan"]
+    assert isinstance(plan, dict)
+    done = cycles[cycles["phase"] == "finished"]
+    traj = pd.read_parquet(out / "trajectories.parquet")
+    section = traj[
+        (traj["x_m"] >= 20.0) & (traj["x_m"] <= 300.0) & (traj["time_s"] <= done["release_s"].max() + 90)
+    ]
+    chain = section[(section["stream"] == "ramp") | section["veh"].isin(done["facilitator"])]
+    error_kmh = (chain["speed_mps"] * 3.6 - plan["v_c_kmh"]).abs()
+    assert len(chain) > 500
+    assert float((error_kmh < 1.0).mean()) > 0.95
 
 
 def test_comc_2c_cycles_respect_the_shockwave_time(
