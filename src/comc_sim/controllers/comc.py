@@ -84,6 +84,19 @@ speed at this rate plus one second of it (m/s^2)."""
 CHAIN_CLOSING_MPS = 0.1
 """Closing speeds below this count as following at the same speed (m/s)."""
 
+SLOW_MPS = 3.0
+"""A member on the acceleration lane fails at once when the through-lane vehicle beside it is
+slower than v_C by this (m/s)."""
+
+JAM_FRACTION = 0.5
+"""At F's passage of SC the merge area counts as jammed where a through-lane vehicle is slower than
+this fraction of v_C (a stricter test, like "any vehicle 3 m/s slower than v_C", called off one
+cycle in four in 2B and 2C, mostly for the dip behind the previous cycle)."""
+
+JAM_AREA_M = (-50.0, 440.0)
+"""Where the jam test looks: from just before MP to 200 m past the acceleration lane, about as far
+as a stop-and-go wave travels upstream (about 5 m/s) while the platoon drives to MP (m from MP)."""
+
 LANE_END_MARGIN_M = 1.0
 """A failed member waiting for a gap stands this far before the end of the acceleration lane (m)."""
 
@@ -465,7 +478,7 @@ class CoMCController:
                 x_l, v_l = x_f + leader[1] + self.params.length, max(sim.speed_mps(leader[0]), 0.1)
                 cycle.last_leader_x_m, cycle.leader_speed_mps = x_l, v_l
                 cycle.leader_mp_expected_s = now - x_l / v_l  # at its present speed
-            size = self._platoon_that_fits(sim, now, cycle)
+            size = 0 if self._merge_area_congested(sim) else self._platoon_that_fits(sim, now, cycle)
             if size == 0:  # no room ahead of F: the cooperation is called off, nobody is released
                 cycle.phase = "aborted"
                 sim.set_speed(f, None)
@@ -474,6 +487,26 @@ class CoMCController:
             self._release(sim, cycle, size)
             sim.set_speed_mode(f, SPEED_MODE_TRAJECTORY)  # F holds v_C exactly, as the platoon does
             cycle.f_chained = True
+
+    def _merge_area_congested(self, sim: Facade) -> bool:
+        """Whether the through lane around the acceleration lane is jammed (``JAM_FRACTION``).
+
+        A platoon released then meets the congestion at MP at v_C: in 2C (seed 8) one did, braked
+        hard on the acceleration lane, and W99 (members handed back one by one) rear-ended ten.
+        """
+        slow = JAM_FRACTION * self.plan.v_c
+        for stream in ("main", "ramp"):
+            for veh in sim.vehicles(stream):
+                x = sim.x_m(veh)
+                if x > JAM_AREA_M[1]:
+                    continue
+                if x < JAM_AREA_M[0]:
+                    break  # downstream-first: the rest are further upstream
+                if sim.on_acceleration_lane(veh) or (stream == "ramp" and x < 0):
+                    continue
+                if sim.speed_mps(veh) < slow:
+                    return True
+        return False
 
     def _platoon_that_fits(self, sim: Facade, now: float, cycle: Cycle) -> int:
         """How many of the waiting vehicles fit into the gap F's leader will actually leave at MP.
@@ -733,9 +766,9 @@ class CoMCController:
 
         Free: enough net gap (:meth:`_merge_gap_m`) to the vehicle ahead and to the one behind on the
         through lane; in the created gap, as planned, that is always the case. A member that has
-        found none when only its braking distance plus ``MERGE_GIVE_UP_BEFORE_END_M`` is left has
-        failed: W99's safe speed brings it to a stop before the lane's end if need be, and it goes
-        on looking for a free gap (:meth:`_merge_late`).
+        found none when only its braking distance plus ``MERGE_GIVE_UP_BEFORE_END_M`` is left, or
+        that finds the through lane beside it congested, has failed: it gets a stop near the lane's
+        end (:meth:`_hold_at_lane_end`) and goes on looking for a free gap (:meth:`_merge_late`).
         """
         if not m.merge_mode_set:
             m.merge_mode_set = True
@@ -748,7 +781,14 @@ class CoMCController:
             return  # still on the ramp
         v = sim.speed_mps(m.veh)
         to_end = sim.geometry().acc_lane_m - m.x_est_m
-        if to_end < v**2 / (2 * self.params.b) + MERGE_GIVE_UP_BEFORE_END_M:
+        ahead = sim.through_lane_neighbours(m.veh)[0]
+        congested = (
+            ahead is not None and ahead[1] < to_end and sim.speed_mps(ahead[0]) < self.plan.v_c - SLOW_MPS
+        )
+        if congested or to_end < v**2 / (2 * self.params.b) + MERGE_GIVE_UP_BEFORE_END_M:
+            # Failed: a stop of its own near the lane's end (SUMO brakes it there at b), and a merge
+            # later into whatever free gap comes by. A congested through lane fails the member at
+            # once, while it can still brake for a stop behind the ones already taken.
             m.phase, m.failed = "failed", True
             self._to_safe_mode(sim, m)
             sim.set_speed(m.veh, None)
