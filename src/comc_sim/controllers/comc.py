@@ -84,6 +84,11 @@ speed at this rate plus one second of it (m/s^2)."""
 CHAIN_CLOSING_MPS = 0.1
 """Closing speeds below this count as following at the same speed (m/s)."""
 
+CHAIN_CLEAR_M = 150.0
+"""A chain vehicle with no slower vehicle within this distance ahead is checked twice a second
+only (m): in 0.5 s even an emergency stop ahead (9 m/s^2) closes the gap by under 20 m, and the
+chain guard then hands it back with more than 100 m left, where W99 needs under 3 m/s^2."""
+
 SLOW_MPS = 3.0
 """A member on the acceleration lane fails at once when the through-lane vehicle beside it is
 slower than v_C by this (m/s)."""
@@ -136,8 +141,8 @@ class Member:
     """The gap guard handed this member to SUMO's safe car-following before MP."""
     safe_mode: bool = False
     """SUMO's safe speed is on again (at EM, on a failed merge, or from a guard intervention)."""
-    follows_chain: bool = False
-    """At the last chain check its leader was the chain vehicle ahead of it, at the same speed."""
+    ahead: str = "watch"
+    """What the last chain check found ahead (:meth:`CoMCController._chain_check`)."""
     merge_mode_set: bool = False
     hold_released: bool = False
     """A failed member's stop at the lane's end was dropped for a lane change request."""
@@ -183,8 +188,10 @@ class Cycle:
     f_done: bool = False
     f_chained: bool = False
     """F holds v_C in ``SPEED_MODE_TRAJECTORY`` (from SC, until EM or a chain-guard intervention)."""
-    f_follows_chain: bool = False
+    f_ahead: str = "watch"
     members: list[Member] = field(default_factory=list)
+    live_from: int = 0
+    """Members before this index are done (not looked at any more)."""
     last_f_x_m: float = math.nan
     last_leader_x_m: float = math.nan
 
@@ -238,6 +245,8 @@ class CoMCController:
         self.queue: list[str] = []
         """Registered ramp vehicles not yet released, downstream-first; queue[k] holds place k."""
         self._target: dict[str, float] = {}
+        self._settled: set[str] = set()
+        """Queued vehicles standing at the stop of their present place (nothing to do for them)."""
         self._end_holds: dict[str, float] = {}
         """Stops of failed members near the end of the acceleration lane (m from MP)."""
         """Current stop of each queued vehicle (m, relative to MP)."""
@@ -326,27 +335,35 @@ class CoMCController:
         limit = self._front_limit()
         frozen = bool(self.cycles) and self.cycles[-1].phase in ("appointed", "braking")
         for k, veh in enumerate(self.queue):
-            target = min(self.place_x_m(k), limit - self._place_spacing_m)
+            place = self.place_x_m(k)
             current = self._target.get(veh)
+            if current == place and veh in self._settled:
+                limit = current  # stands at its final place: nothing to read or move
+                continue
+            target = min(place, limit - self._place_spacing_m)
             if current is None:
                 self._stop_at(sim, veh, target)
             elif frozen:
                 pass  # who is released is decided at SC, from where they stand: nobody moves up now
-            elif (target > current + 0.3 or target == self.place_x_m(k) != current) and sim.is_stopped(veh):
+            elif (target > current + 0.3 or target == place != current) and sim.is_stopped(veh):
                 if sim.move_hold(veh, target):
                     self._target[veh] = target
                 else:
                     self.holds_refused += 1
             limit = self._rear_limit(sim, veh)
+            if self._target.get(veh) == place == limit and sim.is_stopped(veh):
+                self._settled.add(veh)
 
     def _front_limit(self) -> float:
         """How far forward the queue's head may stop: behind the latest platoon's last member.
 
         Until that member starts it stands where it waited; after, the head may go up to WP.
         """
-        platoons = [c for c in self.cycles if c.members]
-        last = platoons[-1].members[-1] if platoons else None
-        return last.x0_m if last is not None and last.phase == "waiting" else math.inf
+        for cycle in reversed(self.cycles):
+            if cycle.members:
+                last = cycle.members[-1]
+                return last.x0_m if last.phase == "waiting" else math.inf
+        return math.inf
 
     def _rear_limit(self, sim: Facade, veh: str) -> float:
         """Where the vehicle behind ``veh`` may stop up to (plus one place spacing).
@@ -589,6 +606,7 @@ class CoMCController:
         released, self.queue = self.queue[:size], self.queue[size:]
         for veh in released:
             self._target.pop(veh, None)
+            self._settled.discard(veh)
         # The queue moves up from the next queue period on (:meth:`_tidy_queue`).
 
     def _watch_mainline(self, sim: Facade, now: float, dt: float, cycle: Cycle) -> None:
@@ -624,7 +642,10 @@ class CoMCController:
         """
         p = self.plan
         ahead_x = math.inf  # fresh position of the member ahead on the ramp lane, for the gap guard
-        for m in cycle.members:
+        members = cycle.members
+        while cycle.live_from < len(members) and members[cycle.live_from].phase == "done":
+            cycle.live_from += 1
+        for m in members[cycle.live_from :]:
             if m.phase == "done":
                 continue
             if m.phase == "waiting":
@@ -708,20 +729,20 @@ class CoMCController:
         """Past MP, watch the chain of members and F that hold v_C without W99's safe speed.
 
         The chain, front to back, is the members past MP, then F (from SC). A chain vehicle whose
-        leader is the chain vehicle just ahead of it, itself holding v_C, keeps its gap: it is
-        checked on the ``slow`` calls only. Every other one (the chain's front, F before the
-        platoon is ahead of it, a member still on the acceleration lane) is checked each step and
-        handed back to W99 when it closes in on a slower vehicle (:meth:`_chain_gap_ok`); the one
-        behind it then closes in on it and follows a step later. Counted as ``chain_interventions``.
+        leader is the chain vehicle just ahead of it, itself holding v_C, keeps its gap, and one
+        with nothing slower within ``CHAIN_CLEAR_M`` cannot close in within half a second: they are
+        checked on the ``slow`` calls only. Every other one is checked each step and handed back to
+        W99 when it closes in on a slower vehicle (:meth:`_chain_gap_ok`); the one behind it then
+        closes in on it and follows a step later. Counted as ``chain_interventions``.
         """
         pred: str | None = None
         pred_held = False
-        for m in cycle.members:
+        for m in cycle.members[cycle.live_from :]:
             if m.phase not in ("moving", "merged") or m.x_est_m < 0:
                 continue
             held = not m.safe_mode
-            if held and (slow or not (m.follows_chain and pred_held)):
-                m.follows_chain, ok = self._chain_check(sim, m.veh, pred if pred_held else None)
+            if held and (slow or not self._relaxed(m.ahead, pred_held)):
+                m.ahead, ok = self._chain_check(sim, m.veh, pred if pred_held else None)
                 if not ok:
                     m.guarded = True
                     self.chain_interventions += 1
@@ -730,21 +751,32 @@ class CoMCController:
             pred, pred_held = m.veh, held
         if cycle.f_chained and not cycle.f_done:
             leading = pred if pred_held else None
-            if slow or not (cycle.f_follows_chain and pred_held):
-                cycle.f_follows_chain, ok = self._chain_check(sim, cycle.facilitator, leading)
+            if slow or not self._relaxed(cycle.f_ahead, pred_held):
+                cycle.f_ahead, ok = self._chain_check(sim, cycle.facilitator, leading)
                 if not ok:
                     self.chain_interventions += 1
                     cycle.f_chained = False
                     sim.set_speed_mode(cycle.facilitator, SPEED_MODE_DEFAULT)
 
-    def _chain_check(self, sim: Facade, veh: str, held_ahead: str | None) -> tuple[bool, bool]:
-        """(follows the held chain vehicle ``held_ahead``, may keep holding v_C) for ``veh``."""
+    @staticmethod
+    def _relaxed(ahead: str, pred_held: bool) -> bool:
+        """Whether a chain vehicle may wait for the next slow call to be checked again."""
+        return ahead == "clear" or (ahead == "chain" and pred_held)
+
+    def _chain_check(self, sim: Facade, veh: str, held_ahead: str | None) -> tuple[str, bool]:
+        """(what is ahead, may keep holding v_C) for the chain vehicle ``veh``.
+
+        Ahead is "chain" (the held chain vehicle ``held_ahead``, at the same speed), "clear"
+        (nothing within ``CHAIN_CLEAR_M``, or nothing slower) or "watch" (check every step).
+        """
         found = sim.leader(veh)
         if found is None:
-            return False, True
+            return "clear", True
         if found[0] == held_ahead:
-            return True, True
-        return False, self._chain_gap_ok(sim.speed_mps(veh), sim.speed_mps(found[0]), found[1])
+            return "chain", True
+        speed, leader_speed = sim.speed_mps(veh), sim.speed_mps(found[0])
+        clear = found[1] >= CHAIN_CLEAR_M and leader_speed >= speed - CHAIN_CLOSING_MPS
+        return ("clear" if clear else "watch"), self._chain_gap_ok(speed, leader_speed, found[1])
 
     def _chain_gap_ok(self, speed_mps: float, leader_mps: float, gap_m: float) -> bool:
         """Whether a vehicle holding ``speed_mps`` may go on holding it behind a leader.
