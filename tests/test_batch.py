@@ -161,6 +161,17 @@ def test_aggregation_against_hand_computed_numbers(tmp_path: Path) -> None:
     assert not math.isnan(table6.loc["comc", "overall_delay_s"])
 
 
+def test_a_comc_only_batch_reports_without_the_comparison(tmp_path: Path) -> None:
+    """A sensitivity batch (scenarios/no-tsw-batch.toml) has no base runs to compare with."""
+    batch = tmp_path / "batch"
+    for seed in (1, 2):
+        fake_run(batch, "2C", "comc", seed, 5.0, 30.0)
+    write_report(batch, figures=False)
+    report = (batch / "report.md").read_text()
+    assert "| 2C | CoMC | 2 | 5.00" in report
+    assert "nothing to compare" in report
+
+
 @pytest.mark.integration
 def test_dask_cluster_runs_the_same_grid(tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")

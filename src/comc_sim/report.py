@@ -181,6 +181,8 @@ def markdown_results(table: pd.DataFrame, measure: str) -> str:
 
 def markdown_changes(changes: pd.DataFrame) -> str:
     """Fig. 8 as a table: change of CoMC against base, ours and the paper's."""
+    if changes.empty:
+        return "No scenario of this batch has both a base and a CoMC run: nothing to compare."
     lines = [
         "| scenario | measure | mainline % [paper] | ramp % [paper] | overall % [paper] |",
         "|---|---|---|---|---|",
