@@ -883,18 +883,21 @@ class CoMCController:
                 # W99's safe speed): a member that must be slower is handed back to W99 first.
                 self._to_safe_mode(sim, m)
                 sim.set_speed(m.veh, ahead_speed)
-            if ahead[1] < self._merge_gap_m(v, ahead_speed):
+            if ahead[1] < self._merge_gap_m(v, ahead_speed, m.failed):
                 return False
-        return behind is None or behind[1] >= self._merge_gap_m(sim.speed_mps(behind[0]), v)
+        return behind is None or behind[1] >= self._merge_gap_m(sim.speed_mps(behind[0]), v, m.failed)
 
-    def _merge_gap_m(self, follower_mps: float, leader_mps: float) -> float:
+    def _merge_gap_m(self, follower_mps: float, leader_mps: float, late: bool = False) -> float:
         """Net gap a lane change needs between a follower and its new leader (m).
 
         Half the W99 following distance, CC0 + CC1 v / 2, plus the distance to shed any closing
-        speed at the braking rate b.
+        speed at the braking rate b. A failed member merging late, in W99's safe mode and often
+        into a stream slower than itself, needs the whole following distance CC0 + CC1 v: with half
+        of it, W99 braked one at 9 m/s^2 just after its change (2A, extra_members = 0, seed 2).
         """
         closing = max(0.0, follower_mps - leader_mps)
-        return self.params.cc0 + 0.5 * self.params.cc1 * follower_mps + closing**2 / (2 * self.params.b)
+        time_gap_s = self.params.cc1 if late else 0.5 * self.params.cc1
+        return self.params.cc0 + time_gap_s * follower_mps + closing**2 / (2 * self.params.b)
 
     # ---- results -----------------------------------------------------------------------------
     def tables(self) -> dict[str, pd.DataFrame]:
