@@ -16,6 +16,11 @@
 5. Each member changes to the through lane into the created gap as soon as it is on the
    acceleration lane, holds v_C to EM and is then handed back to the car-following model.
 
+Beyond the paper (docs/controller.md): members and F hold v_C without W99's safe speed as a
+guarded chain; a gap with room for more takes up to n + ``extra_members`` of the waiting; a
+cycle is called off when the gap or the merge area is not there; a member that cannot merge into
+the created gap waits at a stop of its own near the end of the acceleration lane.
+
 The controller is event-driven: it reads and commands only the vehicles taking part in a cycle,
 so it costs little per simulation step. It talks to :class:`~comc_sim.controllers.base.Facade`
 only, so it runs against the real SUMO and against a fake alike.
@@ -691,7 +696,9 @@ class CoMCController:
 
         SUMO moves a vehicle by v(t + dt) dt each step, so after N steps at acceleration a it has
         covered a dt^2 N (N + 1) / 2: the rate is chosen to cover the distance to MP exactly in the
-        N = (T_j - now) / dt steps left (it differs from v_C^2 / 2D by well under 1 %).
+        N = (T_j - now) / dt steps left (it differs from v_C^2 / 2D by well under 1 %). A member
+        of a platoon of more than n (``cruise_s`` set) accelerates for K steps to v_C and holds it
+        for the N - K left, K chosen (rounded up) so that the two cover the distance to MP.
         """
         steps = max((m.mp_target_s - now) / dt, 1.0)
         distance = -m.x0_m
