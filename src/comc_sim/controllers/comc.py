@@ -250,11 +250,11 @@ class CoMCController:
         self.queue: list[str] = []
         """Registered ramp vehicles not yet released, downstream-first; queue[k] holds place k."""
         self._target: dict[str, float] = {}
+        """Current stop of each queued vehicle (m, relative to MP)."""
         self._settled: set[str] = set()
         """Queued vehicles standing at the stop of their present place (nothing to do for them)."""
         self._end_holds: dict[str, float] = {}
         """Stops of failed members near the end of the acceleration lane (m from MP)."""
-        """Current stop of each queued vehicle (m, relative to MP)."""
         self._appointed_ever: set[str] = set()
         self._last_release_s = -math.inf
         self._place_spacing_m = params.length + params.cc0 + QUEUE_MARGIN_M
@@ -500,13 +500,13 @@ class CoMCController:
                 x_l, v_l = x_f + leader[1] + self.params.length, max(sim.speed_mps(leader[0]), 0.1)
                 cycle.last_leader_x_m, cycle.leader_speed_mps = x_l, v_l
                 cycle.leader_mp_expected_s = now - x_l / v_l  # at its present speed
-            size = 0 if self._merge_area_congested(sim) else self._platoon_that_fits(sim, now, cycle)
-            if size == 0:  # no room ahead of F: the cooperation is called off, nobody is released
+            members = [] if self._merge_area_congested(sim) else self._platoon_that_fits(sim, now, cycle)
+            if not members:  # no room ahead of F: the cooperation is called off, nobody is released
                 cycle.phase = "aborted"
                 sim.set_speed(f, None)
                 cycle.f_done = True
                 return
-            self._release(sim, cycle, size)
+            self._release(cycle, members)
             sim.set_speed_mode(f, SPEED_MODE_TRAJECTORY)  # F holds v_C exactly, as the platoon does
             cycle.f_chained = True
 
@@ -530,8 +530,8 @@ class CoMCController:
                     return True
         return False
 
-    def _platoon_that_fits(self, sim: Facade, now: float, cycle: Cycle) -> int:
-        """How many of the waiting vehicles fit into the gap F's leader will actually leave at MP.
+    def _platoon_that_fits(self, sim: Facade, now: float, cycle: Cycle) -> list[Member]:
+        """The waiting vehicles that fit into the gap F's leader will actually leave at MP, planned.
 
         The plan assumes F's leader keeps v_O (eq. 23); if it is slower (a disturbance left over from
         earlier), the gap at MP is T_F - T_leader, predicted from the leader's present speed, and
@@ -546,14 +546,16 @@ class CoMCController:
         if cycle.facilitator_leader is None or not math.isfinite(cycle.predicted_gap_s):
             fits = most
         elif cycle.leader_speed_mps < p.v_c:
-            return 0  # the mainline ahead of F is slower than the platoon: it would close the gap
+            return []  # the mainline ahead of F is slower than the platoon: it would close the gap
         else:
             spare = p.g_require - p.n * p.h_c  # h_O (tabulated) or h_C (printed), beyond n h_C
             fits = math.floor((cycle.predicted_gap_s - spare) / p.h_c + 1e-9)
         size = max(0, min(most, fits))
-        while size > p.n and not self._feasible(self._plan_members(sim, now, cycle, size)):
+        members = self._plan_members(sim, now, cycle, size) if size else []
+        while size > p.n and not self._feasible(members):
             size -= 1
-        return size
+            members = self._plan_members(sim, now, cycle, size)
+        return members
 
     def _plan_members(self, sim: Facade, now: float, cycle: Cycle, size: int) -> list[Member]:
         """Trajectories of the first ``size`` queued vehicles: member j at MP at T_F - (size - j) h_C.
@@ -604,11 +606,11 @@ class CoMCController:
             return False
         return min_planned_gap_m(members, self.plan.v_c, par.length, 0.1) >= par.cc0
 
-    def _release(self, sim: Facade, cycle: Cycle, size: int) -> None:
-        """Step 4: schedule the first ``size`` waiting; member j reaches MP at T_F - (size - j) h_C."""
+    def _release(self, cycle: Cycle, members: list[Member]) -> None:
+        """Step 4: the planned members leave the queue; member j reaches MP at T_F - (size - j) h_C."""
         cycle.phase = "released"
-        cycle.members = self._plan_members(sim, sim.time_s(), cycle, size)
-        released, self.queue = self.queue[:size], self.queue[size:]
+        cycle.members = members
+        released, self.queue = self.queue[: len(members)], self.queue[len(members) :]
         for veh in released:
             self._target.pop(veh, None)
             self._settled.discard(veh)
@@ -666,6 +668,7 @@ class CoMCController:
                 x = sim.x_m(m.veh)
                 if math.isnan(x):  # teleported by SUMO (stuck too long): out of control, counted
                     m.phase, m.failed = "done", True
+                    self._end_holds.pop(m.veh, None)
                     continue
                 t_mp = crossing_time(now, dt, m.last_x_m, x, 0.0)
                 if t_mp is not None:
@@ -820,7 +823,8 @@ class CoMCController:
             return  # still on the ramp
         v = sim.speed_mps(m.veh)
         to_end = sim.geometry().acc_lane_m - m.x_est_m
-        ahead = sim.through_lane_neighbours(m.veh)[0]
+        neighbours = sim.through_lane_neighbours(m.veh)
+        ahead = neighbours[0]
         congested = (
             ahead is not None and ahead[1] < to_end and sim.speed_mps(ahead[0]) < self.plan.v_c - SLOW_MPS
         )
@@ -833,7 +837,7 @@ class CoMCController:
             sim.set_speed(m.veh, None)
             self._hold_at_lane_end(sim, m)
             return
-        if self._gap_free(sim, m, v):
+        if self._gap_free(sim, m, v, neighbours):
             self._request_change(sim, m)
 
     def _hold_at_lane_end(self, sim: Facade, m: Member) -> None:
@@ -861,7 +865,7 @@ class CoMCController:
                 m.phase = "done"
                 self._end_holds.pop(m.veh, None)
             return
-        if self._gap_free(sim, m, sim.speed_mps(m.veh)):
+        if self._gap_free(sim, m, sim.speed_mps(m.veh), sim.through_lane_neighbours(m.veh)):
             sim.release(m.veh)  # drop or leave its stop, for this step's change
             m.hold_released = True
             self._request_change(sim, m)
@@ -876,13 +880,19 @@ class CoMCController:
         sim.change_lane(m.veh, 1, max(sim.step_length_s(), self.decision_period_s))
         m.merge_requested = True
 
-    def _gap_free(self, sim: Facade, m: Member, v: float) -> bool:
-        """Whether the through lane has a free gap beside the member now.
+    def _gap_free(
+        self,
+        sim: Facade,
+        m: Member,
+        v: float,
+        neighbours: tuple[tuple[str, float] | None, tuple[str, float] | None],
+    ) -> bool:
+        """Whether the through lane has a free gap beside the member now (``neighbours`` read now).
 
         A member behind a slower through-lane vehicle matches its speed (in W99's safe mode), so
         the gap ahead can open.
         """
-        ahead, behind = sim.through_lane_neighbours(m.veh)
+        ahead, behind = neighbours
         if ahead is not None:
             ahead_speed = sim.speed_mps(ahead[0])
             if ahead_speed < self.plan.v_c - CHAIN_CLOSING_MPS:
