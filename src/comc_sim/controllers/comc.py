@@ -910,11 +910,15 @@ class CoMCController:
         Half the W99 following distance, CC0 + CC1 v / 2, plus the distance to shed any closing
         speed at the braking rate b. A failed member merging late, in W99's safe mode and often
         into a stream slower than itself, needs the whole following distance CC0 + CC1 v: with half
-        of it, W99 braked one at 9 m/s^2 just after its change (2A, extra_members = 0, seed 2).
+        of it, W99 braked one at 9 m/s^2 just after its change (2A, extra_members = 0, seed 2). Its
+        closing speed counts at 2 b, as the follower brakes while the member accelerates (at up to
+        a_max = b): shed at b, a member starting from the lane's end needed about 230 m behind it
+        and waited up to 17 min for them (2C, seed 10); with 2 b, about 130 m and 3.6 min.
         """
         closing = max(0.0, follower_mps - leader_mps)
         time_gap_s = self.params.cc1 if late else 0.5 * self.params.cc1
-        return self.params.cc0 + time_gap_s * follower_mps + closing**2 / (2 * self.params.b)
+        shed = 2 * self.params.b if late else self.params.b
+        return self.params.cc0 + time_gap_s * follower_mps + closing**2 / (2 * shed)
 
     # ---- results -----------------------------------------------------------------------------
     def tables(self) -> dict[str, pd.DataFrame]:
