@@ -31,4 +31,5 @@ def test_comc_full_run_is_safe_and_merges_every_member(name: str, seed: int, tmp
     cycles = pd.read_parquet(tmp_path / "cycles.parquet")
     done = cycles[cycles["phase"] == "finished"]
     positions = [x for row in done["merge_positions_m"] for x in row.split(",")]
-    assert positions and all(0.0 <= float(x) <= 240.0 for x in positions)  # all on the acceleration lane
+    acc_lane_m = scenario.network.acc_lane_m
+    assert positions and all(0.0 <= float(x) <= acc_lane_m for x in positions)  # all on the acceleration lane

@@ -114,6 +114,10 @@ MP_WINDOW_S = 1.5
 """Members and F are watched this long around their planned passage of MP (s)."""
 
 
+Ahead = Literal["chain", "clear", "watch"]
+"""What a chain check found ahead of a chain vehicle (:meth:`CoMCController._chain_check`)."""
+
+
 @dataclass
 class Member:
     """One platoon member and its planned trajectory (positions relative to MP)."""
@@ -146,7 +150,7 @@ class Member:
     """The gap guard handed this member to SUMO's safe car-following before MP."""
     safe_mode: bool = False
     """SUMO's safe speed is on again (at EM, on a failed merge, or from a guard intervention)."""
-    ahead: str = "watch"
+    ahead: Ahead = "watch"
     """What the last chain check found ahead (:meth:`CoMCController._chain_check`)."""
     merge_mode_set: bool = False
     hold_released: bool = False
@@ -193,7 +197,7 @@ class Cycle:
     f_done: bool = False
     f_chained: bool = False
     """F holds v_C in ``SPEED_MODE_TRAJECTORY`` (from SC, until EM or a chain-guard intervention)."""
-    f_ahead: str = "watch"
+    f_ahead: Ahead = "watch"
     members: list[Member] = field(default_factory=list)
     live_from: int = 0
     """Members before this index are done (not looked at any more)."""
@@ -769,11 +773,11 @@ class CoMCController:
                     sim.set_speed_mode(cycle.facilitator, SPEED_MODE_DEFAULT)
 
     @staticmethod
-    def _relaxed(ahead: str, pred_held: bool) -> bool:
+    def _relaxed(ahead: Ahead, pred_held: bool) -> bool:
         """Whether a chain vehicle may wait for the next slow call to be checked again."""
         return ahead == "clear" or (ahead == "chain" and pred_held)
 
-    def _chain_check(self, sim: Facade, veh: str, held_ahead: str | None) -> tuple[str, bool]:
+    def _chain_check(self, sim: Facade, veh: str, held_ahead: str | None) -> tuple[Ahead, bool]:
         """(what is ahead, may keep holding v_C) for the chain vehicle ``veh``.
 
         Ahead is "chain" (the held chain vehicle ``held_ahead``, at the same speed), "clear"
@@ -904,7 +908,7 @@ class CoMCController:
                 return False
         return behind is None or behind[1] >= self._merge_gap_m(sim.speed_mps(behind[0]), v, m.failed)
 
-    def _merge_gap_m(self, follower_mps: float, leader_mps: float, late: bool = False) -> float:
+    def _merge_gap_m(self, follower_mps: float, leader_mps: float, late: bool) -> float:
         """Net gap a lane change needs between a follower and its new leader (m).
 
         Half the W99 following distance, CC0 + CC1 v / 2, plus the distance to shed any closing
