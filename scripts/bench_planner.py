@@ -12,7 +12,7 @@ import time
 from collections.abc import Callable
 
 from comc_sim.planner import Model, solve, solve_bruteforce
-from comc_sim.scenario import SECONDS_PER_HOUR, load_paper
+from comc_sim.planner_inputs import SECONDS_PER_HOUR, load_paper
 
 
 def median_s(func: Callable[[], object], repeat: int) -> float:

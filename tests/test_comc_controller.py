@@ -18,8 +18,8 @@ from comc_sim.controllers.comc import (
 )
 from comc_sim.network import CorridorGeometry
 from comc_sim.planner import plan_for
-from comc_sim.scenario import default_params, load_paper
-from comc_sim.simscenario import CoMCSpec
+from comc_sim.planner_inputs import default_params, load_paper
+from comc_sim.run_scenario import CoMCSpec
 from fake_facade import FakeFacade
 
 PARAMS = default_params()
@@ -70,8 +70,8 @@ def test_n_waiting_appoints_the_next_vehicle_able_to_brake_before_sc() -> None:
     sim.advance(ctl, 60.0)
     assert len(ctl.cycles) == 1
     cycle = ctl.cycles[0]
-    braking_m = (PARAMS.v_o**2 - PLAN.v_c**2) / (2 * 1.0)
-    decel_x = -PLAN.d - braking_m
+    braking_m = (PARAMS.v_o**2 - PLAN.v_c_mps**2) / (2 * 1.0)
+    decel_x = -PLAN.d_m - braking_m
     # the appointed vehicle was the most downstream one still upstream of its braking point
     x_at = {f"main.{i}": -700.0 - 80.0 * i + PARAMS.v_o * cycle.appointed_s for i in range(40)}
     eligible = [v for v, x in x_at.items() if x < decel_x]
@@ -126,15 +126,15 @@ def test_release_when_f_passes_sc_schedules_the_platoon_at_h_c() -> None:
     sim.advance(ctl, 100.0)
     cycle = ctl.cycles[0]
     assert cycle.phase in ("released", "finished")
-    assert cycle.sc_speed_mps == pytest.approx(PLAN.v_c, abs=0.1)
+    assert cycle.sc_speed_mps == pytest.approx(PLAN.v_c_mps, abs=0.1)
     members = cycle.members
     assert [m.veh for m in members] == ["ramp.0", "ramp.1", "ramp.2", "ramp.3"]  # the first n only
-    f_mp = cycle.sc_time_s + PLAN.d / PLAN.v_c
+    f_mp = cycle.sc_time_s + PLAN.d_m / PLAN.v_c_mps
     for j, m in enumerate(members):
-        assert m.mp_target_s == pytest.approx(f_mp - (PLAN.n - j) * PLAN.h_c, abs=1e-9)
+        assert m.mp_target_s == pytest.approx(f_mp - (PLAN.n - j) * PLAN.h_c_s, abs=1e-9)
         assert m.accel_mps2 <= PARAMS.a_max
     # eq. (16) for the leader, up to the correction for SUMO's step-wise position update (< 1 %)
-    assert members[0].accel_mps2 == pytest.approx(PLAN.a, rel=0.01)
+    assert members[0].accel_mps2 == pytest.approx(PLAN.a_mps2, rel=0.01)
     assert [e[2] for e in sim.log if e[1] == "release"] == [m.veh for m in members]
     # the queue moved up: after the release only ramp.4's stop moved, forward, and it ends at WP
     moved = [e for e in sim.log if e[1] == "move_hold" and e[0] >= cycle.sc_time_s]
@@ -151,7 +151,7 @@ def test_platoon_follows_the_plan_to_mp_and_merges() -> None:
     cycle = ctl.cycles[0]
     for m in cycle.members:
         assert m.mp_time_s == pytest.approx(m.mp_target_s, abs=0.05)
-        assert m.mp_speed_mps == pytest.approx(PLAN.v_c, abs=0.3)
+        assert m.mp_speed_mps == pytest.approx(PLAN.v_c_mps, abs=0.3)
         assert m.merge_requested and m.phase == "done"
         assert sim.fleet.get(m.veh) is None or sim.fleet[m.veh].speed_mode != SPEED_MODE_TRAJECTORY
     summary = ctl.summary()
@@ -167,7 +167,7 @@ def test_shockwave_time_separates_cycles() -> None:
     sim.advance(ctl, 260.0)
     releases = [c.sc_time_s for c in ctl.cycles if c.members]
     assert len(releases) >= 2
-    assert all(b - a >= PLAN.t_sw - 1e-6 for a, b in itertools.pairwise(releases))
+    assert all(b - a >= PLAN.t_sw_s - 1e-6 for a, b in itertools.pairwise(releases))
 
 
 def test_infeasible_plan_runs_as_base_and_says_so() -> None:
@@ -199,9 +199,11 @@ def test_planned_platoon_trajectories_never_close_in(row: object) -> None:
     members = []
     for j in range(plan.n):
         x0 = ctl.place_x_m(j)
-        target = t_f - (plan.n - j) * plan.h_c
-        members.append(Member(f"m{j}", j, x0, target + 2 * x0 / plan.v_c, plan.v_c**2 / (-2 * x0), target))
-    gap = min_planned_gap_m(members, plan.v_c, PARAMS.length, 0.05)
+        target = t_f - (plan.n - j) * plan.h_c_s
+        members.append(
+            Member(f"m{j}", j, x0, target + 2 * x0 / plan.v_c_mps, plan.v_c_mps**2 / (-2 * x0), target)
+        )
+    gap = min_planned_gap_m(members, plan.v_c_mps, PARAMS.length, 0.05)
     assert gap >= PARAMS.cc0
 
 
@@ -225,14 +227,14 @@ def test_a_wide_gap_takes_more_than_n_members_when_more_wait() -> None:
     members = cycle.members
     assert PLAN.n < len(members) <= 8
     assert [m.veh for m in members] == [f"ramp.{j}" for j in range(len(members))]
-    f_mp = cycle.sc_time_s + PLAN.d / PLAN.v_c
+    f_mp = cycle.sc_time_s + PLAN.d_m / PLAN.v_c_mps
     for j, m in enumerate(members):
-        assert m.mp_target_s == pytest.approx(f_mp - (len(members) - j) * PLAN.h_c, abs=1e-9)
+        assert m.mp_target_s == pytest.approx(f_mp - (len(members) - j) * PLAN.h_c_s, abs=1e-9)
         assert m.accel_mps2 <= PARAMS.a_max
         assert m.start_s >= cycle.sc_time_s - 1e-9  # nobody starts before the release
         assert m.mp_time_s == pytest.approx(m.mp_target_s, abs=0.1)
-        assert m.mp_speed_mps == pytest.approx(PLAN.v_c, abs=0.3)
-    assert min_planned_gap_m(members, PLAN.v_c, PARAMS.length, 0.05) >= PARAMS.cc0
+        assert m.mp_speed_mps == pytest.approx(PLAN.v_c_mps, abs=0.3)
+    assert min_planned_gap_m(members, PLAN.v_c_mps, PARAMS.length, 0.05) >= PARAMS.cc0
     assert ctl.summary()["guard_interventions"] == 0
 
 

@@ -11,8 +11,8 @@ from typer.testing import CliRunner
 
 from comc_sim.cli import app
 from comc_sim.controllers import CONTROLLERS
-from comc_sim.sim import run_scenario
-from comc_sim.simscenario import load_scenario
+from comc_sim.run_scenario import load_scenario
+from comc_sim.sim import simulate
 
 pytestmark = pytest.mark.integration
 
@@ -24,7 +24,7 @@ HORIZON_S = 900.0
 def run_2c(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, object], pd.DataFrame, Path]:
     out = tmp_path_factory.mktemp("comc-2c")
     sc = load_scenario("2C").with_duration(HORIZON_S)
-    summary = run_scenario(sc, CONTROLLERS["comc"](sc, 3), 3, out)
+    summary = simulate(sc, CONTROLLERS["comc"](sc, 3), 3, out)
     return summary, pd.read_parquet(out / "cycles.parquet"), out
 
 
@@ -96,7 +96,7 @@ def test_comc_run_writes_base_outputs_plus_cycles(
 
 def test_infeasible_plan_runs_as_base_and_says_so(tmp_path: Path) -> None:
     sc = load_scenario("2C").with_duration(120.0).with_demand(1800.0, 1500.0)
-    summary = run_scenario(sc, CONTROLLERS["comc"](sc, 1), 1, tmp_path)
+    summary = simulate(sc, CONTROLLERS["comc"](sc, 1), 1, tmp_path)
     assert summary["comc_active"] is False
     assert "more than CoMC can serve" in str(summary["comc_inactive_reason"])
     assert summary["cycles"] == 0 and summary["vehicles_completed"] > 0

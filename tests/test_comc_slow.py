@@ -12,8 +12,8 @@ import pandas as pd
 import pytest
 
 from comc_sim.controllers import CONTROLLERS
-from comc_sim.sim import run_scenario
-from comc_sim.simscenario import load_scenario
+from comc_sim.run_scenario import load_scenario
+from comc_sim.sim import simulate
 
 pytestmark = [pytest.mark.slow, pytest.mark.integration]
 
@@ -22,7 +22,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.integration]
 @pytest.mark.parametrize("name", ["1A", "1B", "1C", "2A", "2B", "2C"])
 def test_comc_full_run_is_safe_and_merges_every_member(name: str, seed: int, tmp_path: Path) -> None:
     scenario = load_scenario(name)
-    summary = run_scenario(scenario, CONTROLLERS["comc"](scenario, seed), seed, tmp_path)
+    summary = simulate(scenario, CONTROLLERS["comc"](scenario, seed), seed, tmp_path)
     assert summary["comc_active"] is True
     assert summary["collisions"] == 0
     assert summary["teleports"] == 0

@@ -10,14 +10,14 @@ import pytest
 
 from comc_sim.config import ConfigError
 from comc_sim.planner import Model, Plan, plan_for, solve, solve_bruteforce
-from comc_sim.scenario import (
+from comc_sim.planner_inputs import (
     SECONDS_PER_HOUR,
     PlannerParams,
     Table4Row,
     default_params,
-    kmh,
+    kmh_to_mps,
     load_paper,
-    to_kmh,
+    mps_to_kmh,
 )
 
 PAPER = load_paper()
@@ -30,7 +30,7 @@ def model(main_vph: float, ramp_vph: float, variant: str = "tabulated") -> Model
 
 def test_paper_toml_is_table_iii() -> None:
     assert default_params() == PARAMS
-    assert to_kmh(PARAMS.v_o) == pytest.approx(120.0)
+    assert mps_to_kmh(PARAMS.v_o) == pytest.approx(120.0)
     assert PARAMS.d_prime == 457.2
     assert [r.name for r in PAPER.table4] == ["1A", "1B", "1C", "2A", "2B", "2C"]
 
@@ -40,8 +40,8 @@ def test_table_iv_reproduced_by_default_variant(row: Table4Row) -> None:
     plan = plan_for(PARAMS, row.demand.main_vph, row.demand.ramp_vph)
     assert plan.feasible
     assert plan.n == row.paper.n
-    assert abs(to_kmh(plan.v_c) - row.paper.v_c_kmh) <= 1.0
-    assert abs(plan.d - row.paper.d_m) / row.paper.d_m <= 0.03
+    assert abs(mps_to_kmh(plan.v_c_mps) - row.paper.v_c_kmh) <= 1.0
+    assert abs(plan.d_m - row.paper.d_m) / row.paper.d_m <= 0.03
 
 
 def test_printed_variant_does_not_reproduce_2c() -> None:
@@ -53,7 +53,7 @@ def test_printed_variant_does_not_reproduce_2c() -> None:
 def test_w99_state_c_matches_hand_computation() -> None:
     """Eq. (26) at 80 km/h: s = 1.5 + 4.37 + 0.9 * 22.22 = 25.87 m, h = 1.164 s, q = 3092 veh/h."""
     m = model(1800, 500)
-    v = kmh(80.0)
+    v = kmh_to_mps(80.0)
     assert float(m.fd.spacing_m(v)) == pytest.approx(25.87, abs=1e-3)
     assert float(m.h_c(v)) == pytest.approx(25.87 / v, rel=1e-12)
     # eq. (4) with q_O = 0.5 veh/s, k_O = 0.5 / 33.33 = 0.015 veh/m
@@ -61,7 +61,11 @@ def test_w99_state_c_matches_hand_computation() -> None:
     assert float(m.omega(v)) == pytest.approx((q_c - 0.5) / (k_c - 0.015), rel=1e-9)
 
 
-CASES = [(1600, 300, 4, kmh(96.67), 624.0), (1800, 500, 15, kmh(82.25), 1266.0), (1200, 200, 3, kmh(90), 800)]
+CASES = [
+    (1600, 300, 4, kmh_to_mps(96.67), 624.0),
+    (1800, 500, 15, kmh_to_mps(82.25), 1266.0),
+    (1200, 200, 3, kmh_to_mps(90), 800),
+]
 
 
 @pytest.mark.parametrize(("main", "ramp", "n", "v_c", "d"), CASES)
@@ -85,7 +89,7 @@ def test_closed_forms_equal_per_vehicle_sums(main: float, ramp: float, n: int, v
 def test_eq_28_coefficients_as_printed() -> None:
     """A and B of eq. (28), typed in from the paper, equal ours (w_m = w_r = 1)."""
     m = model(1800, 500)
-    n, v_c = 15, kmh(82.25)
+    n, v_c = 15, kmh_to_mps(82.25)
     lam, v_o, h_o, d_p, v_r = m.lam, m.v_o, m.h_o, PARAMS.d_prime, PARAMS.v_r
     w = float(m.omega(v_c))
     a_paper = 3600 * lam * (v_o - v_c) * (v_o - w) / (2 * n * v_o**2 * v_c * w * h_o)
@@ -100,7 +104,7 @@ def test_eq_28_coefficients_as_printed() -> None:
 def test_m_is_the_count_of_vehicles_meeting_the_shockwave() -> None:
     """Eqs. (8)-(10): vehicle m has T_m < T_sw and vehicle m + 1 has T_{m+1} >= T_sw."""
     m = model(1800, 500)
-    for d, v_c in [(1266.0, kmh(82.25)), (600.0, kmh(95.0))]:
+    for d, v_c in [(1266.0, kmh_to_mps(82.25)), (600.0, kmh_to_mps(95.0))]:
         count = int(m.m_exact(d, v_c))
         t_sw = float(m.t_sw(d, v_c))
         arrival = [(i - 1) * m.h_o + (d + PARAMS.d_prime) / m.v_o for i in (count, count + 1)]  # eq. (9)
@@ -126,16 +130,18 @@ def test_breakpoint_solver_finds_the_brute_force_optimum(main: float, ramp: floa
 
 def assert_constraints_hold(plan: Plan, params: PlannerParams) -> None:
     tol = 1e-6
-    assert plan.g_create >= plan.g_require * (1 - tol)  # a
-    assert plan.cycle_s >= plan.t_sw * (1 - tol)  # b
-    assert plan.v_c >= params.v_crit * (1 - tol)  # c
-    assert plan.a <= params.a_max * (1 + tol)  # d
-    assert plan.n >= 1 and plan.v_c < params.v_o and plan.d > 0  # e, eq. (25)
-    assert plan.t_acc > 0 and plan.wait_position_m > 0
-    assert plan.a == pytest.approx(
-        plan.v_c**2 / (plan.d - plan.n * plan.h_c * plan.v_c), rel=1e-9
+    assert plan.g_create_s >= plan.g_require_s * (1 - tol)  # a
+    assert plan.cycle_s >= plan.t_sw_s * (1 - tol)  # b
+    assert plan.v_c_mps >= params.v_crit * (1 - tol)  # c
+    assert plan.a_mps2 <= params.a_max * (1 + tol)  # d
+    assert plan.n >= 1 and plan.v_c_mps < params.v_o and plan.d_m > 0  # e, eq. (25)
+    assert plan.t_acc_s > 0 and plan.wait_position_m > 0
+    assert plan.a_mps2 == pytest.approx(
+        plan.v_c_mps**2 / (plan.d_m - plan.n * plan.h_c_s * plan.v_c_mps), rel=1e-9
     )  # eq. (16)
-    assert plan.wait_position_m == pytest.approx((plan.d - plan.n * plan.h_c * plan.v_c) / 2, rel=1e-9)
+    assert plan.wait_position_m == pytest.approx(
+        (plan.d_m - plan.n * plan.h_c_s * plan.v_c_mps) / 2, rel=1e-9
+    )
 
 
 @pytest.mark.parametrize("variant", ["tabulated", "printed"])
@@ -184,4 +190,4 @@ def test_weights_shift_the_optimum() -> None:
     base = plan_for(PARAMS, 1800, 400)
     ramp_heavy = plan_for(dataclasses.replace(PARAMS, w_r=5.0), 1800, 400)
     assert ramp_heavy.feasible
-    assert ramp_heavy.sum_ramp_delay / ramp_heavy.n <= base.sum_ramp_delay / base.n + 1e-9
+    assert ramp_heavy.sum_ramp_delay_veh_s / ramp_heavy.n <= base.sum_ramp_delay_veh_s / base.n + 1e-9

@@ -15,9 +15,9 @@ from comc_sim.cli import app
 from comc_sim.controllers import BaseController
 from comc_sim.controllers.base import Facade
 from comc_sim.demand import Arrival
-from comc_sim.scenario import builtin_scenario_dir
-from comc_sim.sim import run_scenario, sumo_binary
-from comc_sim.simscenario import load_scenario
+from comc_sim.planner_inputs import builtin_scenario_dir
+from comc_sim.run_scenario import load_scenario
+from comc_sim.sim import simulate, sumo_binary
 
 pytestmark = pytest.mark.integration
 
@@ -31,7 +31,7 @@ def _summary_without_wall(run_dir: Path) -> dict[str, object]:
 def test_lone_vehicles_have_no_delay(tmp_path: Path) -> None:
     sc = load_scenario("1A").with_duration(200.0)
     lone = [Arrival("main.0", "main", 0.0), Arrival("ramp.0", "ramp", 100.0)]
-    result = run_scenario(sc, BaseController(), 1, tmp_path, arrivals=lone)
+    result = simulate(sc, BaseController(), 1, tmp_path, arrivals=lone)
     assert result["vehicles_completed"] == 2
     assert abs(float(result["mainline_delay_s"])) < 1.0  # type: ignore[arg-type]
     # a lone ramp vehicle must still accelerate from 60 to 120 km/h on the acceleration lane
@@ -43,7 +43,7 @@ def test_lone_vehicles_have_no_delay(tmp_path: Path) -> None:
 
 def test_counts_match_demand_and_conservation(tmp_path: Path) -> None:
     sc = load_scenario("1A").with_duration(900.0)
-    result = run_scenario(sc, BaseController(), 11, tmp_path)
+    result = simulate(sc, BaseController(), 11, tmp_path)
     lam_main, lam_ramp = 1600 * 0.25, 300 * 0.25
     assert abs(int(result["vehicles_demanded_main"]) - lam_main) < 4 * lam_main**0.5  # type: ignore[call-overload]
     assert abs(int(result["vehicles_demanded_ramp"]) - lam_ramp) < 4 * lam_ramp**0.5  # type: ignore[call-overload]
@@ -65,7 +65,7 @@ def test_counts_match_demand_and_conservation(tmp_path: Path) -> None:
 def test_same_seed_same_outputs_other_seed_differs(tmp_path: Path) -> None:
     sc = load_scenario("2C").with_duration(300.0)
     for name, seed in (("a", 5), ("b", 5), ("c", 6)):
-        run_scenario(sc, BaseController(), seed, tmp_path / name)
+        simulate(sc, BaseController(), seed, tmp_path / name)
     assert _summary_without_wall(tmp_path / "a") == _summary_without_wall(tmp_path / "b")
     assert _summary_without_wall(tmp_path / "a") != _summary_without_wall(tmp_path / "c")
     for table in ("vehicles", "trajectories", "cross_sections"):
@@ -80,7 +80,7 @@ def test_same_seed_same_outputs_other_seed_differs(tmp_path: Path) -> None:
 
 def test_sumocfg_replays_the_run_with_plain_sumo(tmp_path: Path) -> None:
     sc = load_scenario("2B").with_duration(300.0)
-    run_scenario(sc, BaseController(), 3, tmp_path / "lib")
+    simulate(sc, BaseController(), 3, tmp_path / "lib")
     shutil.copytree(tmp_path / "lib", tmp_path / "cli")
     subprocess.run(
         [sumo_binary(), "-c", "sumo.sumocfg"], cwd=tmp_path / "cli", check=True, capture_output=True
@@ -143,7 +143,7 @@ def test_facade_hold_and_release(tmp_path: Path) -> None:
     sc = load_scenario("1A").with_duration(200.0)
     probe = HoldProbe()
     lone = [Arrival("main.0", "main", 0.0), Arrival("ramp.0", "ramp", 5.0), Arrival("main.1", "main", 10.0)]
-    result = run_scenario(sc, probe, 1, tmp_path, arrivals=lone)
+    result = simulate(sc, probe, 1, tmp_path, arrivals=lone)
     assert probe.order_ok
     assert probe.gap_errors_m and max(probe.gap_errors_m) < 1e-3
     assert probe.stopped_x_m == pytest.approx(-100.0, abs=0.1)

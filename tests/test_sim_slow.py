@@ -7,15 +7,15 @@ from pathlib import Path
 import pytest
 
 from comc_sim.controllers import BaseController
-from comc_sim.sim import run_scenario
-from comc_sim.simscenario import load_scenario
+from comc_sim.run_scenario import load_scenario
+from comc_sim.sim import simulate
 
 pytestmark = [pytest.mark.slow, pytest.mark.integration]
 
 
 def test_base_delay_grows_from_1a_to_2c(tmp_path: Path) -> None:
-    low = run_scenario(load_scenario("1A"), BaseController(), 1, tmp_path / "1A")
-    high = run_scenario(load_scenario("2C"), BaseController(), 1, tmp_path / "2C")
+    low = simulate(load_scenario("1A"), BaseController(), 1, tmp_path / "1A")
+    high = simulate(load_scenario("2C"), BaseController(), 1, tmp_path / "2C")
     assert float(high["overall_delay_s"]) > 2 * float(low["overall_delay_s"])  # type: ignore[arg-type]
     assert float(high["throughput_vph"]) > float(low["throughput_vph"])  # type: ignore[arg-type]
     for result in (low, high):

@@ -23,7 +23,7 @@ from typing import Any
 from tqdm import tqdm
 
 from comc_sim.config import ConfigError, from_mapping, read_toml
-from comc_sim.scenario import builtin_scenario_dir
+from comc_sim.planner_inputs import builtin_scenario_dir
 
 RUNS_DIR = "runs"
 """Sub-folder of a batch with one folder per completed run."""
@@ -130,8 +130,8 @@ def is_complete(batch_dir: Path, task: RunTask) -> bool:
 def run_task(task: RunTask, batch_dir: str) -> dict[str, Any]:
     """Run one task into its folder (atomic rename on success); never raises for a failed run."""
     from comc_sim.controllers import CONTROLLERS
-    from comc_sim.sim import run_scenario
-    from comc_sim.simscenario import load_scenario
+    from comc_sim.run_scenario import load_scenario
+    from comc_sim.sim import simulate
 
     root = Path(batch_dir)
     final = run_folder(root, task)
@@ -145,7 +145,7 @@ def run_task(task: RunTask, batch_dir: str) -> dict[str, Any]:
         if task.duration_s > 0:
             scenario = scenario.with_duration(task.duration_s)
         controller = CONTROLLERS[task.controller](scenario, task.seed)
-        summary = run_scenario(scenario, controller, task.seed, partial)
+        summary = simulate(scenario, controller, task.seed, partial)
         if not task.keep_raw:
             for name in RAW_SUMO_OUTPUTS:
                 target = partial / name

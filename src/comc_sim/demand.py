@@ -13,8 +13,8 @@ import numpy as np
 import numpy.typing as npt
 
 from comc_sim.network import CorridorGeometry
-from comc_sim.scenario import SECONDS_PER_HOUR
-from comc_sim.simscenario import SimScenario
+from comc_sim.planner_inputs import SECONDS_PER_HOUR
+from comc_sim.run_scenario import RunScenario
 
 STREAMS = ("main", "ramp")
 """The two traffic streams; also the vType and route ids."""
@@ -52,7 +52,7 @@ def poisson_times_s(flow_vph: float, duration_s: float, rng: np.random.Generator
     return np.asarray(times, dtype=np.float64)
 
 
-def arrivals(scenario: SimScenario, seed: int) -> list[Arrival]:
+def arrivals(scenario: RunScenario, seed: int) -> list[Arrival]:
     """All demanded vehicles of a run, sorted by depart time (ties: mainline first)."""
     main_ss, ramp_ss = np.random.SeedSequence(seed).spawn(2)
     duration_s = scenario.run.duration_s
@@ -67,7 +67,7 @@ def arrivals(scenario: SimScenario, seed: int) -> list[Arrival]:
     return out
 
 
-def vtype_xml(scenario: SimScenario, stream: str) -> str:
+def vtype_xml(scenario: RunScenario, stream: str) -> str:
     """The W99 vType of ``stream`` (both streams share every parameter; the id tells them apart)."""
     v, w, lc = scenario.vehicle, scenario.w99, scenario.lane_change
     attrs = {
@@ -101,7 +101,7 @@ def vtype_xml(scenario: SimScenario, stream: str) -> str:
     return f"    <vType {body}/>"
 
 
-def routes_xml(scenario: SimScenario, geometry: CorridorGeometry, demand: list[Arrival]) -> str:
+def routes_xml(scenario: RunScenario, geometry: CorridorGeometry, demand: list[Arrival]) -> str:
     """The SUMO route file: two vTypes, two routes, one vehicle per arrival."""
     lines = ["<routes>"]
     lines.extend(vtype_xml(scenario, s) for s in STREAMS)
@@ -118,7 +118,7 @@ def routes_xml(scenario: SimScenario, geometry: CorridorGeometry, demand: list[A
     return "\n".join(lines) + "\n"
 
 
-def write_routes(scenario: SimScenario, geometry: CorridorGeometry, seed: int, path: Path) -> list[Arrival]:
+def write_routes(scenario: RunScenario, geometry: CorridorGeometry, seed: int, path: Path) -> list[Arrival]:
     """Write the route file of a run; return its arrivals."""
     demand = arrivals(scenario, seed)
     path.write_text(routes_xml(scenario, geometry, demand))

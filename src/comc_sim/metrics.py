@@ -18,8 +18,8 @@ import numpy as np
 import pandas as pd
 
 from comc_sim.network import CorridorGeometry
+from comc_sim.planner_inputs import SECONDS_PER_HOUR, mps_to_kmh
 from comc_sim.records import RunRecords
-from comc_sim.scenario import SECONDS_PER_HOUR, to_kmh
 
 ENTRY = {"main": "entry_main", "ramp": "entry_ramp"}
 """Entry detector of each stream (must match :mod:`comc_sim.sim`)."""
@@ -162,5 +162,5 @@ def cross_section_speeds(rec: RunRecords, period_s: float | None = None) -> pd.D
         cs["end_s"] = cs["begin_s"] + period_s
         cs["speed_mps"] = (cs["weighted"] / cs["vehicles"]).where(cs["vehicles"] > 0)
         cs = cs.drop(columns="weighted")
-    cs["speed_kmh"] = cs["speed_mps"].map(to_kmh)
+    cs["speed_kmh"] = cs["speed_mps"].map(mps_to_kmh)
     return cs

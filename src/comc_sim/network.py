@@ -18,7 +18,7 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from comc_sim.config import ConfigError
-from comc_sim.scenario import kmh
+from comc_sim.planner_inputs import kmh_to_mps
 
 MAIN_UP = "main_up"
 """Mainline edge upstream of MP."""
@@ -74,12 +74,12 @@ class CorridorGeometry:
     @property
     def main_speed_mps(self) -> float:
         """Mainline design speed (m/s)."""
-        return kmh(self.main_speed_kmh)
+        return kmh_to_mps(self.main_speed_kmh)
 
     @property
     def ramp_speed_mps(self) -> float:
         """Ramp design speed (m/s)."""
-        return kmh(self.ramp_speed_kmh)
+        return kmh_to_mps(self.ramp_speed_kmh)
 
     def edge_lengths_m(self) -> dict[str, float]:
         """Length of each edge (m)."""

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from comc_sim.config import ConfigError
 from comc_sim.fundamental import FundamentalDiagram, W99Diagram
-from comc_sim.scenario import SECONDS_PER_HOUR, PlannerParams, check_params, to_kmh
+from comc_sim.planner_inputs import SECONDS_PER_HOUR, PlannerParams, check_params, mps_to_kmh
 
 Variant = Literal["tabulated", "printed"]
 VARIANTS: tuple[Variant, ...] = ("tabulated", "printed")
@@ -74,7 +74,8 @@ class Model:
             raise ConfigError(
                 f"mainline flow {self.q_o * SECONDS_PER_HOUR:.0f} veh/h is at or above the fundamental "
                 f"diagram's capacity {capacity * SECONDS_PER_HOUR:.0f} veh/h at v_O = "
-                f"{to_kmh(self.params.v_o):.0f} km/h; allowed (0, {capacity * SECONDS_PER_HOUR:.0f}) veh/h"
+                f"{mps_to_kmh(self.params.v_o):.0f} km/h; "
+                f"allowed (0, {capacity * SECONDS_PER_HOUR:.0f}) veh/h"
             )
         if self.variant not in VARIANTS:
             raise ConfigError(f"variant {self.variant!r} unknown; allowed: {', '.join(VARIANTS)}")
@@ -272,26 +273,26 @@ class Plan:
     main_vph: float
     ramp_vph: float
     n: int = 0
-    v_c: float = math.nan
-    d: float = math.nan
-    h_c: float = math.nan
+    v_c_mps: float = math.nan
+    d_m: float = math.nan
+    h_c_s: float = math.nan
     q_c_vph: float = math.nan
     k_c_vpkm: float = math.nan
-    h_o: float = math.nan
-    omega: float = math.nan
+    h_o_s: float = math.nan
+    omega_mps: float = math.nan
     m: int = 0
     m_relaxed: float = math.nan
-    t_sw: float = math.nan
+    t_sw_s: float = math.nan
     cycle_s: float = math.nan
     cycles_per_hour: float = math.nan
-    t_acc: float = math.nan
-    a: float = math.nan
+    t_acc_s: float = math.nan
+    a_mps2: float = math.nan
     wait_position_m: float = math.nan
     braking_distance_m: float = math.nan
-    g_create: float = math.nan
-    g_require: float = math.nan
-    sum_main_delay: float = math.nan
-    sum_ramp_delay: float = math.nan
+    g_create_s: float = math.nan
+    g_require_s: float = math.nan
+    sum_main_delay_veh_s: float = math.nan
+    sum_ramp_delay_veh_s: float = math.nan
     delay_veh_s_per_h: float = math.nan
     delay_exact_m_veh_s_per_h: float = math.nan
     binding: tuple[str, ...] = ()
@@ -309,28 +310,28 @@ class Plan:
             return out
         out.update(
             n=self.n,
-            v_c_kmh=to_kmh(self.v_c),
-            v_c_mps=self.v_c,
-            d_m=self.d,
-            h_c_s=self.h_c,
+            v_c_kmh=mps_to_kmh(self.v_c_mps),
+            v_c_mps=self.v_c_mps,
+            d_m=self.d_m,
+            h_c_s=self.h_c_s,
             q_c_vph=self.q_c_vph,
             k_c_vpkm=self.k_c_vpkm,
-            h_o_s=self.h_o,
-            omega_mps=self.omega,
-            omega_kmh=to_kmh(self.omega),
+            h_o_s=self.h_o_s,
+            omega_mps=self.omega_mps,
+            omega_kmh=mps_to_kmh(self.omega_mps),
             m=self.m,
             m_relaxed=self.m_relaxed,
-            t_sw_s=self.t_sw,
+            t_sw_s=self.t_sw_s,
             cycle_s=self.cycle_s,
             cycles_per_hour=self.cycles_per_hour,
-            t_acc_s=self.t_acc,
-            a_mps2=self.a,
+            t_acc_s=self.t_acc_s,
+            a_mps2=self.a_mps2,
             wait_position_m=self.wait_position_m,
             braking_distance_m=self.braking_distance_m,
-            g_create_s=self.g_create,
-            g_require_s=self.g_require,
-            sum_main_delay_veh_s=self.sum_main_delay,
-            sum_ramp_delay_veh_s=self.sum_ramp_delay,
+            g_create_s=self.g_create_s,
+            g_require_s=self.g_require_s,
+            sum_main_delay_veh_s=self.sum_main_delay_veh_s,
+            sum_ramp_delay_veh_s=self.sum_ramp_delay_veh_s,
             delay_veh_s_per_h=self.delay_veh_s_per_h,
             delay_exact_m_veh_s_per_h=self.delay_exact_m_veh_s_per_h,
             binding=list(self.binding),
@@ -369,26 +370,26 @@ def make_plan(model: Model, n: int, d: float, v_c: float) -> Plan:
         main_vph=model.q_o * SECONDS_PER_HOUR,
         ramp_vph=model.lam * SECONDS_PER_HOUR,
         n=n,
-        v_c=v_c,
-        d=d,
-        h_c=h_c,
+        v_c_mps=v_c,
+        d_m=d,
+        h_c_s=h_c,
         q_c_vph=float(model.fd.flow_vps(v_c)) * SECONDS_PER_HOUR,
         k_c_vpkm=float(model.fd.density_vpm(v_c)) * 1000.0,
-        h_o=model.h_o,
-        omega=float(model.omega(v_c)),
+        h_o_s=model.h_o,
+        omega_mps=float(model.omega(v_c)),
         m=int(model.m_exact(d, v_c)),
         m_relaxed=m_rel,
-        t_sw=t_sw,
+        t_sw_s=t_sw,
         cycle_s=cycle,
         cycles_per_hour=float(model.cycles_per_hour(n)),
-        t_acc=t_acc,
-        a=a,
+        t_acc_s=t_acc,
+        a_mps2=a,
         wait_position_m=v_c * t_acc / 2,  # eq. (17)
         braking_distance_m=p.v_r**2 / (2 * p.b),  # eq. (13)
-        g_create=g_create,
-        g_require=g_require,
-        sum_main_delay=float(model.sum_main_delay(d, v_c, m_rel)),
-        sum_ramp_delay=float(model.sum_ramp_delay(n, d, v_c)),
+        g_create_s=g_create,
+        g_require_s=g_require,
+        sum_main_delay_veh_s=float(model.sum_main_delay(d, v_c, m_rel)),
+        sum_ramp_delay_veh_s=float(model.sum_ramp_delay(n, d, v_c)),
         delay_veh_s_per_h=float(model.objective(n, d, v_c)),
         delay_exact_m_veh_s_per_h=float(model.objective(n, d, v_c, exact_m=True)),
         binding=tuple(binding),
@@ -469,7 +470,7 @@ def _why_infeasible(model: Model) -> str:
     main = model.q_o * SECONDS_PER_HOUR
     if np.all(model.omega(np.linspace(v_lo, v_hi, 50)) <= 0):
         return (
-            f"no cooperative speed in [{to_kmh(v_lo):.1f}, {to_kmh(model.v_o):.1f}) km/h compresses "
+            f"no cooperative speed in [{mps_to_kmh(v_lo):.1f}, {mps_to_kmh(model.v_o):.1f}) km/h compresses "
             f"{main:.0f} veh/h into a denser state C (shockwave speed <= 0)"
         )
     return (

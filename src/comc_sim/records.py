@@ -14,7 +14,7 @@ import pandas as pd
 
 from comc_sim.demand import stream_of
 from comc_sim.network import CorridorGeometry
-from comc_sim.simscenario import SimScenario
+from comc_sim.run_scenario import RunScenario
 
 TRIPINFO = "sumo_tripinfo.parquet"
 """SUMO tripinfo output (with unfinished trips)."""
@@ -39,7 +39,7 @@ class RunRecords:
     """Everything SUMO recorded in one run, as tables."""
 
     out_dir: Path
-    scenario: SimScenario
+    scenario: RunScenario
     seed: int
     sumo_version: str
     wall_s: float
@@ -190,7 +190,7 @@ def read_statistics(path: Path) -> dict[str, float]:
     }
 
 
-def read_run(out_dir: Path, scenario: SimScenario, seed: int, sumo_version: str, wall_s: float) -> RunRecords:
+def read_run(out_dir: Path, scenario: RunScenario, seed: int, sumo_version: str, wall_s: float) -> RunRecords:
     """Read every SUMO output of a finished run."""
     geometry = scenario.network
     return RunRecords(

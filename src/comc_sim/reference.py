@@ -14,8 +14,8 @@ from pathlib import Path
 import pandas as pd
 
 from comc_sim.batch import load_spec, run_batch
+from comc_sim.planner_inputs import builtin_scenario_dir
 from comc_sim.report import load_runs
-from comc_sim.scenario import builtin_scenario_dir
 
 REFERENCE_DIR = Path(__file__).resolve().parents[2] / "results" / "reference"
 """Where the reference lives in a checkout."""

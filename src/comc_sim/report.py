@@ -19,7 +19,7 @@ from scipy import stats
 
 from comc_sim.batch import FAILED_DIR, RUNS_DIR
 from comc_sim.config import read_toml
-from comc_sim.scenario import builtin_scenario_dir
+from comc_sim.planner_inputs import builtin_scenario_dir
 
 STREAMS = ("mainline", "ramp", "overall")
 """The three columns of Tables V and VI."""

@@ -30,7 +30,7 @@ from comc_sim import metrics, records
 from comc_sim.controllers.base import Controller
 from comc_sim.demand import Arrival, routes_xml, stream_of, write_routes
 from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry, network_for, sumo_tool
-from comc_sim.simscenario import SimScenario
+from comc_sim.run_scenario import RunScenario
 
 NET_FILE = "corridor.net.xml"
 """Network file name inside a run directory."""
@@ -77,14 +77,14 @@ def mainline_position(geometry: CorridorGeometry, dist_m: float) -> tuple[str, f
     return f"{MAIN_DOWN}_0", min(x_m - geometry.acc_lane_m, geometry.downstream_m)
 
 
-def cross_section_distances_m(scenario: SimScenario) -> list[float]:
+def cross_section_distances_m(scenario: RunScenario) -> list[float]:
     """Mainline distances of the cross-section detectors."""
     run = scenario.run
     count = round((run.cross_section_to_m - run.cross_section_from_m) / run.cross_section_spacing_m)
     return [run.cross_section_from_m + i * run.cross_section_spacing_m for i in range(count + 1)]
 
 
-def detectors_xml(scenario: SimScenario, geometry: CorridorGeometry) -> str:
+def detectors_xml(scenario: RunScenario, geometry: CorridorGeometry) -> str:
     """Instant loops at the measured-section ends and E1 loops at the mainline cross-sections."""
     border = scenario.run.border_m
     lines = ["<additional>"]
@@ -109,7 +109,7 @@ def detectors_xml(scenario: SimScenario, geometry: CorridorGeometry) -> str:
     return "\n".join(lines) + "\n"
 
 
-def sumo_options(scenario: SimScenario, seed: int) -> dict[str, str]:
+def sumo_options(scenario: RunScenario, seed: int) -> dict[str, str]:
     """The SUMO options of a run (written to ``sumo.sumocfg``)."""
     s = scenario.sumo
     return {
@@ -150,7 +150,7 @@ class Simulation:
 
     def __init__(
         self,
-        scenario: SimScenario,
+        scenario: RunScenario,
         controller: Controller,
         seed: int,
         out_dir: Path | None = None,
@@ -450,8 +450,8 @@ def write_outputs(rec: records.RunRecords, controller: Controller) -> dict[str, 
     return result
 
 
-def run_scenario(
-    scenario: SimScenario,
+def simulate(
+    scenario: RunScenario,
     controller: Controller,
     seed: int,
     out_dir: Path,

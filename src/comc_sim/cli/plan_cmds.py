@@ -11,7 +11,7 @@ import typer
 from comc_sim.cli.app import app, plot_app
 from comc_sim.config import ConfigError, read_toml
 from comc_sim.planner import VARIANTS, Plan, Variant, plan_for
-from comc_sim.scenario import PlannerParams, load_paper, parse_params, to_kmh
+from comc_sim.planner_inputs import PlannerParams, load_paper, mps_to_kmh, parse_params
 
 ParamsOption = Annotated[
     Path | None,
@@ -55,25 +55,25 @@ def format_plan(plan: Plan) -> str:
         return f"{head}\n  infeasible: {plan.reason}"
     rows = [
         ("platoon size n", f"{plan.n}", "veh"),
-        ("cooperative speed v_C", f"{to_kmh(plan.v_c):.2f}", "km/h"),
-        ("speed-change distance d (SC -> MP)", f"{plan.d:.1f}", "m"),
+        ("cooperative speed v_C", f"{mps_to_kmh(plan.v_c_mps):.2f}", "km/h"),
+        ("speed-change distance d (SC -> MP)", f"{plan.d_m:.1f}", "m"),
         ("waiting position S (WP -> MP), eq. 17", f"{plan.wait_position_m:.1f}", "m"),
         ("ramp braking distance S_BR, eq. 13", f"{plan.braking_distance_m:.1f}", "m"),
-        ("platoon acceleration a, eq. 16", f"{plan.a:.3f}", "m/s^2"),
-        ("acceleration time t_ACC, eq. 15", f"{plan.t_acc:.2f}", "s"),
-        ("state C headway h_C", f"{plan.h_c:.3f}", "s"),
+        ("platoon acceleration a, eq. 16", f"{plan.a_mps2:.3f}", "m/s^2"),
+        ("acceleration time t_ACC, eq. 15", f"{plan.t_acc_s:.2f}", "s"),
+        ("state C headway h_C", f"{plan.h_c_s:.3f}", "s"),
         ("state C flow q_C", f"{plan.q_c_vph:.0f}", "veh/h"),
         ("state C density k_C", f"{plan.k_c_vpkm:.2f}", "veh/km"),
-        ("state O headway h_O", f"{plan.h_o:.3f}", "s"),
-        ("shockwave speed omega, eq. 4", f"{to_kmh(plan.omega):.2f}", "km/h"),
+        ("state O headway h_O", f"{plan.h_o_s:.3f}", "s"),
+        ("shockwave speed omega, eq. 4", f"{mps_to_kmh(plan.omega_mps):.2f}", "km/h"),
         ("cooperative vehicles m, eq. 10 (relaxed)", f"{plan.m} ({plan.m_relaxed:.2f})", "veh"),
-        ("shockwave dissipation T_sw, eq. 8", f"{plan.t_sw:.1f}", "s"),
+        ("shockwave dissipation T_sw, eq. 8", f"{plan.t_sw_s:.1f}", "s"),
         ("cycle length I, eq. 21", f"{plan.cycle_s:.1f}", "s"),
         ("cycle rate r, eq. 22", f"{plan.cycles_per_hour:.2f}", "1/h"),
-        ("created gap G_create, eq. 23", f"{plan.g_create:.3f}", "s"),
-        ("required gap G_require", f"{plan.g_require:.3f}", "s"),
-        ("mainline delay per cycle, eq. 27", f"{plan.sum_main_delay:.1f}", "veh s"),
-        ("ramp delay per cycle, eq. 27", f"{plan.sum_ramp_delay:.1f}", "veh s"),
+        ("created gap G_create, eq. 23", f"{plan.g_create_s:.3f}", "s"),
+        ("required gap G_require", f"{plan.g_require_s:.3f}", "s"),
+        ("mainline delay per cycle, eq. 27", f"{plan.sum_main_delay_veh_s:.1f}", "veh s"),
+        ("ramp delay per cycle, eq. 27", f"{plan.sum_ramp_delay_veh_s:.1f}", "veh s"),
         ("total delay D, eq. 1", f"{plan.delay_veh_s_per_h:.0f}", "veh s/h"),
         ("D with integer m, eq. 10", f"{plan.delay_exact_m_veh_s_per_h:.0f}", "veh s/h"),
         ("binding constraints", ", ".join(plan.binding) or "none", ""),
@@ -98,13 +98,13 @@ def table4_text(variant: Variant, params_path: Path | None) -> str:
         if not plan.feasible:
             lines.append(f"{row.name:4}{row.demand.main_vph:7.0f}{row.demand.ramp_vph:7.0f} | infeasible")
             continue
-        v = to_kmh(plan.v_c)
-        d_pct = 100 * (plan.d - row.paper.d_m) / row.paper.d_m
+        v = mps_to_kmh(plan.v_c_mps)
+        d_pct = 100 * (plan.d_m - row.paper.d_m) / row.paper.d_m
         lines.append(
             f"{row.name:4}{row.demand.main_vph:7.0f}{row.demand.ramp_vph:7.0f} | "
             f"{plan.n:3d}{row.paper.n:6d} | "
             f"{v:9.2f}{row.paper.v_c_kmh:8.2f}{v - row.paper.v_c_kmh:+7.2f} | "
-            f"{plan.d:7.1f}{row.paper.d_m:6.0f}{d_pct:+8.2f} | {plan.delay_veh_s_per_h:10.0f}"
+            f"{plan.d_m:7.1f}{row.paper.d_m:6.0f}{d_pct:+8.2f} | {plan.delay_veh_s_per_h:10.0f}"
         )
     return "\n".join(lines)
 

@@ -32,7 +32,7 @@ def run_cmd(
 ) -> None:
     """Run one simulation and write its configuration, tables and summary.json."""
     from comc_sim.controllers import CONTROLLERS
-    from comc_sim.simscenario import load_scenario
+    from comc_sim.run_scenario import load_scenario
 
     try:
         sc = load_scenario(scenario)
@@ -47,9 +47,9 @@ def run_cmd(
     if controller not in CONTROLLERS:
         raise _fail(f"--controller {controller!r}: unknown; registered: {', '.join(sorted(CONTROLLERS))}")
     out_dir = out or Path("runs") / f"{sc.name}-{controller}-s{seed}"
-    from comc_sim.sim import run_scenario
+    from comc_sim.sim import simulate
 
-    result = run_scenario(sc, CONTROLLERS[controller](sc, seed), seed, out_dir, progress=progress)
+    result = simulate(sc, CONTROLLERS[controller](sc, seed), seed, out_dir, progress=progress)
     keys = (
         "mainline_delay_s", "ramp_delay_s", "overall_delay_s", "throughput_vph",
         "vehicles_completed", "insertion_backlog", "collisions", "teleports", "emergency_brakes", "wall_s",
@@ -69,7 +69,7 @@ def network_build_cmd(
 ) -> None:
     """Regenerate the corridor's plain XML and net.xml with netconvert."""
     from comc_sim.network import CorridorGeometry, build_network, default_network_dir
-    from comc_sim.simscenario import load_scenario
+    from comc_sim.run_scenario import load_scenario
 
     geometry = CorridorGeometry()
     if scenario is not None:

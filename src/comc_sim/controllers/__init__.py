@@ -5,18 +5,18 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from comc_sim.controllers.base import BaseController, Controller, Facade
-from comc_sim.simscenario import SimScenario
+from comc_sim.run_scenario import RunScenario
 
-ControllerFactory = Callable[[SimScenario, int], Controller]
+ControllerFactory = Callable[[RunScenario, int], Controller]
 """Builds a controller for a scenario and a run's seed."""
 
 
-def _base(scenario: SimScenario, seed: int) -> Controller:
+def _base(scenario: RunScenario, seed: int) -> Controller:
     """The do-nothing base case."""
     return BaseController()
 
 
-def _comc(scenario: SimScenario, seed: int) -> Controller:
+def _comc(scenario: RunScenario, seed: int) -> Controller:
     """CoMC with the planner's optimum for the scenario's demand (the base case if infeasible)."""
     from comc_sim.controllers.comc import CoMCController
     from comc_sim.planner import Variant, plan_for

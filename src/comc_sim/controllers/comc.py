@@ -38,8 +38,8 @@ import pandas as pd
 from comc_sim.config import ConfigError
 from comc_sim.controllers.base import Facade
 from comc_sim.planner import Plan
-from comc_sim.scenario import PlannerParams
-from comc_sim.simscenario import CoMCSpec
+from comc_sim.planner_inputs import PlannerParams
+from comc_sim.run_scenario import CoMCSpec
 
 LC_MODE_NONE = 0
 """SUMO lane-change mode: no lane changes at all (ramp vehicles before their merge)."""
@@ -263,7 +263,7 @@ class CoMCController:
         self._last_release_s = -math.inf
         self._place_spacing_m = params.length + params.cc0 + QUEUE_MARGIN_M
         self._wait_x_m = -plan.wait_position_m if plan.feasible else math.nan
-        self._sc_x_m = -plan.d if plan.feasible else math.nan
+        self._sc_x_m = -plan.d_m if plan.feasible else math.nan
         self._decel_x_m = math.nan
         self._slow_every = max(1, round(self.settings.queue_period_s / decision_period_s))
         self._calls = 0
@@ -287,11 +287,11 @@ class CoMCController:
                 f"(allowed S <= {room_m:.1f} m)"
             )
         v_o = geo.main_speed_mps
-        decel_m = max(0.0, (v_o**2 - p.v_c**2) / (2 * self.settings.facilitator_decel_mps2))
+        decel_m = max(0.0, (v_o**2 - p.v_c_mps**2) / (2 * self.settings.facilitator_decel_mps2))
         self._decel_x_m = self._sc_x_m - decel_m
         if -self._decel_x_m > geo.upstream_m:
             raise ConfigError(
-                f"speed-change distance d = {p.d:.0f} m plus the facilitator's braking {decel_m:.0f} m "
+                f"speed-change distance d = {p.d_m:.0f} m plus the facilitator's braking {decel_m:.0f} m "
                 f"does not fit on the {geo.upstream_m:.0f} m upstream mainline"
             )
         if self.params.d_prime > geo.acc_lane_m + geo.downstream_m:
@@ -421,7 +421,7 @@ class CoMCController:
         waiting = self.waiting(sim)
         if waiting < self.plan.n:
             return
-        gap_s = self.plan.t_sw if self.settings.enforce_shockwave_gap else 0.0
+        gap_s = self.plan.t_sw_s if self.settings.enforce_shockwave_gap else 0.0
         earliest_sc_s = self._last_release_s + gap_s
         geo = sim.geometry()
         if now + (self._sc_x_m + geo.upstream_m) / geo.main_speed_mps < earliest_sc_s:
@@ -442,7 +442,7 @@ class CoMCController:
         # The created gap is the headway ahead of F plus d / v_C - d / v_O (eq. 23); the plan counts
         # on a headway of h_O, which only about a third of Poisson headways reach: pass over a
         # vehicle whose gap ahead is too short for the whole platoon.
-        needed_headway_s = p.g_require - (p.d / p.v_c - p.d / self.params.v_o)
+        needed_headway_s = p.g_require_s - (p.d_m / p.v_c_mps - p.d_m / self.params.v_o)
         for veh in reversed(candidates):
             ahead = sim.leader(veh)
             if ahead is not None:
@@ -483,20 +483,20 @@ class CoMCController:
             v_f = sim.speed_mps(f)
             to_sc = self._sc_x_m - x_f
             b = self.settings.facilitator_decel_mps2
-            braking_m = (v_f**2 - p.v_c**2) / (2 * b)
+            braking_m = (v_f**2 - p.v_c_mps**2) / (2 * b)
             if to_sc - v_f * dt <= braking_m:  # brake now, or the next step would be too late
                 # A linear speed change that covers exactly the distance left to SC: v_C at SC.
-                if v_f > p.v_c and to_sc > 0:
-                    sim.slow_down(f, p.v_c, 2 * to_sc / (v_f + p.v_c))
+                if v_f > p.v_c_mps and to_sc > 0:
+                    sim.slow_down(f, p.v_c_mps, 2 * to_sc / (v_f + p.v_c_mps))
                 cycle.phase = "braking"
         t_sc = crossing_time(now, dt, cycle.last_f_x_m, x_f, self._sc_x_m)
         cycle.last_f_x_m = x_f
         if t_sc is not None:
-            sim.set_speed(f, p.v_c)
+            sim.set_speed(f, p.v_c_mps)
             cycle.sc_speed_mps = sim.speed_mps(f)
             cycle.sc_time_s = t_sc
-            cycle.f_mp_planned_s = t_sc + p.d / p.v_c
-            cycle.f_em_s = t_sc + (p.d + self.params.d_prime) / p.v_c
+            cycle.f_mp_planned_s = t_sc + p.d_m / p.v_c_mps
+            cycle.f_em_s = t_sc + (p.d_m + self.params.d_prime) / p.v_c_mps
             self._last_release_s = t_sc
             leader = sim.leader(f)
             if leader is not None:
@@ -520,7 +520,7 @@ class CoMCController:
         A platoon released then meets the congestion at MP at v_C: in 2C (seed 8) one did, braked
         hard on the acceleration lane, and W99 (members handed back one by one) rear-ended ten.
         """
-        slow = JAM_FRACTION * self.plan.v_c
+        slow = JAM_FRACTION * self.plan.v_c_mps
         for stream in ("main", "ramp"):
             for veh in sim.vehicles(stream):
                 x = sim.x_m(veh)
@@ -549,11 +549,11 @@ class CoMCController:
         most = min(p.n + self.settings.extra_members, max(p.n, self.waiting(sim)))
         if cycle.facilitator_leader is None or not math.isfinite(cycle.predicted_gap_s):
             fits = most
-        elif cycle.leader_speed_mps < p.v_c:
+        elif cycle.leader_speed_mps < p.v_c_mps:
             return []  # the mainline ahead of F is slower than the platoon: it would close the gap
         else:
-            spare = p.g_require - p.n * p.h_c  # h_O (tabulated) or h_C (printed), beyond n h_C
-            fits = math.floor((cycle.predicted_gap_s - spare) / p.h_c + 1e-9)
+            spare = p.g_require_s - p.n * p.h_c_s  # h_O (tabulated) or h_C (printed), beyond n h_C
+            fits = math.floor((cycle.predicted_gap_s - spare) / p.h_c_s + 1e-9)
         size = max(0, min(most, fits))
         members = self._plan_members(sim, now, cycle, size) if size else []
         while size > p.n and not self._feasible(members):
@@ -573,21 +573,21 @@ class CoMCController:
         """
         p = self.plan
         xs = [sim.x_m(veh) for veh in self.queue[:size]]
-        targets = [cycle.f_mp_planned_s - (size - j) * p.h_c for j in range(size)]
+        targets = [cycle.f_mp_planned_s - (size - j) * p.h_c_s for j in range(size)]
         lead_m = max(-xs[0], 1.0)
         # eq. (16) for everybody; the leader's start is F's passage of SC, up to a step in the past
-        if targets[0] - 2 * lead_m / p.v_c >= now - max(sim.step_length_s(), self.decision_period_s):
+        if targets[0] - 2 * lead_m / p.v_c_mps >= now - max(sim.step_length_s(), self.decision_period_s):
             members = []
             for j, (x0, target) in enumerate(zip(xs, targets, strict=True)):
                 distance = max(-x0, 1.0)
-                start, accel = target - 2 * distance / p.v_c, p.v_c**2 / (2 * distance)
+                start, accel = target - 2 * distance / p.v_c_mps, p.v_c_mps**2 / (2 * distance)
                 members.append(Member(self.queue[j], j, x0, start, accel, target, x_est_m=x0, last_x_m=x0))
             return members
-        room = p.v_c * (targets[0] - now) - lead_m  # distance "lost" to the acceleration phase
-        accel = p.v_c**2 / (2 * room) if room > 0 else math.inf
+        room = p.v_c_mps * (targets[0] - now) - lead_m  # distance "lost" to the acceleration phase
+        accel = p.v_c_mps**2 / (2 * room) if room > 0 else math.inf
         members = []
         for j, (x0, target) in enumerate(zip(xs, targets, strict=True)):
-            delay = j * p.h_c - (xs[0] - x0) / p.v_c
+            delay = j * p.h_c_s - (xs[0] - x0) / p.v_c_mps
             members.append(
                 Member(
                     self.queue[j],
@@ -596,7 +596,7 @@ class CoMCController:
                     now + delay,
                     accel,
                     target,
-                    cruise_s=now + delay + p.v_c / accel,
+                    cruise_s=now + delay + p.v_c_mps / accel,
                     x_est_m=x0,
                     last_x_m=x0,
                 )
@@ -608,7 +608,7 @@ class CoMCController:
         par = self.params
         if any(m.accel_mps2 > par.a_max for m in members):
             return False
-        return min_planned_gap_m(members, self.plan.v_c, par.length, 0.1) >= par.cc0
+        return min_planned_gap_m(members, self.plan.v_c_mps, par.length, 0.1) >= par.cc0
 
     def _release(self, cycle: Cycle, members: list[Member]) -> None:
         """Step 4: the planned members leave the queue; member j reaches MP at T_F - (size - j) h_C."""
@@ -680,7 +680,7 @@ class CoMCController:
                 m.last_x_m = m.x_est_m = x
             if m.phase == "moving":
                 if not m.cruising and now >= m.accel_end_s - 1e-9:
-                    sim.set_speed(m.veh, p.v_c)  # at MP (or sooner): hold v_C (eq. 18) to EM
+                    sim.set_speed(m.veh, p.v_c_mps)  # at MP (or sooner): hold v_C (eq. 18) to EM
                     m.cruising = True
                 if needs_x:
                     if m.x_est_m < 0:
@@ -690,7 +690,7 @@ class CoMCController:
                         self._merge(sim, m)
                 else:
                     ahead_x = math.inf
-            elif m.phase == "merged" and now >= m.mp_target_s + self.params.d_prime / p.v_c:
+            elif m.phase == "merged" and now >= m.mp_target_s + self.params.d_prime / p.v_c_mps:
                 sim.set_speed(m.veh, None)  # at EM: back to normal driving
                 self._to_safe_mode(sim, m)
                 m.phase = "done"
@@ -714,7 +714,7 @@ class CoMCController:
             whole = math.ceil(steps - 1e-9)
         else:
             # K steps at a to v_C = K a dt cover v_C dt (K + 1) / 2, the N - K steps at v_C the rest.
-            v_c = self.plan.v_c
+            v_c = self.plan.v_c_mps
             whole = max(1, math.ceil(2 * steps + 1 - 2 * distance / (v_c * dt) - 1e-9))
             m.accel_mps2 = v_c / (whole * dt)
         sim.release(m.veh)
@@ -830,7 +830,7 @@ class CoMCController:
         neighbours = sim.through_lane_neighbours(m.veh)
         ahead = neighbours[0]
         congested = (
-            ahead is not None and ahead[1] < to_end and sim.speed_mps(ahead[0]) < self.plan.v_c - SLOW_MPS
+            ahead is not None and ahead[1] < to_end and sim.speed_mps(ahead[0]) < self.plan.v_c_mps - SLOW_MPS
         )
         if congested or to_end < v**2 / (2 * self.params.b) + MERGE_GIVE_UP_BEFORE_END_M:
             # Failed: a stop of its own near the lane's end (SUMO brakes it there at b), and a merge
@@ -899,7 +899,7 @@ class CoMCController:
         ahead, behind = neighbours
         if ahead is not None:
             ahead_speed = sim.speed_mps(ahead[0])
-            if ahead_speed < self.plan.v_c - CHAIN_CLOSING_MPS:
+            if ahead_speed < self.plan.v_c_mps - CHAIN_CLOSING_MPS:
                 # Every vehicle of the chain holds exactly v_C (that is what makes it safe without
                 # W99's safe speed): a member that must be slower is handed back to W99 first.
                 self._to_safe_mode(sim, m)
@@ -939,8 +939,8 @@ class CoMCController:
                     "cycle": c.index,
                     "phase": c.phase,
                     "planned_n": p.n,
-                    "planned_v_c_kmh": p.v_c * 3.6,
-                    "planned_d_m": p.d,
+                    "planned_v_c_kmh": p.v_c_mps * 3.6,
+                    "planned_d_m": p.d_m,
                     "platoon_size": len(members),
                     "waiting_at_appointment": c.waiting_at_appointment,
                     "appointed_s": c.appointed_s,
@@ -955,15 +955,15 @@ class CoMCController:
                     "leader_arrival_error_s": (lead.mp_time_s - lead.mp_target_s) if lead else math.nan,
                     "leader_speed_at_mp_kmh": lead.mp_speed_mps * 3.6 if lead else math.nan,
                     "mean_member_speed_at_mp_kmh": mean_or_nan([m.mp_speed_mps for m in members]) * 3.6,
-                    "planned_h_c_s": p.h_c,
+                    "planned_h_c_s": p.h_c_s,
                     "headways_at_mp_s": ",".join(f"{h:.3f}" for h in headways),
                     "mean_headway_at_mp_s": float(np.mean(headways)) if len(headways) else math.nan,
                     "max_headway_error_s": (
-                        float(np.max(np.abs(headways - p.h_c))) if len(headways) else math.nan
+                        float(np.max(np.abs(headways - p.h_c_s))) if len(headways) else math.nan
                     ),
                     "gap_at_mp_s": c.f_mp_time_s - c.leader_mp_time_s,
                     "predicted_gap_at_mp_s": c.predicted_gap_s,
-                    "g_create_s": p.g_create,
+                    "g_create_s": p.g_create_s,
                     "merge_positions_m": ",".join(f"{m.merge_x_m:.1f}" for m in members),
                     "merge_failures": sum(m.failed for m in members),
                     "failed_members": ",".join(m.veh for m in members if m.failed),

@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from comc_sim.planner import VARIANTS, Model, Variant, max_ramp_flow, solve, vc_curve
-from comc_sim.scenario import KMH_PER_MPS, SECONDS_PER_HOUR, PlannerParams, Table4Row, to_kmh
+from comc_sim.planner_inputs import KMH_PER_MPS, SECONDS_PER_HOUR, PlannerParams, Table4Row, mps_to_kmh
 
 PAPER_RC: Any = {
     "font.family": "serif",
@@ -55,21 +55,24 @@ def plot_vc_curve(
             if len(seg) < 2:
                 continue
             ax.plot(speeds[seg] * KMH_PER_MPS, values[seg] / 1000.0, color="k", lw=1.0)
-            if to_kmh(float(speeds[seg[-1]] - speeds[seg[0]])) >= 2.0:
+            if mps_to_kmh(float(speeds[seg[-1]] - speeds[seg[0]])) >= 2.0:
                 ax.annotate(
                     f"n={ns[seg[0]]}",
-                    (to_kmh(float(speeds[seg[0]])), values[seg[0]] / 1000.0),
+                    (mps_to_kmh(float(speeds[seg[0]])), values[seg[0]] / 1000.0),
                     textcoords="offset points",
                     xytext=(2, 4),
                     fontsize=6,
                     color="0.35",
                 )
         if plan.feasible:
-            ax.plot(to_kmh(plan.v_c), plan.delay_veh_s_per_h / 1000.0, "o", color="red", ms=5, zorder=5)
+            ax.plot(
+                mps_to_kmh(plan.v_c_mps), plan.delay_veh_s_per_h / 1000.0, "o", color="red", ms=5, zorder=5
+            )
             ax.text(
                 0.03,
                 0.95,
-                f"optimum (red): n = {plan.n}\n$v_C$ = {to_kmh(plan.v_c):.2f} km/h\nd = {plan.d:.0f} m",
+                f"optimum (red): n = {plan.n}\n$v_C$ = {mps_to_kmh(plan.v_c_mps):.2f} km/h\n"
+                f"d = {plan.d_m:.0f} m",
                 transform=ax.transAxes,
                 ha="left",
                 va="top",
@@ -77,7 +80,7 @@ def plot_vc_curve(
                 color="red",
             )
         if shown.any():
-            ax.set_xlim(to_kmh(v_lo), to_kmh(float(speeds[shown][-1])) + 1.0)
+            ax.set_xlim(mps_to_kmh(v_lo), mps_to_kmh(float(speeds[shown][-1])) + 1.0)
         ax.set_xlabel("$v_C$ (km/h)")
         ax.set_ylabel(r"$D_{opt}|v_C$ ($10^3$ veh$\cdot$s/h)")
         ax.set_title(f"$q_{{main}}$ = {main_vph:.0f} veh/h, $q_{{ramp}}$ = {ramp_vph:.0f} veh/h ({variant})")
@@ -114,7 +117,7 @@ def plot_capacity(
         ax.set_xlabel("mainline flow (veh/h)")
         ax.set_ylabel("maximum ramp flow (veh/h)")
         ax.set_title(
-            f"$v_O$={to_kmh(params.v_o):.0f} km/h, $v_{{crit}}$={to_kmh(params.v_crit):.0f} km/h, "
+            f"$v_O$={mps_to_kmh(params.v_o):.0f} km/h, $v_{{crit}}$={mps_to_kmh(params.v_crit):.0f} km/h, "
             f"n$\\leq${params.max_platoon_size}"
         )
         ax.set_xlim(0, main_range_vph[1])

@@ -11,9 +11,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from comc_sim.planner_inputs import load_paper
 from comc_sim.plots.planner import PAPER_RC, plot_capacity, plot_vc_curve
 from comc_sim.plots.runs import STREAM_COLOURS
-from comc_sim.scenario import load_paper
 
 WINDOW_S = 300.0
 """Length of the Fig. 7 trajectory window (five minutes, as in the paper)."""

@@ -2,7 +2,7 @@
 
 A scenario file may say ``extends = "defaults.toml"`` (a path relative to itself); its tables are
 merged key by key over the parent's. ``[planner]`` and ``[vehicle]`` are the planner's own tables
-(:mod:`comc_sim.scenario`), so a controller builds its plan from the same file.
+(:mod:`comc_sim.planner_inputs`), so a controller builds its plan from the same file.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from typing import Any
 
 from comc_sim.config import ConfigError, from_mapping, read_toml
 from comc_sim.network import CorridorGeometry
-from comc_sim.scenario import PlannerParams, PlannerSpec, VehicleSpec, builtin_scenario_dir, to_kmh
+from comc_sim.planner_inputs import PlannerParams, PlannerSpec, VehicleSpec, builtin_scenario_dir, mps_to_kmh
 
 TABLES = ("planner", "vehicle", "w99", "lane_change", "network", "control", "comc", "demand", "run", "sumo")
 """Tables a scenario file may hold (besides the top-level ``extends`` and ``name``)."""
@@ -154,7 +154,7 @@ class SumoSpec:
 
 
 @dataclass(frozen=True)
-class SimScenario:
+class RunScenario:
     """Everything a simulation run needs besides the seed and the controller."""
 
     name: str
@@ -175,11 +175,11 @@ class SimScenario:
         """The planner's SI parameters from this scenario's ``[planner]`` and ``[vehicle]`` tables."""
         return PlannerParams.from_specs(self.planner, self.vehicle)
 
-    def with_duration(self, duration_s: float) -> SimScenario:
+    def with_duration(self, duration_s: float) -> RunScenario:
         """A copy with another horizon."""
         return dataclasses.replace(self, run=dataclasses.replace(self.run, duration_s=duration_s))
 
-    def with_demand(self, main_vph: float, ramp_vph: float) -> SimScenario:
+    def with_demand(self, main_vph: float, ramp_vph: float) -> RunScenario:
         """A copy with other flows."""
         return dataclasses.replace(
             self, demand=dataclasses.replace(self.demand, main_vph=main_vph, ramp_vph=ramp_vph)
@@ -270,7 +270,7 @@ def resolve_path(name_or_path: str) -> Path:
     )
 
 
-def load_scenario(name_or_path: str | Path) -> SimScenario:
+def load_scenario(name_or_path: str | Path) -> RunScenario:
     """Load and validate a simulation scenario (path or built-in name)."""
     path = resolve_path(str(name_or_path))
     data = _read_chain(path)
@@ -293,7 +293,7 @@ def load_scenario(name_or_path: str | Path) -> SimScenario:
     check_ramp(planner, network, control, where)
     check_cross_sections(network, run, where)
     check_border(network, run, where)
-    scenario = SimScenario(
+    scenario = RunScenario(
         name=name,
         source=where,
         planner=planner,
@@ -307,7 +307,7 @@ def load_scenario(name_or_path: str | Path) -> SimScenario:
         run=run,
         sumo=from_mapping(SumoSpec, data.get("sumo", {}), f"{where} [sumo]"),
     )
-    if abs(to_kmh(network.main_speed_mps) - planner.v_o_kmh) > 1e-9:
+    if abs(mps_to_kmh(network.main_speed_mps) - planner.v_o_kmh) > 1e-9:
         raise ConfigError(
             f"{where} [network] main_speed_kmh = {network.main_speed_kmh:g} differs from "
             f"[planner] v_o_kmh = {planner.v_o_kmh:g}; the plan assumes the design speed"

@@ -20,12 +20,12 @@ SECONDS_PER_HOUR = 3600.0
 """s in one hour."""
 
 
-def kmh(value_kmh: float) -> float:
+def kmh_to_mps(value_kmh: float) -> float:
     """km/h -> m/s."""
     return value_kmh / KMH_PER_MPS
 
 
-def to_kmh(value_mps: float) -> float:
+def mps_to_kmh(value_mps: float) -> float:
     """m/s -> km/h."""
     return value_mps * KMH_PER_MPS
 
@@ -103,10 +103,10 @@ class PlannerParams:
     def from_specs(cls, planner: PlannerSpec, vehicle: VehicleSpec) -> PlannerParams:
         """Convert the TOML-facing specs to SI planner parameters."""
         return cls(
-            v_o=kmh(planner.v_o_kmh),
-            v_r=kmh(planner.v_r_kmh),
+            v_o=kmh_to_mps(planner.v_o_kmh),
+            v_r=kmh_to_mps(planner.v_r_kmh),
             d_prime=planner.d_prime_m,
-            v_crit=kmh(planner.v_crit_kmh),
+            v_crit=kmh_to_mps(planner.v_crit_kmh),
             b=planner.b_mps2,
             a_max=planner.a_max_mps2,
             cc0=vehicle.cc0_m,
@@ -200,6 +200,7 @@ def check_params(params: PlannerParams) -> None:
         raise ConfigError("speeds, d', b, a_max and CC1 must all be positive")
     if params.v_crit >= params.v_o:
         raise ConfigError(
-            f"v_crit = {to_kmh(params.v_crit):.2f} km/h must be below v_O = {to_kmh(params.v_o):.2f} km/h"
+            f"v_crit = {mps_to_kmh(params.v_crit):.2f} km/h must be below "
+            f"v_O = {mps_to_kmh(params.v_o):.2f} km/h"
         )
     check_fields(params)
