@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from comc_sim.controllers.base import LaneChanges
 from comc_sim.network import CorridorGeometry
 
 SPACING_M = 6.0
@@ -24,8 +25,8 @@ class FakeVehicle:
     command_mps: float | None = None
     accel_mps2: float = 0.0
     accel_until_s: float = -1.0
-    lc_mode: int = 1621
-    speed_mode: int = 31
+    lane_changes: LaneChanges = LaneChanges.DEFAULT
+    safe_speed: bool = True
     calls: list[str] = field(default_factory=list)
 
 
@@ -104,12 +105,6 @@ class FakeFacade:
     def speed_mps(self, veh: str) -> float:
         return self.fleet[veh].speed_mps
 
-    def accel_mps2(self, veh: str) -> float:
-        return 0.0
-
-    def lane_index(self, veh: str) -> int:
-        return self.fleet[veh].lane
-
     def on_acceleration_lane(self, veh: str) -> bool:
         v = self.fleet[veh]
         return 0 <= v.x_m < self.geo.acc_lane_m and v.lane == 0
@@ -166,18 +161,15 @@ class FakeFacade:
         self.fleet[veh].accel_mps2 = accel_mps2
         self.fleet[veh].accel_until_s = self.now_s + duration_s
 
-    def set_speed_mode(self, veh: str, mode: int) -> None:
-        self.fleet[veh].speed_mode = mode
+    def set_safe_speed(self, veh: str, on: bool) -> None:
+        self.fleet[veh].safe_speed = on
 
-    def set_lane_change_mode(self, veh: str, mode: int) -> None:
-        self.fleet[veh].lc_mode = mode
+    def set_lane_changes(self, veh: str, changes: LaneChanges) -> None:
+        self.fleet[veh].lane_changes = changes
 
     def change_lane(self, veh: str, lane: int, duration_s: float) -> None:
         self.fleet[veh].lane = lane
         self.log.append((self.now_s, "change_lane", veh))
-
-    def set_speed_factor(self, veh: str, factor: float) -> None:
-        pass
 
     def geometry(self) -> CorridorGeometry:
         return self.geo

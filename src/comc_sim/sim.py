@@ -27,7 +27,7 @@ with contextlib.redirect_stdout(io.StringIO()):
     import libsumo
 
 from comc_sim import metrics, records
-from comc_sim.controllers.base import Controller
+from comc_sim.controllers.base import Controller, LaneChanges
 from comc_sim.demand import Arrival, routes_xml, stream_of, write_routes
 from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry, network_for, sumo_tool
 from comc_sim.run_scenario import RunScenario
@@ -55,6 +55,15 @@ LEADER_LOOKAHEAD_M = 1000.0
 """How far :meth:`Simulation.leader` looks for a leader."""
 PROGRESS_EVERY_S = 60.0
 """Simulation seconds between progress-bar updates."""
+
+SPEED_MODE_SAFE = 31
+"""SUMO's default speed mode: every check, the car-following safe speed (bit 0) included."""
+SPEED_MODE_UNCAPPED = 30
+"""SUMO speed mode without the safe speed (bit 0): acceleration and deceleration limits and right of
+way only. A controlled vehicle then holds its commanded speed or acceleration exactly."""
+LANE_CHANGE_MODES = {LaneChanges.NONE: 0, LaneChanges.COMMANDED: 256, LaneChanges.DEFAULT: 1621}
+"""SUMO lane-change modes: 0 none; 256 follow TraCI requests avoiding immediate collisions (bits 8-9
+= 1) with no strategic, cooperative, speed-gain or keep-right changes; 1621 SUMO's default."""
 
 
 def sumo_version() -> str:
@@ -302,14 +311,6 @@ class Simulation:
         """Current speed (m/s)."""
         return float(libsumo.vehicle.getSpeed(veh))
 
-    def accel_mps2(self, veh: str) -> float:
-        """Acceleration in the last step (m/s^2)."""
-        return float(libsumo.vehicle.getAcceleration(veh))
-
-    def lane_index(self, veh: str) -> int:
-        """Lane index on the current edge."""
-        return int(libsumo.vehicle.getLaneIndex(veh))
-
     def on_acceleration_lane(self, veh: str) -> bool:
         """True on the dead-end lane 0 of the acceleration-lane edge."""
         return bool(libsumo.vehicle.getRoadID(veh) == ACC and libsumo.vehicle.getLaneIndex(veh) == 0)
@@ -404,21 +405,17 @@ class Simulation:
         """Constant acceleration for ``duration_s``."""
         libsumo.vehicle.setAcceleration(veh, accel_mps2, duration_s)
 
-    def set_speed_mode(self, veh: str, mode: int) -> None:
-        """SUMO speed-mode bitset."""
-        libsumo.vehicle.setSpeedMode(veh, mode)
+    def set_safe_speed(self, veh: str, on: bool) -> None:
+        """Speed mode 31 (all checks) or 30 (all but the car-following safe speed, bit 0)."""
+        libsumo.vehicle.setSpeedMode(veh, SPEED_MODE_SAFE if on else SPEED_MODE_UNCAPPED)
 
-    def set_lane_change_mode(self, veh: str, mode: int) -> None:
-        """SUMO lane-change-mode bitset."""
-        libsumo.vehicle.setLaneChangeMode(veh, mode)
+    def set_lane_changes(self, veh: str, changes: LaneChanges) -> None:
+        """The SUMO lane-change mode for ``changes`` (:data:`LANE_CHANGE_MODES`)."""
+        libsumo.vehicle.setLaneChangeMode(veh, LANE_CHANGE_MODES[changes])
 
     def change_lane(self, veh: str, lane: int, duration_s: float) -> None:
         """Request a change to ``lane`` for ``duration_s``."""
         libsumo.vehicle.changeLane(veh, lane, duration_s)
-
-    def set_speed_factor(self, veh: str, factor: float) -> None:
-        """Scale the desired speed relative to the lane limit."""
-        libsumo.vehicle.setSpeedFactor(veh, factor)
 
     def geometry(self) -> CorridorGeometry:
         """The corridor's lengths and design speeds."""

@@ -6,11 +6,24 @@ tests can implement it with a fake.
 
 from __future__ import annotations
 
+from enum import Enum
 from typing import Protocol
 
 import pandas as pd
 
 from comc_sim.network import CorridorGeometry
+
+
+class LaneChanges(Enum):
+    """Which lane changes a vehicle makes (the facade maps them to SUMO's lane-change modes)."""
+
+    NONE = "none"
+    """No lane changes at all (a ramp vehicle before its merge)."""
+    COMMANDED = "commanded"
+    """Only the changes the controller requests, each checked against immediate collisions; none of
+    the vehicle's own (strategic, cooperative, speed-gain, keep-right)."""
+    DEFAULT = "default"
+    """The lane-change model's own behaviour (SUMO's default mode)."""
 
 
 class Facade(Protocol):
@@ -38,14 +51,6 @@ class Facade(Protocol):
 
     def speed_mps(self, veh: str) -> float:
         """Current speed (m/s)."""
-        ...
-
-    def accel_mps2(self, veh: str) -> float:
-        """Acceleration in the last step (m/s^2)."""
-        ...
-
-    def lane_index(self, veh: str) -> int:
-        """Lane index on the current edge (0 = rightmost)."""
         ...
 
     def on_acceleration_lane(self, veh: str) -> bool:
@@ -97,20 +102,20 @@ class Facade(Protocol):
         """Hold a constant acceleration for ``duration_s``."""
         ...
 
-    def set_speed_mode(self, veh: str, mode: int) -> None:
-        """SUMO speed-mode bitset."""
+    def set_safe_speed(self, veh: str, on: bool) -> None:
+        """Whether commanded speeds are capped by the car-following model's safe speed.
+
+        Off, the vehicle holds its commanded speed or acceleration exactly (its acceleration and
+        deceleration limits and right of way still apply); on is the default.
+        """
         ...
 
-    def set_lane_change_mode(self, veh: str, mode: int) -> None:
-        """SUMO lane-change-mode bitset."""
+    def set_lane_changes(self, veh: str, changes: LaneChanges) -> None:
+        """Which lane changes the vehicle makes from now on."""
         ...
 
     def change_lane(self, veh: str, lane: int, duration_s: float) -> None:
         """Request a change to ``lane`` and stay there for ``duration_s``."""
-        ...
-
-    def set_speed_factor(self, veh: str, factor: float) -> None:
-        """Scale the vehicle's desired speed relative to the lane limit."""
         ...
 
     def geometry(self) -> CorridorGeometry:

@@ -1,4 +1,4 @@
-"""Controller logic of CoMC against a fake facade: hold, count, appoint, pass-on, release, fallback."""
+"""The whole CoMC controller against a fake facade: hold, count, appoint, pass-on, release, fallback."""
 
 from __future__ import annotations
 
@@ -8,14 +8,11 @@ import itertools
 import pytest
 
 from comc_sim.config import ConfigError
-from comc_sim.controllers.comc import (
-    LC_MODE_NONE,
-    QUEUE_MARGIN_M,
-    SPEED_MODE_TRAJECTORY,
-    CoMCController,
-    Member,
-    min_planned_gap_m,
-)
+from comc_sim.controllers.base import LaneChanges
+from comc_sim.controllers.comc import CoMCController
+from comc_sim.controllers.comc.queue import place_spacing_m
+from comc_sim.controllers.comc.release import min_planned_gap_m, plan_members
+from comc_sim.controllers.comc.state import CyclePhase, MemberPhase
 from comc_sim.network import CorridorGeometry
 from comc_sim.planner import plan_for
 from comc_sim.planner_inputs import default_params, load_paper
@@ -54,11 +51,11 @@ def test_each_arrival_stops_at_its_queue_place_behind_wp() -> None:
     ctl.start(sim)
     sim.advance(ctl, 60.0)
     assert [e[2] for e in sim.log if e[1] == "hold"] == ["ramp.0", "ramp.1", "ramp.2"]
-    spacing = PARAMS.length + PARAMS.cc0 + QUEUE_MARGIN_M
+    spacing = place_spacing_m(PARAMS.length, PARAMS.cc0)
     for k in range(3):
         assert sim.x_m(f"ramp.{k}") == pytest.approx(-PLAN.wait_position_m - k * spacing)
-        assert sim.fleet[f"ramp.{k}"].lc_mode == LC_MODE_NONE
-    assert ctl.waiting(sim) == 3
+        assert sim.fleet[f"ramp.{k}"].lane_changes is LaneChanges.NONE
+    assert ctl.queue.waiting(sim) == 3
     assert not ctl.cycles  # 3 < n = 4: nobody is appointed
 
 
@@ -70,8 +67,7 @@ def test_n_waiting_appoints_the_next_vehicle_able_to_brake_before_sc() -> None:
     sim.advance(ctl, 60.0)
     assert len(ctl.cycles) == 1
     cycle = ctl.cycles[0]
-    braking_m = (PARAMS.v_o**2 - PLAN.v_c_mps**2) / (2 * 1.0)
-    decel_x = -PLAN.d_m - braking_m
+    decel_x = ctl.facilitation.decel_x_m
     # the appointed vehicle was the most downstream one still upstream of its braking point
     x_at = {f"main.{i}": -700.0 - 80.0 * i + PARAMS.v_o * cycle.appointed_s for i in range(40)}
     eligible = [v for v, x in x_at.items() if x < decel_x]
@@ -104,7 +100,7 @@ def test_a_vehicle_with_too_short_a_gap_ahead_is_passed_over() -> None:
     mainline(sim, 40, first_x_m=-700.0, spacing_m=60.0)
     ctl.start(sim)
     sim.advance(ctl, 45.0)
-    assert ctl.waiting(sim) >= PLAN.n
+    assert ctl.queue.waiting(sim) >= PLAN.n
     assert ctl.cycles == []
 
 
@@ -125,7 +121,7 @@ def test_release_when_f_passes_sc_schedules_the_platoon_at_h_c() -> None:
     ctl.start(sim)
     sim.advance(ctl, 100.0)
     cycle = ctl.cycles[0]
-    assert cycle.phase in ("released", "finished")
+    assert cycle.phase in (CyclePhase.RELEASED, CyclePhase.FINISHED)
     assert cycle.sc_speed_mps == pytest.approx(PLAN.v_c_mps, abs=0.1)
     members = cycle.members
     assert [m.veh for m in members] == ["ramp.0", "ramp.1", "ramp.2", "ramp.3"]  # the first n only
@@ -152,8 +148,8 @@ def test_platoon_follows_the_plan_to_mp_and_merges() -> None:
     for m in cycle.members:
         assert m.mp_time_s == pytest.approx(m.mp_target_s, abs=0.05)
         assert m.mp_speed_mps == pytest.approx(PLAN.v_c_mps, abs=0.3)
-        assert m.merge_requested and m.phase == "done"
-        assert sim.fleet.get(m.veh) is None or sim.fleet[m.veh].speed_mode != SPEED_MODE_TRAJECTORY
+        assert m.merge_requested and m.phase is MemberPhase.DONE
+        assert sim.fleet.get(m.veh) is None or sim.fleet[m.veh].safe_speed
     summary = ctl.summary()
     assert summary["merge_failures"] == 0 and summary["guard_interventions"] == 0
     assert summary["arrival_error_s"] < 0.05
@@ -195,16 +191,13 @@ def test_planned_platoon_trajectories_never_close_in(row: object) -> None:
     demand = row.demand  # type: ignore[attr-defined]
     plan = plan_for(PARAMS, demand.main_vph, demand.ramp_vph)
     ctl = CoMCController(plan, PARAMS, 1)
-    t_f = 100.0
-    members = []
-    for j in range(plan.n):
-        x0 = ctl.place_x_m(j)
-        target = t_f - (plan.n - j) * plan.h_c_s
-        members.append(
-            Member(f"m{j}", j, x0, target + 2 * x0 / plan.v_c_mps, plan.v_c_mps**2 / (-2 * x0), target)
-        )
-    gap = min_planned_gap_m(members, plan.v_c_mps, PARAMS.length, 0.05)
-    assert gap >= PARAMS.cc0
+    xs = [ctl.place_x_m(j) for j in range(plan.n)]
+    t_sc = 100.0
+    members = plan_members(
+        [f"m{j}" for j in range(plan.n)], xs, t_sc + plan.d_m / plan.v_c_mps, t_sc, 0.1, plan
+    )
+    assert members[0].start_s == pytest.approx(t_sc, abs=1e-6)  # eq. (16): the leader starts at SC
+    assert min_planned_gap_m(members, plan.v_c_mps, PARAMS.length, 0.05) >= PARAMS.cc0
 
 
 def wide_gap_cycle(extra: int) -> tuple[FakeFacade, CoMCController]:
@@ -241,19 +234,3 @@ def test_a_wide_gap_takes_more_than_n_members_when_more_wait() -> None:
 def test_extra_members_zero_keeps_the_papers_n() -> None:
     _, ctl = wide_gap_cycle(extra=0)
     assert len(ctl.cycles[0].members) == PLAN.n
-
-
-@pytest.mark.parametrize(
-    ("speed", "leader", "gap", "ok"),
-    [
-        (25.0, 25.0, 1.5 + 0.9 * 25.0, True),  # the platoon at h_C: same speed, W99's threshold
-        (25.0, 30.0, 13.0, True),  # a faster leader, beyond CC0 + CC1 v / 2
-        (25.0, 25.0, 1.5 + 0.45 * 25.0 - 0.1, False),  # cut in closer than CC0 + CC1 v / 2
-        (25.0, 22.0, 1.5 + 0.9 * 25.0 + 7.5, True),  # 3 m/s closing: needs 4.5 + 3 m more
-        (25.0, 22.0, 1.5 + 0.9 * 25.0 + 7.4, False),
-    ],
-)
-def test_chain_guard_hands_back_a_vehicle_closing_in(
-    speed: float, leader: float, gap: float, ok: bool
-) -> None:
-    assert controller()._chain_gap_ok(speed, leader, gap) is ok

@@ -1,0 +1,225 @@
+"""The CoMC controller: the five steps of Section II-A, executed through the controller facade.
+
+1. Each arriving ramp vehicle gets a stop at its place in the queue at the waiting position WP,
+   S metres upstream of MP (eq. 17): the first at WP, the next one standstill spacing behind, and
+   so on. SUMO brakes it there at its ``decel`` (= b). It registers with the control centre
+   (:mod:`.queue`).
+2. When the first n queue places are occupied by standing vehicles (and, per constraint b, the
+   cooperation would begin at least T_sw after the last one began), the control centre appoints
+   the facilitating vehicle F: the next mainline vehicle that can still reach v_C by the
+   speed-change position SC, d upstream of MP (:mod:`.facilitator`).
+3. F accepts (with probability ``acceptance_probability``; a refusal passes the request to the next
+   vehicle), brakes to v_C so that it reaches SC at v_C, and holds v_C to EM, d' past MP. Its
+   followers react through the car-following model only: state C is an outcome, not a command.
+4. When F passes SC the platoon is released: member j accelerates from its standing position at
+   the constant rate that brings it to v_C at MP at T_F - (n - j) h_C, where T_F = t_SC + d / v_C
+   is F's arrival at MP (eqs. 15-16); the leader's rate is eq. (16) (:mod:`.release`).
+5. Each member changes to the through lane into the created gap as soon as it is on the
+   acceleration lane, holds v_C to EM and is then handed back to the car-following model
+   (:mod:`.platoon`, :mod:`.merge`).
+
+Beyond the paper (docs/controller.md): members and F hold v_C without W99's safe speed as a
+guarded chain (:mod:`.guards`); a gap with room for more takes up to n + ``extra_members`` of the
+waiting; a cycle is called off when the gap or the merge area is not there; a member that misses
+the created gap waits at a stop of its own near the end of the acceleration lane.
+
+The controller is event-driven: it reads and commands only the vehicles taking part in a cycle,
+so it costs little per simulation step. It talks to :class:`~comc_sim.controllers.base.Facade`
+only, so it runs against the real SUMO and against a fake alike.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+
+from comc_sim.config import ConfigError
+from comc_sim.controllers.base import Facade
+from comc_sim.controllers.comc import results
+from comc_sim.controllers.comc.facilitator import Facilitation, through_lane_in_jam_area
+from comc_sim.controllers.comc.merge import Merging
+from comc_sim.controllers.comc.platoon import PlatoonDriver
+from comc_sim.controllers.comc.queue import RampQueue, place_spacing_m
+from comc_sim.controllers.comc.release import feasible, merge_area_jammed, plan_members, platoon_size
+from comc_sim.controllers.comc.state import (
+    BEFORE_SC,
+    OPEN_PHASES,
+    Counters,
+    Cycle,
+    CyclePhase,
+    FacilitatorState,
+    Member,
+    MemberPhase,
+)
+from comc_sim.planner import Plan
+from comc_sim.planner_inputs import PlannerParams
+from comc_sim.run_scenario import CoMCSpec
+
+
+class CoMCController:
+    """Coordinative Merging Control with a fixed plan (n, v_C, d) from the analytical planner."""
+
+    def __init__(
+        self,
+        plan: Plan,
+        params: PlannerParams,
+        seed: int,
+        settings: CoMCSpec | None = None,
+        decision_period_s: float = 0.1,
+    ) -> None:
+        """``plan`` from :func:`comc_sim.planner.plan_for`; an infeasible plan makes this the base case."""
+        self.plan = plan
+        self.params = params
+        self.settings = settings or CoMCSpec()
+        self.decision_period_s = decision_period_s
+        self.active = plan.feasible
+        self.inactive_reason = "" if plan.feasible else f"plan infeasible: {plan.reason}"
+        self.cycles: list[Cycle] = []
+        self.counters = Counters()
+        spacing_m = place_spacing_m(params.length, params.cc0)
+        wait_x_m = -plan.wait_position_m if plan.feasible else math.nan
+        self.queue = RampQueue(wait_x_m, spacing_m, self.counters)
+        self.facilitation = Facilitation(plan, params, self.settings, seed)
+        self._dt_s = decision_period_s
+        """The decision step: the longer of SUMO's step and the decision period (set at start)."""
+        self.merging = Merging(plan, params, spacing_m, self._dt_s, self.counters)
+        self.platoons = PlatoonDriver(plan, params, self.merging, self.counters)
+        self._slow_every = max(1, round(self.settings.queue_period_s / decision_period_s))
+        self._calls = 0
+        self._open: list[Cycle] = []
+
+    # ---- set-up ------------------------------------------------------------------------------
+    def start(self, sim: Facade) -> None:
+        """Check that WP and the facilitator's braking fit on the corridor; else say so and stop."""
+        self._dt_s = self.merging.dt_s = max(sim.step_length_s(), self.decision_period_s)
+        if not self.active:
+            return
+        geo = sim.geometry()
+        p = self.plan
+        room_m = geo.ramp_m - p.braking_distance_m
+        if p.wait_position_m > room_m:
+            raise ConfigError(
+                f"waiting position S = {p.wait_position_m:.1f} m plus braking distance "
+                f"{p.braking_distance_m:.1f} m does not fit on the {geo.ramp_m:.0f} m ramp "
+                f"(allowed S <= {room_m:.1f} m)"
+            )
+        decel_m = self.facilitation.fit(geo.upstream_m, geo.main_speed_mps)
+        if -self.facilitation.decel_x_m > geo.upstream_m:
+            raise ConfigError(
+                f"speed-change distance d = {p.d_m:.0f} m plus the facilitator's braking {decel_m:.0f} m "
+                f"does not fit on the {geo.upstream_m:.0f} m upstream mainline"
+            )
+        if self.params.d_prime > geo.acc_lane_m + geo.downstream_m:
+            raise ConfigError(f"EM at d' = {self.params.d_prime:.1f} m lies beyond the end of the corridor")
+
+    def place_x_m(self, k: int) -> float:
+        """Front-bumper position of queue place k (:meth:`RampQueue.place_x_m`)."""
+        return self.queue.place_x_m(k)
+
+    # ---- the decision step ---------------------------------------------------------------------
+    def step(self, sim: Facade) -> None:
+        """One decision: register arrivals, count and appoint, steer F and the released platoons."""
+        if not self.active:
+            return
+        now = sim.time_s()
+        slow = self._calls % self._slow_every == 0
+        self._calls += 1
+        for veh in sim.departed():
+            if sim.stream(veh) == "ramp":
+                self.queue.register(sim, veh, self._front_limit())
+        if slow:
+            frozen = bool(self.cycles) and self.cycles[-1].phase in BEFORE_SC
+            self.queue.tidy(sim, self._front_limit(), frozen)
+            if not frozen:
+                self._maybe_appoint(sim, now)
+        for cycle in self._open:
+            self._drive(sim, now, cycle, slow)
+        self._open = [c for c in self._open if c.phase in OPEN_PHASES]
+
+    def _front_limit(self) -> float:
+        """How far forward the queue's head may stop: behind the latest platoon's last member.
+
+        Until that member starts it stands where it waited; after, the head may go up to WP.
+        """
+        for cycle in reversed(self.cycles):
+            if cycle.members:
+                last = cycle.members[-1]
+                return last.x0_m if last.phase is MemberPhase.WAITING else math.inf
+        return math.inf
+
+    def _maybe_appoint(self, sim: Facade, now: float) -> None:
+        """Steps 2-3: with n waiting, appoint F (:meth:`Facilitation.try_appoint`)."""
+        waiting = self.queue.waiting(sim)
+        if waiting < self.plan.n:
+            return
+        cycle = self.facilitation.try_appoint(sim, now, waiting, len(self.cycles))
+        if cycle is not None:
+            self.cycles.append(cycle)
+            self._open.append(cycle)
+
+    def _drive(self, sim: Facade, now: float, cycle: Cycle, slow: bool) -> None:
+        """Steps 3-5 for one cycle, by its phase."""
+        dt = self._dt_s
+        if cycle.phase in BEFORE_SC and self.facilitation.approach_sc(sim, now, dt, cycle):
+            self._at_sc(sim, now, cycle)
+        if cycle.phase is CyclePhase.RELEASED:
+            self.facilitation.watch_mainline(sim, now, dt, cycle)
+            self.platoons.steer(sim, now, dt, cycle, slow)
+            f_done = cycle.facilitator_state is FacilitatorState.DONE
+            if f_done and all(m.phase is MemberPhase.DONE for m in cycle.members):
+                cycle.phase = CyclePhase.FINISHED
+
+    def _at_sc(self, sim: Facade, now: float, cycle: Cycle) -> None:
+        """Step 4: F passes SC: release the platoon that fits, or call the cycle off."""
+        jammed = merge_area_jammed(through_lane_in_jam_area(sim), self.plan.v_c_mps)
+        members = [] if jammed else self._platoon_that_fits(sim, now, cycle)
+        if not members:  # no room ahead of F: the cooperation is called off, nobody is released
+            self.facilitation.call_off(sim, cycle)
+            return
+        cycle.phase = CyclePhase.RELEASED
+        cycle.members = members
+        self.queue.pop_front(len(members))  # the queue moves up from the next queue period on
+        self.facilitation.chain(sim, cycle)
+
+    def _platoon_that_fits(self, sim: Facade, now: float, cycle: Cycle) -> list[Member]:
+        """The waiting vehicles that fit into the gap F's leader will leave at MP, planned.
+
+        :func:`release.platoon_size` says how many; a platoon of more than n is made smaller
+        until its planned trajectories are within a_max and keep CC0 apart (:func:`release.feasible`).
+        """
+        cycle.predicted_gap_s = cycle.f_mp_planned_s - cycle.leader_mp_expected_s
+        size = platoon_size(
+            self.plan,
+            self.settings.extra_members,
+            self.queue.waiting(sim),
+            None if cycle.facilitator_leader is None else cycle.predicted_gap_s,
+            cycle.leader_speed_mps,
+        )
+        members = self._plan(sim, now, cycle, size) if size else []
+        while size > self.plan.n and not feasible(members, self.plan, self.params):
+            size -= 1
+            members = self._plan(sim, now, cycle, size)
+        return members
+
+    def _plan(self, sim: Facade, now: float, cycle: Cycle, size: int) -> list[Member]:
+        """Planned trajectories of the first ``size`` queued vehicles, from where they stand."""
+        vehicles = self.queue.vehicles[:size]
+        xs = [sim.x_m(veh) for veh in vehicles]
+        return plan_members(vehicles, xs, cycle.f_mp_planned_s, now, self._dt_s, self.plan)
+
+    # ---- results -----------------------------------------------------------------------------
+    def tables(self) -> dict[str, pd.DataFrame]:
+        """The ``cycles`` table: plan against execution for every merging cycle."""
+        return {"cycles": results.cycles_table(self.plan, self.cycles)}
+
+    def summary(self) -> dict[str, object]:
+        """CoMC figures for ``summary.json``."""
+        return results.summary(
+            self.plan,
+            self.cycles,
+            self.counters,
+            len(self.queue.vehicles),
+            self.active,
+            self.inactive_reason,
+        )

@@ -1,0 +1,180 @@
+"""Steps 2-3 on the mainline: appointing F with pass-on, F's braking to v_C at SC, watching MP and EM."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+
+import numpy as np
+
+from comc_sim.controllers.base import Facade
+from comc_sim.controllers.comc.release import JAM_AREA_M
+from comc_sim.controllers.comc.state import Cycle, CyclePhase, FacilitatorState, crossing_time
+from comc_sim.planner import Plan
+from comc_sim.planner_inputs import PlannerParams
+from comc_sim.run_scenario import CoMCSpec
+
+MP_WINDOW_S = 1.5
+"""F, its leader and the members are watched this long around their planned passage of MP (s)."""
+
+MIN_SPEED_MPS = 1.0
+"""Speeds below this count as this when predicting a passage time (m/s)."""
+
+
+def needed_headway_s(plan: Plan, params: PlannerParams) -> float:
+    """Headway ahead of F that leaves room for the whole platoon: G_require - (d / v_C - d / v_O).
+
+    The created gap is the headway ahead of F plus d / v_C - d / v_O (eq. 23); the plan counts on
+    a headway of h_O, which only about a third of Poisson headways reach.
+    """
+    return plan.g_require_s - (plan.d_m / plan.v_c_mps - plan.d_m / params.v_o)
+
+
+class Facilitation:
+    """Who facilitates each cycle, and how F is driven from its appointment to EM."""
+
+    def __init__(self, plan: Plan, params: PlannerParams, settings: CoMCSpec, seed: int) -> None:
+        """``seed``: the run's seed (the acceptance draws come from a stream of their own)."""
+        self.plan = plan
+        self.params = params
+        self.settings = settings
+        self._rng = np.random.default_rng(np.random.SeedSequence([seed, 0xC03C]))
+        self._appointed_ever: set[str] = set()
+        self.last_release_s = -math.inf
+        """F's passage of SC in the latest released or called-off cycle."""
+        self.sc_x_m = -plan.d_m if plan.feasible else math.nan
+        self.decel_x_m = math.nan
+        """Where F must begin to brake at the latest (set by :meth:`fit`)."""
+
+    def fit(self, upstream_m: float, main_speed_mps: float) -> float:
+        """Place F's braking point; return how far upstream of MP it lies (m)."""
+        p = self.plan
+        decel_m = max(0.0, (main_speed_mps**2 - p.v_c_mps**2) / (2 * self.settings.facilitator_decel_mps2))
+        self.decel_x_m = self.sc_x_m - decel_m
+        return decel_m
+
+    def try_appoint(self, sim: Facade, now: float, waiting: int, index: int) -> Cycle | None:
+        """Steps 2-3: appoint F for a platoon of ``waiting``; a refusal passes the request on.
+
+        Candidates are the mainline vehicles still upstream of the point where F must begin to
+        brake, whose passage of SC keeps constraint b (at run time, ``enforce_shockwave_gap``);
+        they are offered the request in the order they will reach SC, passing over one whose
+        headway ahead is too short for the whole platoon (:func:`needed_headway_s`).
+        """
+        gap_s = self.plan.t_sw_s if self.settings.enforce_shockwave_gap else 0.0
+        earliest_sc_s = self.last_release_s + gap_s
+        geo = sim.geometry()
+        if now + (self.sc_x_m + geo.upstream_m) / geo.main_speed_mps < earliest_sc_s:
+            return None  # every vehicle now on the mainline would pass SC too soon after the last release
+        candidates: list[str] = []
+        # Scanned from the upstream end (only the few vehicles there are read).
+        for veh in reversed(sim.vehicles("main")):
+            x = sim.x_m(veh)
+            sc_eta_s = now + (self.sc_x_m - x) / max(sim.speed_mps(veh), MIN_SPEED_MPS)
+            if x >= self.decel_x_m or sc_eta_s < earliest_sc_s:
+                break
+            if veh not in self._appointed_ever:
+                candidates.append(veh)
+        declined: list[str] = []
+        needed_s = needed_headway_s(self.plan, self.params)
+        for veh in reversed(candidates):
+            ahead = sim.leader(veh)
+            if ahead is not None:
+                headway_s = (ahead[1] + self.params.length) / max(sim.speed_mps(veh), MIN_SPEED_MPS)
+                if headway_s < needed_s:
+                    continue
+            self._appointed_ever.add(veh)
+            if self._rng.random() < self.settings.acceptance_probability:
+                return Cycle(
+                    index=index,
+                    appointed_s=now,
+                    facilitator=veh,
+                    declined=declined,
+                    waiting_at_appointment=waiting,
+                )
+            declined.append(veh)
+        return None
+
+    def approach_sc(self, sim: Facade, now: float, dt: float, cycle: Cycle) -> bool:
+        """Step 3: F brakes at ``facilitator_decel_mps2`` to reach v_C exactly at SC.
+
+        True in the step in which F passes SC: it then holds v_C, and its passage (interpolated
+        within the step), its planned passages of MP and EM, and its leader are recorded.
+        """
+        p, f = self.plan, cycle.facilitator
+        x_f = sim.x_m(f)
+        if cycle.phase is CyclePhase.APPOINTED:
+            v_f = sim.speed_mps(f)
+            to_sc = self.sc_x_m - x_f
+            braking_m = (v_f**2 - p.v_c_mps**2) / (2 * self.settings.facilitator_decel_mps2)
+            if to_sc - v_f * dt <= braking_m:  # brake now, or the next step would be too late
+                # A linear speed change that covers exactly the distance left to SC: v_C at SC.
+                if v_f > p.v_c_mps and to_sc > 0:
+                    sim.slow_down(f, p.v_c_mps, 2 * to_sc / (v_f + p.v_c_mps))
+                cycle.phase = CyclePhase.BRAKING
+        t_sc = crossing_time(now, dt, cycle.last_f_x_m, x_f, self.sc_x_m)
+        cycle.last_f_x_m = x_f
+        if t_sc is None:
+            return False
+        sim.set_speed(f, p.v_c_mps)
+        cycle.sc_speed_mps = sim.speed_mps(f)
+        cycle.sc_time_s = t_sc
+        cycle.f_mp_planned_s = t_sc + p.d_m / p.v_c_mps
+        cycle.f_em_s = t_sc + (p.d_m + self.params.d_prime) / p.v_c_mps
+        self.last_release_s = t_sc
+        leader = sim.leader(f)
+        if leader is not None:
+            cycle.facilitator_leader = leader[0]
+            x_l = x_f + leader[1] + self.params.length
+            v_l = max(sim.speed_mps(leader[0]), 0.1)
+            cycle.last_leader_x_m, cycle.leader_speed_mps = x_l, v_l
+            cycle.leader_mp_expected_s = now - x_l / v_l  # at its present speed
+        return True
+
+    def call_off(self, sim: Facade, cycle: Cycle) -> None:
+        """No room ahead of F, or the merge area jammed: nobody is released, F drives on freely."""
+        cycle.phase = CyclePhase.ABORTED
+        sim.set_speed(cycle.facilitator, None)
+        cycle.facilitator_state = FacilitatorState.DONE
+
+    def chain(self, sim: Facade, cycle: Cycle) -> None:
+        """F holds v_C exactly, without the safe speed, as the platoon does (to EM)."""
+        sim.set_safe_speed(cycle.facilitator, False)
+        cycle.facilitator_state = FacilitatorState.CHAINED
+
+    def watch_mainline(self, sim: Facade, now: float, dt: float, cycle: Cycle) -> None:
+        """Record F's and its leader's passage of MP (near the planned times); hand F back at EM."""
+        if cycle.facilitator_state is not FacilitatorState.DONE:
+            if now >= cycle.f_em_s:
+                sim.set_speed(cycle.facilitator, None)
+                if cycle.facilitator_state is FacilitatorState.CHAINED:
+                    sim.set_safe_speed(cycle.facilitator, True)
+                cycle.facilitator_state = FacilitatorState.DONE
+            elif math.isnan(cycle.f_mp_time_s) and now >= cycle.f_mp_planned_s - MP_WINDOW_S:
+                x_f = sim.x_m(cycle.facilitator)
+                cycle.f_mp_time_s = crossing_time(now, dt, cycle.last_f_x_m, x_f, 0.0) or math.nan
+                cycle.last_f_x_m = x_f
+        lead = cycle.facilitator_leader
+        if (
+            lead is not None
+            and math.isnan(cycle.leader_mp_time_s)
+            and cycle.last_leader_x_m < 0
+            and now >= cycle.leader_mp_expected_s - MP_WINDOW_S
+        ):
+            x_l = sim.x_m(lead)
+            cycle.leader_mp_time_s = crossing_time(now, dt, cycle.last_leader_x_m, x_l, 0.0) or math.nan
+            cycle.last_leader_x_m = x_l
+
+
+def through_lane_in_jam_area(sim: Facade) -> Iterator[tuple[float, float]]:
+    """(x m, speed m/s) of the through-lane vehicles in ``JAM_AREA_M``, downstream-first, read lazily."""
+    for stream in ("main", "ramp"):
+        for veh in sim.vehicles(stream):
+            x = sim.x_m(veh)
+            if x > JAM_AREA_M[1]:
+                continue
+            if x < JAM_AREA_M[0]:
+                break  # downstream-first: the rest are further upstream
+            if sim.on_acceleration_lane(veh) or (stream == "ramp" and x < 0):
+                continue
+            yield x, sim.speed_mps(veh)

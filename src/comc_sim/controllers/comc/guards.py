@@ -1,0 +1,78 @@
+"""The gap rules that keep held vehicles safe: the ramp gap guard, the chain guard, the merge gaps.
+
+Pure functions of speeds, gaps and the planner's parameters; :mod:`.platoon` and :mod:`.merge`
+apply them to what the facade reads.
+"""
+
+from __future__ import annotations
+
+from comc_sim.controllers.comc.state import Ahead
+from comc_sim.planner_inputs import PlannerParams
+
+GUARD_GAP_S = 0.5
+"""Gap guard: a member whose net gap to the vehicle ahead falls below CC0 + 0.5 s * v is handed
+back to SUMO's safe car-following at once (counted as ``guard_interventions``)."""
+
+CHAIN_DECEL_MPS2 = 1.0
+"""Chain guard: a chain vehicle (member past MP, F past SC) closing in on a slower vehicle ahead is
+handed back to W99 while the gap still exceeds CC0 + CC1 v by what it needs to shed the closing
+speed at this rate plus one second of it (m/s^2)."""
+
+CHAIN_CLOSING_MPS = 0.1
+"""Closing speeds below this count as following at the same speed (m/s)."""
+
+CHAIN_CLEAR_M = 150.0
+"""A chain vehicle with no slower vehicle within this distance ahead is checked twice a second
+only (m): in 0.5 s even an emergency stop ahead (9 m/s^2) closes the gap by under 20 m, and the
+chain guard then hands it back with more than 100 m left, where W99 needs under 3 m/s^2."""
+
+
+def ramp_gap_ok(gap_m: float, speed_mps: float, params: PlannerParams) -> bool:
+    """Whether a member on the ramp keeps at least CC0 + ``GUARD_GAP_S`` v to the member ahead."""
+    return gap_m >= params.cc0 + GUARD_GAP_S * speed_mps
+
+
+def chain_gap_ok(speed_mps: float, leader_mps: float, gap_m: float, params: PlannerParams) -> bool:
+    """Whether a vehicle holding ``speed_mps`` may go on holding it behind a leader.
+
+    No if the net gap is under CC0 + CC1 v / 2, or if it closes in on a slower leader and the gap
+    left above CC0 + CC1 v is less than the closing speed shed at ``CHAIN_DECEL_MPS2`` plus one
+    second of it.
+    """
+    if gap_m < params.cc0 + 0.5 * params.cc1 * speed_mps:
+        return False
+    closing = speed_mps - leader_mps
+    if closing <= CHAIN_CLOSING_MPS:
+        return True
+    return gap_m >= params.cc0 + params.cc1 * speed_mps + closing**2 / (2 * CHAIN_DECEL_MPS2) + closing
+
+
+def classify_ahead(gap_m: float, speed_mps: float, leader_mps: float) -> Ahead:
+    """CLEAR when the leader is ``CHAIN_CLEAR_M`` or more ahead and not slower; else WATCH."""
+    clear = gap_m >= CHAIN_CLEAR_M and leader_mps >= speed_mps - CHAIN_CLOSING_MPS
+    return Ahead.CLEAR if clear else Ahead.WATCH
+
+
+def may_wait(ahead: Ahead, pred_held: bool) -> bool:
+    """Whether a chain vehicle may wait for the next slow call to be checked again.
+
+    Yes with nothing slower near ahead, or behind a chain vehicle that is still held at v_C.
+    """
+    return ahead is Ahead.CLEAR or (ahead is Ahead.CHAIN and pred_held)
+
+
+def merge_gap_m(follower_mps: float, leader_mps: float, late: bool, params: PlannerParams) -> float:
+    """Net gap a lane change needs between a follower and its new leader (m).
+
+    Half the W99 following distance, CC0 + CC1 v / 2, plus the distance to shed any closing speed at
+    the braking rate b. A member merging late, in W99's safe mode and often into a stream slower
+    than itself, needs the whole following distance CC0 + CC1 v: with half of it, W99 braked one at
+    9 m/s^2 just after its change (2A, extra_members = 0, seed 2). Its closing speed counts at 2 b,
+    as the follower brakes while the member accelerates (at up to a_max = b): shed at b, a member
+    starting from the lane's end needed about 230 m behind it and waited up to 17 min for them (2C,
+    seed 10); with 2 b, about 130 m and 3.6 min.
+    """
+    closing = max(0.0, follower_mps - leader_mps)
+    time_gap_s = params.cc1 if late else 0.5 * params.cc1
+    shed = 2 * params.b if late else params.b
+    return params.cc0 + time_gap_s * follower_mps + closing**2 / (2 * shed)

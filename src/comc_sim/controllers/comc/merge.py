@@ -1,0 +1,151 @@
+"""Step 5 on the acceleration lane: changes into the created gap, and the late merge at the lane's end."""
+
+from __future__ import annotations
+
+from comc_sim.controllers.base import Facade, LaneChanges
+from comc_sim.controllers.comc.guards import CHAIN_CLOSING_MPS, merge_gap_m
+from comc_sim.controllers.comc.state import Counters, Member, MemberPhase
+from comc_sim.planner import Plan
+from comc_sim.planner_inputs import PlannerParams
+
+MERGE_GIVE_UP_BEFORE_END_M = 20.0
+"""A member still on the acceleration lane when only its braking distance plus this is left to the
+lane's end has missed the created gap (m)."""
+
+SLOW_MPS = 3.0
+"""A member on the acceleration lane misses the gap at once when the through-lane vehicle beside it
+is slower than v_C by this (m/s)."""
+
+LANE_END_MARGIN_M = 1.0
+"""A late-merging member waiting for a gap stands this far before the end of the acceleration lane (m)."""
+
+Neighbours = tuple[tuple[str, float] | None, tuple[str, float] | None]
+"""(leader, follower) on the through lane, each (id, net gap m) or None."""
+
+
+def to_safe_speed(sim: Facade, m: Member) -> None:
+    """Give a member SUMO's safe car-following back (once)."""
+    if not m.safe_speed:
+        m.safe_speed = True
+        sim.set_safe_speed(m.veh, True)
+
+
+class Merging:
+    """Members' changes to the through lane; stops near the lane's end for those that missed the gap."""
+
+    def __init__(
+        self, plan: Plan, params: PlannerParams, spacing_m: float, dt_s: float, counters: Counters
+    ) -> None:
+        """``spacing_m``: front-to-front distance of neighbouring stops; ``dt_s``: the decision step."""
+        self.plan = plan
+        self.params = params
+        self.spacing_m = spacing_m
+        self.dt_s = dt_s
+        self._counters = counters
+        self._end_holds: dict[str, float] = {}
+        """Stops of late-merging members near the end of the acceleration lane (m from MP)."""
+
+    def merge(self, sim: Facade, m: Member) -> None:
+        """On the acceleration lane: change lanes into a free gap, still holding v_C.
+
+        Free: enough net gap (:func:`guards.merge_gap_m`) to the vehicle ahead and to the one behind
+        on the through lane; in the created gap, as planned, that is always the case. A member that
+        has found none when only its braking distance plus ``MERGE_GIVE_UP_BEFORE_END_M`` is left,
+        or that finds the through lane beside it congested, has missed the gap: it gets a stop near
+        the lane's end (:meth:`_hold_at_lane_end`) and goes on looking for a free gap
+        (:meth:`merge_late`).
+        """
+        if not m.merge_lane_changes_set:
+            m.merge_lane_changes_set = True
+            sim.set_lane_changes(m.veh, LaneChanges.COMMANDED)
+        if not sim.on_acceleration_lane(m.veh):
+            if m.merge_requested:  # the change has happened
+                m.merge_x_m = m.x_est_m
+                m.phase = MemberPhase.MERGED
+                sim.set_lane_changes(m.veh, LaneChanges.DEFAULT)
+            return  # still on the ramp
+        v = sim.speed_mps(m.veh)
+        to_end = sim.geometry().acc_lane_m - m.x_est_m
+        neighbours = sim.through_lane_neighbours(m.veh)
+        ahead = neighbours[0]
+        congested = (
+            ahead is not None
+            and ahead[1] < to_end
+            and sim.speed_mps(ahead[0]) < self.plan.v_c_mps - SLOW_MPS
+        )
+        if congested or to_end < v**2 / (2 * self.params.b) + MERGE_GIVE_UP_BEFORE_END_M:
+            # Missed: a stop of its own near the lane's end (SUMO brakes it there at b), and a merge
+            # later into whatever free gap comes by. A congested through lane makes the member miss
+            # at once, while it can still brake for a stop behind the ones already taken.
+            m.phase, m.missed_gap = MemberPhase.LATE_MERGE, True
+            to_safe_speed(sim, m)
+            sim.set_speed(m.veh, None)
+            self._hold_at_lane_end(sim, m)
+            return
+        if self._gap_free(sim, m, v, neighbours):
+            self._request_change(sim, m)
+
+    def merge_late(self, sim: Facade, m: Member) -> None:
+        """A member that missed the gap: safe car-following, its stop at the lane's end, a free gap."""
+        if not sim.on_acceleration_lane(m.veh):
+            if m.x_est_m >= 0 and m.merge_requested:
+                m.merge_x_m = m.x_est_m
+                sim.set_lane_changes(m.veh, LaneChanges.DEFAULT)
+                sim.set_speed(m.veh, None)
+                m.phase = MemberPhase.DONE
+                self._end_holds.pop(m.veh, None)
+            return
+        if self._gap_free(sim, m, sim.speed_mps(m.veh), sim.through_lane_neighbours(m.veh)):
+            sim.release(m.veh)  # drop or leave its stop, for this step's change
+            m.stop_dropped = True
+            self._request_change(sim, m)
+        elif m.stop_dropped and m.veh in self._end_holds:
+            m.stop_dropped = not sim.hold(m.veh, self._end_holds[m.veh])  # the change did not happen
+
+    def lost(self, m: Member) -> None:
+        """A member SUMO teleported: out of control, its stop at the lane's end is free again."""
+        m.phase, m.missed_gap = MemberPhase.DONE, True
+        self._end_holds.pop(m.veh, None)
+
+    def _hold_at_lane_end(self, sim: Facade, m: Member) -> None:
+        """Give a member that missed the gap a stop of its own near the end of the acceleration lane.
+
+        The first stands 1 m before the end, the next one place spacing behind the rearmost stop
+        still taken: W99 alone, closing in on a standing vehicle, keeps its speed once inside CC0 +
+        CC1 v (SUMO's MSCFModel_W99 sets no deceleration when the leader stands) and collided
+        with members already waiting there (2A, seed 1: 52 collisions in one run).
+        """
+        end = sim.geometry().acc_lane_m - LANE_END_MARGIN_M
+        place = min([end + self.spacing_m, *self._end_holds.values()]) - self.spacing_m
+        if place > m.x_est_m and sim.hold(m.veh, place):
+            self._end_holds[m.veh] = place
+        else:
+            self._counters.holds_refused += 1
+
+    def _request_change(self, sim: Facade, m: Member) -> None:
+        """Ask for the change to the through lane for one step only.
+
+        So SUMO never carries out an old request into a gap that has closed since.
+        """
+        sim.change_lane(m.veh, 1, self.dt_s)
+        m.merge_requested = True
+
+    def _gap_free(self, sim: Facade, m: Member, v: float, neighbours: Neighbours) -> bool:
+        """Whether the through lane has a free gap beside the member now (``neighbours`` read now).
+
+        A member behind a slower through-lane vehicle matches its speed (in W99's safe mode), so
+        the gap ahead can open.
+        """
+        ahead, behind = neighbours
+        if ahead is not None:
+            ahead_speed = sim.speed_mps(ahead[0])
+            if ahead_speed < self.plan.v_c_mps - CHAIN_CLOSING_MPS:
+                # Every vehicle of the chain holds exactly v_C (that is what makes it safe without
+                # W99's safe speed): a member that must be slower is handed back to W99 first.
+                to_safe_speed(sim, m)
+                sim.set_speed(m.veh, ahead_speed)
+            if ahead[1] < merge_gap_m(v, ahead_speed, m.missed_gap, self.params):
+                return False
+        return behind is None or behind[1] >= merge_gap_m(
+            sim.speed_mps(behind[0]), v, m.missed_gap, self.params
+        )

@@ -1,0 +1,154 @@
+"""Steps 4-5 for the released members: launch, ramp gap guard, merge, hand-back at EM, the chain guard."""
+
+from __future__ import annotations
+
+import math
+
+from comc_sim.controllers.base import Facade
+from comc_sim.controllers.comc.facilitator import MP_WINDOW_S
+from comc_sim.controllers.comc.guards import chain_gap_ok, classify_ahead, may_wait, ramp_gap_ok
+from comc_sim.controllers.comc.merge import Merging, to_safe_speed
+from comc_sim.controllers.comc.release import launch
+from comc_sim.controllers.comc.state import (
+    MOVING,
+    Ahead,
+    Counters,
+    Cycle,
+    FacilitatorState,
+    Member,
+    MemberPhase,
+    crossing_time,
+)
+from comc_sim.planner import Plan
+from comc_sim.planner_inputs import PlannerParams
+
+
+class PlatoonDriver:
+    """Drives every released member of a cycle from its start to EM, and guards the chain."""
+
+    def __init__(self, plan: Plan, params: PlannerParams, merging: Merging, counters: Counters) -> None:
+        """``merging`` carries out the members' lane changes."""
+        self.plan = plan
+        self.params = params
+        self.merging = merging
+        self._counters = counters
+
+    def steer(self, sim: Facade, now: float, dt: float, cycle: Cycle, slow: bool) -> None:
+        """Launch each member on its planned trajectory, merge it, hand it back at EM.
+
+        Members are read only where it matters (around MP, on the acceleration lane) and on the
+        ``slow`` calls, when the ramp gap guard compares each with the member ahead. Past MP the
+        members and F form a chain holding v_C, watched by :meth:`guard_chain`.
+        """
+        v_c = self.plan.v_c_mps
+        ahead_x = math.inf  # fresh position of the member ahead on the ramp lane, for the gap guard
+        members = cycle.members
+        while cycle.live_from < len(members) and members[cycle.live_from].phase is MemberPhase.DONE:
+            cycle.live_from += 1
+        for m in members[cycle.live_from :]:
+            if m.phase is MemberPhase.DONE:
+                continue
+            if m.phase is MemberPhase.WAITING:
+                if now + 0.5 * dt < m.start_s:
+                    ahead_x = m.x0_m
+                    continue
+                self._launch(sim, now, dt, m)
+            if m.phase in MOVING:
+                needs_x = slow or now >= m.mp_target_s - MP_WINDOW_S
+            else:  # merged members leave control at a known time; late ones keep trying to merge
+                needs_x = m.phase is MemberPhase.LATE_MERGE
+            if needs_x:
+                x = sim.x_m(m.veh)
+                if math.isnan(x):  # teleported by SUMO (stuck too long): out of control, counted
+                    self.merging.lost(m)
+                    continue
+                t_mp = crossing_time(now, dt, m.last_x_m, x, 0.0)
+                if t_mp is not None:
+                    m.mp_time_s, m.mp_speed_mps = t_mp, sim.speed_mps(m.veh)
+                m.last_x_m = m.x_est_m = x
+            if m.phase in MOVING:
+                if m.phase is MemberPhase.ACCELERATING and now >= m.accel_end_s - 1e-9:
+                    sim.set_speed(m.veh, v_c)  # at MP (or sooner): hold v_C (eq. 18) to EM
+                    m.phase = MemberPhase.CRUISING
+                if needs_x:
+                    if m.x_est_m < 0:
+                        self._guard_ramp(sim, m, ahead_x)
+                    ahead_x = m.x_est_m
+                    if m.x_est_m >= 0:
+                        self.merging.merge(sim, m)
+                else:
+                    ahead_x = math.inf
+            elif m.phase is MemberPhase.MERGED and now >= m.mp_target_s + self.params.d_prime / v_c:
+                sim.set_speed(m.veh, None)  # at EM: back to normal driving
+                to_safe_speed(sim, m)
+                m.phase = MemberPhase.DONE
+            elif m.phase is MemberPhase.LATE_MERGE:
+                self.merging.merge_late(sim, m)
+        self.guard_chain(sim, cycle, slow)
+
+    def _launch(self, sim: Facade, now: float, dt: float, m: Member) -> None:
+        """Start a member's constant acceleration (:func:`release.launch`) without the safe speed."""
+        m.accel_mps2, duration_s = launch(m, now, dt, self.plan.v_c_mps)
+        sim.release(m.veh)
+        sim.set_safe_speed(m.veh, False)
+        sim.set_acceleration(m.veh, m.accel_mps2, duration_s)
+        m.accel_end_s = now + duration_s
+        m.phase = MemberPhase.ACCELERATING
+
+    def _guard_ramp(self, sim: Facade, m: Member, ahead_x: float) -> None:
+        """On the ramp: hand a member to SUMO's safe car-following if it is closer than planned."""
+        if m.safe_speed or math.isinf(ahead_x):
+            return
+        gap = ahead_x - self.params.length - m.x_est_m
+        if not ramp_gap_ok(gap, sim.speed_mps(m.veh), self.params):
+            m.guarded = True
+            self._counters.guard_interventions += 1
+            to_safe_speed(sim, m)
+
+    def guard_chain(self, sim: Facade, cycle: Cycle, slow: bool) -> None:
+        """Past MP, watch the chain of members and F that hold v_C without W99's safe speed.
+
+        The chain, front to back, is the members past MP, then F (from SC). A chain vehicle whose
+        leader is the chain vehicle just ahead of it, itself holding v_C, keeps its gap, and one
+        with nothing slower within ``guards.CHAIN_CLEAR_M`` cannot close in within half a second:
+        they are checked on the ``slow`` calls only. Every other one is checked each step and
+        handed back to W99 when it closes in on a slower vehicle (:func:`guards.chain_gap_ok`); the
+        one behind it then closes in on it and follows a step later (``chain_interventions``).
+        """
+        pred: str | None = None
+        pred_held = False
+        for m in cycle.members[cycle.live_from :]:
+            if (m.phase not in MOVING and m.phase is not MemberPhase.MERGED) or m.x_est_m < 0:
+                continue
+            held = not m.safe_speed
+            if held and (slow or not may_wait(m.ahead, pred_held)):
+                m.ahead, ok = self._chain_check(sim, m.veh, pred if pred_held else None)
+                if not ok:
+                    m.guarded = True
+                    self._counters.chain_interventions += 1
+                    to_safe_speed(sim, m)
+                    held = False
+            pred, pred_held = m.veh, held
+        if cycle.facilitator_state is FacilitatorState.CHAINED:
+            leading = pred if pred_held else None
+            if slow or not may_wait(cycle.f_ahead, pred_held):
+                cycle.f_ahead, ok = self._chain_check(sim, cycle.facilitator, leading)
+                if not ok:
+                    self._counters.chain_interventions += 1
+                    cycle.facilitator_state = FacilitatorState.SAFE
+                    sim.set_safe_speed(cycle.facilitator, True)
+
+    def _chain_check(self, sim: Facade, veh: str, held_ahead: str | None) -> tuple[Ahead, bool]:
+        """(what is ahead, may keep holding v_C) for the chain vehicle ``veh``.
+
+        ``held_ahead`` is the chain vehicle just ahead, if it is still held at v_C.
+        """
+        found = sim.leader(veh)
+        if found is None:
+            return Ahead.CLEAR, True
+        if found[0] == held_ahead:
+            return Ahead.CHAIN, True
+        speed, leader_speed = sim.speed_mps(veh), sim.speed_mps(found[0])
+        return classify_ahead(found[1], speed, leader_speed), chain_gap_ok(
+            speed, leader_speed, found[1], self.params
+        )

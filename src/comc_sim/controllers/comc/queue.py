@@ -1,0 +1,140 @@
+"""Steps 1-2, the ramp queue: registration, a stop of its own for every vehicle, the waiting count."""
+
+from __future__ import annotations
+
+from comc_sim.controllers.base import Facade, LaneChanges
+from comc_sim.controllers.comc.state import Counters
+
+STOPPED_MPS = 0.1
+"""Speed under which a vehicle counts as standing (m/s)."""
+
+QUEUE_MARGIN_M = 2.0
+"""Extra net gap between queued vehicles beyond CC0 (m): their places are L + CC0 + 2 m apart. With
+0.5 m, W99 vehicles braking onto the queue's tail needed an emergency brake about once in ten
+900 s runs (2C, 1C); with 2 m none did in 28 runs (all six scenarios)."""
+
+MOVE_UP_M = 0.3
+"""A standing vehicle's stop is moved forward only by more than this (m), or onto its own place."""
+
+
+def place_spacing_m(length_m: float, cc0_m: float) -> float:
+    """Front-to-front distance of neighbouring queue places (m)."""
+    return length_m + cc0_m + QUEUE_MARGIN_M
+
+
+class RampQueue:
+    """Registered ramp vehicles not yet released, downstream-first; vehicle k holds place k.
+
+    Place 0 is WP, S metres upstream of MP (eq. 17); place k is k place spacings behind it. Each
+    vehicle has a SUMO stop of its own, which SUMO brakes to at the vehicle's ``decel`` (= b).
+    """
+
+    def __init__(self, wait_x_m: float, spacing_m: float, counters: Counters) -> None:
+        """``wait_x_m``: WP relative to MP (negative)."""
+        self.vehicles: list[str] = []
+        self.spacing_m = spacing_m
+        self._wait_x_m = wait_x_m
+        self._counters = counters
+        self._target: dict[str, float] = {}
+        """Current stop of each queued vehicle (m, relative to MP)."""
+        self._settled: set[str] = set()
+        """Queued vehicles standing at the stop of their present place (nothing to do for them)."""
+
+    def place_x_m(self, k: int) -> float:
+        """Front-bumper position of queue place k: WP, then one place spacing behind per place."""
+        return self._wait_x_m - k * self.spacing_m
+
+    def register(self, sim: Facade, veh: str, front_limit_m: float) -> None:
+        """Step 1: a new ramp vehicle may not change lanes and gets a stop at its place."""
+        sim.set_lane_changes(veh, LaneChanges.NONE)
+        self.vehicles.append(veh)
+        k = len(self.vehicles) - 1
+        limit = front_limit_m if k == 0 else self._rear_limit(sim, self.vehicles[k - 1])
+        self._stop_at(sim, veh, min(self.place_x_m(k), limit - self.spacing_m))
+
+    def tidy(self, sim: Facade, front_limit_m: float, frozen: bool) -> None:
+        """Move the queue up, one standing vehicle at a time, and retry refused stops.
+
+        Queue vehicle k stops at its place k, but never closer than one place spacing behind where
+        the vehicle ahead stands or will stop, whichever is further back; the head never closer
+        than ``front_limit_m`` allows (the latest platoon's last member, until it starts). A stop
+        is moved forward only while its vehicle stands (it resumes and drives to the new one), so
+        no vehicle ever closes in on a standing one without a stop of its own, which SUMO brakes to
+        at b (left to W99, a vehicle closing in on a standing queue needs an emergency brake now and
+        then). A vehicle entering behind a long queue may be too close to brake for its stop: SUMO
+        refuses it (``holds_refused``), the vehicle follows by car-following, and it is asked again
+        here. While ``frozen`` (between appointment and release) nobody moves up: the platoon is
+        the vehicles standing at F's passage of SC (a vehicle creeping to its new place then lagged
+        its plan and failed).
+        """
+        limit = front_limit_m
+        for k, veh in enumerate(self.vehicles):
+            place = self.place_x_m(k)
+            current = self._target.get(veh)
+            if current == place and veh in self._settled:
+                limit = current  # stands at its final place: nothing to read or move
+                continue
+            target = min(place, limit - self.spacing_m)
+            if current is None:
+                self._stop_at(sim, veh, target)
+            elif frozen:
+                pass  # who is released is decided at SC, from where they stand: nobody moves up now
+            elif (target > current + MOVE_UP_M or target == place != current) and sim.is_stopped(veh):
+                if sim.move_hold(veh, target):
+                    self._target[veh] = target
+                else:
+                    self._counters.holds_refused += 1
+            limit = self._rear_limit(sim, veh)
+            if self._target.get(veh) == place == limit and sim.is_stopped(veh):
+                self._settled.add(veh)
+
+    def waiting(self, sim: Facade) -> int:
+        """Step 2: how many vehicles from the front of the queue stand waiting.
+
+        None until the head stands at WP (its place 0), where the plan's acceleration (eq. 16)
+        starts; then the vehicles standing at their stops behind it (one whose stop SUMO refused
+        and that only stands in the queue by car-following may start to creep at any time). They
+        may stand a little off their places; each member's trajectory starts from where it stands.
+        """
+        if not self.vehicles:
+            return 0
+        head = self.vehicles[0]
+        if self._target.get(head) != self.place_x_m(0) or not sim.is_stopped(head):
+            return 0
+        count = 1
+        for veh in self.vehicles[1:]:
+            if not sim.is_stopped(veh):
+                break
+            count += 1
+        return count
+
+    def pop_front(self, count: int) -> list[str]:
+        """Take the first ``count`` vehicles out of the queue (a released platoon)."""
+        released, self.vehicles = self.vehicles[:count], self.vehicles[count:]
+        for veh in released:
+            self._target.pop(veh, None)
+            self._settled.discard(veh)
+        return released
+
+    def _rear_limit(self, sim: Facade, veh: str) -> float:
+        """Where the vehicle behind ``veh`` may stop up to (plus one place spacing).
+
+        ``veh``'s stop while it drives to it or stands there; where it stands if it stands short of
+        its stop, or has none.
+        """
+        stop = self._target.get(veh)
+        if stop is None:
+            return sim.x_m(veh)
+        if sim.speed_mps(veh) < STOPPED_MPS:
+            x = sim.x_m(veh)
+            if x < stop - 0.5:
+                return x
+        return stop
+
+    def _stop_at(self, sim: Facade, veh: str, target: float) -> None:
+        """Give ``veh`` its first stop; a refusal is counted and retried by :meth:`tidy`."""
+        if sim.hold(veh, target):
+            self._target[veh] = target
+        else:
+            self._counters.holds_refused += 1
+
