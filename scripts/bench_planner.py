@@ -11,7 +11,8 @@ import statistics
 import time
 from collections.abc import Callable
 
-from comc_sim.planner import Model, solve, solve_bruteforce
+from comc_sim.planner import Model, solve
+from comc_sim.planner_bruteforce import solve_bruteforce
 from comc_sim.planner_inputs import SECONDS_PER_HOUR, load_paper
 
 

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from comc_sim.config import ConfigError
-from comc_sim.planner import Model, Plan, plan_for, solve, solve_bruteforce
+from comc_sim.planner import Model, Plan, plan_for, solve
+from comc_sim.planner_bruteforce import solve_bruteforce
 from comc_sim.planner_inputs import (
     SECONDS_PER_HOUR,
     PlannerParams,

@@ -8,8 +8,11 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from comc_sim.reference import REFERENCE_DIR, compare, reference_table, run_reference_batch
+from comc_sim.reference import compare, reference_table, run_reference_batch
 from comc_sim.sim import sumo_version
+
+REFERENCE_DIR = Path(__file__).resolve().parents[1] / "results" / "reference"
+"""The committed regression reference of this repository."""
 
 pytestmark = pytest.mark.regression
 

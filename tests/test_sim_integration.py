@@ -33,11 +33,11 @@ def test_lone_vehicles_have_no_delay(tmp_path: Path) -> None:
     lone = [Arrival("main.0", "main", 0.0), Arrival("ramp.0", "ramp", 100.0)]
     result = simulate(sc, BaseController(), 1, tmp_path, arrivals=lone)
     assert result["vehicles_completed"] == 2
-    assert abs(float(result["mainline_delay_s"])) < 1.0  # type: ignore[arg-type]
+    assert abs(float(result["mainline_delay_s"])) < 1.0
     # a lone ramp vehicle must still accelerate from 60 to 120 km/h on the acceleration lane
     v_r, v_o, a = 60 / 3.6, 120 / 3.6, sc.w99.cc8_mps2
     kinematic_s = (v_o - v_r) ** 2 / (2 * a * v_o)
-    assert abs(float(result["ramp_delay_s"]) - kinematic_s) < 1.0  # type: ignore[arg-type]
+    assert abs(float(result["ramp_delay_s"]) - kinematic_s) < 1.0
     assert result["collisions"] == result["teleports"] == result["emergency_brakes"] == 0
 
 
@@ -45,13 +45,13 @@ def test_counts_match_demand_and_conservation(tmp_path: Path) -> None:
     sc = load_scenario("1A").with_duration(900.0)
     result = simulate(sc, BaseController(), 11, tmp_path)
     lam_main, lam_ramp = 1600 * 0.25, 300 * 0.25
-    assert abs(int(result["vehicles_demanded_main"]) - lam_main) < 4 * lam_main**0.5  # type: ignore[call-overload]
-    assert abs(int(result["vehicles_demanded_ramp"]) - lam_ramp) < 4 * lam_ramp**0.5  # type: ignore[call-overload]
+    assert abs(int(result["vehicles_demanded_main"]) - lam_main) < 4 * lam_main**0.5
+    assert abs(int(result["vehicles_demanded_ramp"]) - lam_ramp) < 4 * lam_ramp**0.5
     vehicles = pd.read_parquet(tmp_path / "vehicles.parquet")
     inserted = int(vehicles["inserted"].sum())
-    assert inserted + int(result["insertion_backlog"]) == len(vehicles)  # type: ignore[call-overload]
+    assert inserted + int(result["insertion_backlog"]) == len(vehicles)
     arrived = int(vehicles["arrival_s"].notna().sum())
-    assert inserted == arrived + int(result["running_at_end"])  # type: ignore[call-overload]
+    assert inserted == arrived + int(result["running_at_end"])
     done = vehicles[vehicles["completed"]]
     assert (done["travel_time_s"] >= done["ideal_time_s"] - 0.5).all()
     for name in ("trajectories.parquet", "cross_sections.parquet", "sumo.sumocfg", "config.json"):
@@ -149,7 +149,7 @@ def test_facade_hold_and_release(tmp_path: Path) -> None:
     assert probe.stopped_x_m == pytest.approx(-100.0, abs=0.1)
     assert probe.released_at_s is not None
     assert result["vehicles_completed"] == 3
-    assert float(result["ramp_delay_s"]) > 20.0  # type: ignore[arg-type]
+    assert float(result["ramp_delay_s"]) > 20.0
     assert (tmp_path / "probe.parquet").exists()
 
 

@@ -12,7 +12,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 import pandas as pd
@@ -25,6 +25,85 @@ ENTRY = {"main": "entry_main", "ramp": "entry_ramp"}
 """Entry detector of each stream (must match :mod:`comc_sim.sim`)."""
 EXIT = "exit"
 """Exit detector."""
+
+STREAMS = ("mainline", "ramp", "overall")
+"""The streams a run's travel times and delays are reported for."""
+
+TRAVEL_METRICS = tuple(f"{s}_{m}_s" for m in ("travel_time", "delay") for s in STREAMS)
+"""Mean travel time and delay per stream (Tables V, VI)."""
+
+HEADLINE_METRICS = (*TRAVEL_METRICS, "throughput_vph", "vehicles_completed", "insertion_backlog")
+"""The headline figures of a run: the CLI's summary line, the report's tables and the regression
+reference read these (with :data:`SAFETY_METRICS`)."""
+
+SAFETY_METRICS = ("collisions", "teleports", "emergency_brakes")
+"""Safety counts of a run, reported and pinned for every run."""
+
+COMC_METRICS = (
+    "cycles",
+    "cycles_aborted",
+    "requests_declined",
+    "mean_platoon_size",
+    "arrival_error_s",
+    "merge_failures",
+    "guard_interventions",
+    "chain_interventions",
+    "holds_refused",
+    "ramp_queue_at_end",
+)
+"""The numeric figures the CoMC controller adds to ``summary.json`` (reported per scenario)."""
+
+
+class RunSummary(TypedDict, total=False):
+    """``summary.json``: the run's measurements (:func:`summary`), the controller's keys, wall time."""
+
+    scenario: str
+    seed: int
+    duration_s: float
+    main_vph: float
+    ramp_vph: float
+    mainline_travel_time_s: float
+    ramp_travel_time_s: float
+    overall_travel_time_s: float
+    mainline_delay_s: float
+    ramp_delay_s: float
+    overall_delay_s: float
+    mainline_ideal_time_s: float
+    ramp_ideal_time_s: float
+    throughput_vph: float
+    vehicles_demanded: int
+    vehicles_demanded_main: int
+    vehicles_demanded_ramp: int
+    vehicles_inserted: int
+    vehicles_completed: int
+    vehicles_completed_main: int
+    vehicles_completed_ramp: int
+    insertion_backlog: int
+    mean_insertion_delay_s: float
+    mean_insertion_delay_main_s: float
+    mean_insertion_delay_ramp_s: float
+    collisions: int
+    collision_steps: int
+    teleports: int
+    emergency_brakes: int
+    running_at_end: int
+    seed_sumo: int
+    sumo_version: str
+    wall_s: float
+    controller: str
+    comc_active: bool
+    comc_inactive_reason: str
+    plan: dict[str, object]
+    cycles: int
+    cycles_aborted: int
+    requests_declined: int
+    mean_platoon_size: float
+    arrival_error_s: float
+    merge_failures: int
+    guard_interventions: int
+    chain_interventions: int
+    holds_refused: int
+    ramp_queue_at_end: int
 
 
 def section_ideal_s(geometry: CorridorGeometry, stream: str, border_m: float) -> float:

@@ -12,18 +12,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from comc_sim.config import ConfigError
 from comc_sim.fundamental import FundamentalDiagram, W99Diagram
+from comc_sim.plan import VARIANTS, Plan, Variant
 from comc_sim.planner_inputs import SECONDS_PER_HOUR, PlannerParams, check_params, mps_to_kmh
 
-Variant = Literal["tabulated", "printed"]
-VARIANTS: tuple[Variant, ...] = ("tabulated", "printed")
-"""The two readings of gap constraint a."""
+__all__ = ["VARIANTS", "Model", "Plan", "Variant", "max_ramp_flow", "plan_for", "solve", "vc_curve"]
 
 FloatArray = NDArray[np.float64]
 Num = float | FloatArray
@@ -263,82 +261,6 @@ class Model:
         return self.params.v_crit, self.v_o * (1 - V_TOP_MARGIN)
 
 
-@dataclass(frozen=True)
-class Plan:
-    """A CoMC control plan and everything needed to execute and check it (SI units)."""
-
-    feasible: bool
-    reason: str
-    variant: Variant
-    main_vph: float
-    ramp_vph: float
-    n: int = 0
-    v_c_mps: float = math.nan
-    d_m: float = math.nan
-    h_c_s: float = math.nan
-    q_c_vph: float = math.nan
-    k_c_vpkm: float = math.nan
-    h_o_s: float = math.nan
-    omega_mps: float = math.nan
-    m: int = 0
-    m_relaxed: float = math.nan
-    t_sw_s: float = math.nan
-    cycle_s: float = math.nan
-    cycles_per_hour: float = math.nan
-    t_acc_s: float = math.nan
-    a_mps2: float = math.nan
-    wait_position_m: float = math.nan
-    braking_distance_m: float = math.nan
-    g_create_s: float = math.nan
-    g_require_s: float = math.nan
-    sum_main_delay_veh_s: float = math.nan
-    sum_ramp_delay_veh_s: float = math.nan
-    delay_veh_s_per_h: float = math.nan
-    delay_exact_m_veh_s_per_h: float = math.nan
-    binding: tuple[str, ...] = ()
-
-    def as_json(self) -> dict[str, object]:
-        """The plan as JSON-ready data, with km/h and the keys the CLI promises."""
-        out: dict[str, object] = {
-            "feasible": self.feasible,
-            "reason": self.reason,
-            "variant": self.variant,
-            "main_vph": self.main_vph,
-            "ramp_vph": self.ramp_vph,
-        }
-        if not self.feasible:
-            return out
-        out.update(
-            n=self.n,
-            v_c_kmh=mps_to_kmh(self.v_c_mps),
-            v_c_mps=self.v_c_mps,
-            d_m=self.d_m,
-            h_c_s=self.h_c_s,
-            q_c_vph=self.q_c_vph,
-            k_c_vpkm=self.k_c_vpkm,
-            h_o_s=self.h_o_s,
-            omega_mps=self.omega_mps,
-            omega_kmh=mps_to_kmh(self.omega_mps),
-            m=self.m,
-            m_relaxed=self.m_relaxed,
-            t_sw_s=self.t_sw_s,
-            cycle_s=self.cycle_s,
-            cycles_per_hour=self.cycles_per_hour,
-            t_acc_s=self.t_acc_s,
-            a_mps2=self.a_mps2,
-            wait_position_m=self.wait_position_m,
-            braking_distance_m=self.braking_distance_m,
-            g_create_s=self.g_create_s,
-            g_require_s=self.g_require_s,
-            sum_main_delay_veh_s=self.sum_main_delay_veh_s,
-            sum_ramp_delay_veh_s=self.sum_ramp_delay_veh_s,
-            delay_veh_s_per_h=self.delay_veh_s_per_h,
-            delay_exact_m_veh_s_per_h=self.delay_exact_m_veh_s_per_h,
-            binding=list(self.binding),
-        )
-        return out
-
-
 BINDING_TOLERANCE = 1e-4
 """Relative slack under which a constraint is reported as binding (breakpoints are found to ~3e-6)."""
 
@@ -456,14 +378,14 @@ def solve(model: Model) -> Plan:
     """The breakpoint method of eqs. (29)-(32): the global optimum lies at a breakpoint of D_opt|v_C."""
     n_b, v_b = breakpoints(model)
     if len(n_b) == 0:
-        return infeasible_plan(model, _why_infeasible(model))
+        return infeasible_plan(model, why_infeasible(model))
     values = model.d_opt_objective(n_b, v_b)
     best = int(np.argmin(values))
     n, v_c = int(n_b[best]), float(v_b[best])
     return make_plan(model, n, float(model.d_opt(n, v_c)), v_c)
 
 
-def _why_infeasible(model: Model) -> str:
+def why_infeasible(model: Model) -> str:
     """Explain an empty feasible set in traffic terms."""
     v_lo, v_hi = model.speed_range()
     ramp = model.lam * SECONDS_PER_HOUR
@@ -478,43 +400,6 @@ def _why_infeasible(model: Model) -> str:
         f"with n <= {model.params.max_platoon_size}: for every n and v_C the gap and acceleration "
         "constraints (a, d) need a longer speed-change distance than the shockwave constraint (b) allows"
     )
-
-
-BRUTE_SPEED_STEP_MPS = 0.002
-"""Speed grid of the brute-force solver (m/s; 0.0072 km/h)."""
-
-
-def solve_bruteforce(model: Model, speed_step_mps: float = BRUTE_SPEED_STEP_MPS) -> Plan:
-    """Independent global search: a fine grid over v_C, every n, and the exact best d for each.
-
-    It shares only the delay sums (27) with :func:`solve`: the bounds on d come from evaluating the
-    constraint definitions (8), (16), (23)-(24) directly, and the best d from a parabola through
-    three values of the objective, so it checks the breakpoint reasoning and eqs. (28)-(30).
-    """
-    v_lo, v_hi = model.speed_range()
-    v = np.arange(v_lo, v_hi, speed_step_mps)[None, :]
-    n = model.n_range()
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # G_create(d) and T_sw(d) are affine in d: locate their limits from two evaluations each.
-        g0 = model.g_create(0.0, v)
-        d_gap = (model.g_require(n, v) - g0) / (model.g_create(1.0, v) - g0)
-        d_acc = v * (v / model.params.a_max + n * model.h_c(v))  # a(d) = v / (d / v - n h_C) = a_max
-        t0 = model.t_sw(0.0, v)
-        d_sw = (n / model.lam - t0) / (model.t_sw(1.0, v) - t0)
-        lo = np.maximum(np.maximum(d_gap, d_acc), 0.0)
-        hi = np.where(model.omega(v) > 0, d_sw, -np.inf)
-        feasible = lo <= hi
-        lo, hi = np.where(feasible, lo, 0.0), np.where(feasible, hi, 1.0)
-        mid = 0.5 * (lo + hi)
-        y0, y1, y2 = (model.objective(n, x, v) for x in (lo, mid, hi))
-        curvature = y0 - 2 * y1 + y2
-        vertex = mid - 0.5 * (hi - lo) * (y2 - y0) / (2 * curvature)
-        d = np.where(curvature > 0, np.clip(vertex, lo, hi), np.where(y0 <= y2, lo, hi))
-        value = np.where(feasible, model.objective(n, d, v), np.inf)
-    if not np.any(np.isfinite(value)):
-        return infeasible_plan(model, _why_infeasible(model))
-    i, j = np.unravel_index(int(np.argmin(value)), value.shape)
-    return make_plan(model, int(n[i, 0]), float(d[i, j]), float(v[0, j]))
 
 
 def vc_curve(model: Model, speeds: FloatArray) -> tuple[FloatArray, NDArray[np.int64]]:

@@ -1,10 +1,12 @@
 """The regression reference: a small fixed-seed batch whose delay table is pinned in results/.
 
-``scripts/update_reference.py`` writes it on purpose; ``tests/test_regression.py`` reruns the
-batch and compares with :data:`TOLERANCES`. SUMO is deterministic for a given version, seed and
-platform (same seed, byte-identical outputs across the CLI, libsumo and processes), so the numbers
-agree up to floating-point summation order; the tolerances only absorb that, and any change to the
-model, the controller or the measurement moves them by far more.
+``scripts/update_reference.py`` writes it on purpose into the repository's ``results/reference``;
+``tests/test_regression.py`` reruns the batch and compares with :data:`TOLERANCES`. Where the
+reference lives is the caller's: this module only runs, tabulates and compares. SUMO is
+deterministic for a given version, seed and platform (same seed, byte-identical outputs across the
+CLI, libsumo and processes), so the numbers agree up to floating-point summation order; the
+tolerances only absorb that, and any change to the model, the controller or the measurement moves
+them by far more.
 """
 
 from __future__ import annotations
@@ -14,29 +16,14 @@ from pathlib import Path
 import pandas as pd
 
 from comc_sim.batch import load_spec, run_batch
+from comc_sim.metrics import HEADLINE_METRICS, SAFETY_METRICS
 from comc_sim.planner_inputs import builtin_scenario_dir
 from comc_sim.report import load_runs
-
-REFERENCE_DIR = Path(__file__).resolve().parents[2] / "results" / "reference"
-"""Where the reference lives in a checkout."""
 
 REFERENCE_SPEC = builtin_scenario_dir() / "reference-batch.toml"
 """The batch the reference is made from."""
 
-COLUMNS = [
-    "mainline_travel_time_s",
-    "ramp_travel_time_s",
-    "overall_travel_time_s",
-    "mainline_delay_s",
-    "ramp_delay_s",
-    "overall_delay_s",
-    "throughput_vph",
-    "vehicles_completed",
-    "insertion_backlog",
-    "collisions",
-    "teleports",
-    "emergency_brakes",
-]
+COLUMNS = [*HEADLINE_METRICS, *SAFETY_METRICS]
 """The pinned figures of each run."""
 
 TOLERANCES = {

@@ -19,10 +19,8 @@ from scipy import stats
 
 from comc_sim.batch import FAILED_DIR, RUNS_DIR
 from comc_sim.config import read_toml
+from comc_sim.metrics import COMC_METRICS, SAFETY_METRICS, STREAMS, TRAVEL_METRICS
 from comc_sim.planner_inputs import builtin_scenario_dir
-
-STREAMS = ("mainline", "ramp", "overall")
-"""The three columns of Tables V and VI."""
 
 MEASURES = {"travel_time": "Travel time", "delay": "Delay"}
 """Measure key -> table title (Table V: travel time, Table VI: delay)."""
@@ -142,7 +140,8 @@ def change_table(agg: pd.DataFrame, paper: PaperResults) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-METRIC_COLUMNS = [f"{s}_{m}_s" for m in MEASURES for s in STREAMS] + [
+METRIC_COLUMNS = [
+    *TRAVEL_METRICS,
     "throughput_vph",
     "vehicles_completed",
     "insertion_backlog",
@@ -150,10 +149,10 @@ METRIC_COLUMNS = [f"{s}_{m}_s" for m in MEASURES for s in STREAMS] + [
 ]
 """Summary figures averaged over seeds."""
 
-SAFETY_COLUMNS = ["collisions", "teleports", "emergency_brakes"]
+SAFETY_COLUMNS = list(SAFETY_METRICS)
 """Safety counts, summed over seeds."""
 
-COMC_COLUMNS = ["cycles", "mean_platoon_size", "arrival_error_s", "merge_failures", "guard_interventions"]
+COMC_COLUMNS = list(COMC_METRICS)
 """CoMC execution figures, averaged over the CoMC runs."""
 
 

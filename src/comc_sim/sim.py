@@ -1,24 +1,23 @@
 """The libsumo runner: ``with Simulation(scenario, controller, seed, out_dir) as sim: sim.run()``.
 
-This is the only module that imports libsumo. Every measurement is a SUMO output declared in the
-run's ``sumo.sumocfg`` (tripinfo, 1 s FCD, instant induction loops at the measured-section ends,
-E1 cross-sections, collisions, statistics), so the plain ``sumo`` binary replays the same
-uncontrolled run with the same files, and the Python loop stays thin: without a controller that
-needs every step it advances SUMO in chunks of the controller's decision period.
+This is the only module that imports libsumo: the step loop and the controller facade. The run
+folder's files are written by :mod:`comc_sim.run_folder`. Every measurement is a SUMO output
+declared in the run's ``sumo.sumocfg`` (tripinfo, 1 s FCD, instant induction loops at the
+measured-section ends, E1 cross-sections, collisions, statistics), so the plain ``sumo`` binary
+replays the same uncontrolled run with the same files, and the Python loop stays thin: without a
+controller that needs every step it advances SUMO in chunks of the controller's decision period.
 """
 
 from __future__ import annotations
 
 import contextlib
 import io
-import json
 import math
 import shutil
 import tempfile
 import time
 from pathlib import Path
 from types import TracebackType
-from xml.sax.saxutils import quoteattr
 
 from tqdm import tqdm
 
@@ -26,25 +25,11 @@ with contextlib.redirect_stdout(io.StringIO()):
     # libsumo prints a pyarrow version notice on import; SUMO writes Parquet with its own Arrow
     import libsumo
 
-from comc_sim import metrics, records
+from comc_sim import metrics, records, run_folder
 from comc_sim.controllers.base import Controller, LaneChanges
 from comc_sim.demand import Arrival, routes_xml, stream_of, write_routes
 from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry, network_for, sumo_tool
 from comc_sim.run_scenario import RunScenario
-
-NET_FILE = "corridor.net.xml"
-"""Network file name inside a run directory."""
-ROUTES_FILE = records.ROUTES
-"""Route (demand) file name inside a run directory."""
-DETECTORS_FILE = "detectors.add.xml"
-"""Detector definitions inside a run directory."""
-CONFIG_FILE = "sumo.sumocfg"
-"""The replayable SUMO configuration of a run."""
-
-ENTRY_DETECTOR = metrics.ENTRY
-"""Instant induction loops at the start of each stream's measured section."""
-EXIT_DETECTOR = metrics.EXIT
-"""Instant induction loop at the end of the measured section (shared by both streams)."""
 
 HOLD_DURATION_S = 1e5
 """Duration of a hold (s): until released."""
@@ -76,84 +61,6 @@ def sumo_binary() -> str:
     return sumo_tool("sumo")
 
 
-def mainline_position(geometry: CorridorGeometry, dist_m: float) -> tuple[str, float]:
-    """(lane id, lane position) of the mainline through lane at ``dist_m`` from the mainline entry."""
-    x_m = dist_m - geometry.upstream_m
-    if x_m < 0:
-        return f"{MAIN_UP}_0", dist_m
-    if x_m < geometry.acc_lane_m:
-        return f"{ACC}_1", x_m
-    return f"{MAIN_DOWN}_0", min(x_m - geometry.acc_lane_m, geometry.downstream_m)
-
-
-def cross_section_distances_m(scenario: RunScenario) -> list[float]:
-    """Mainline distances of the cross-section detectors."""
-    run = scenario.run
-    count = round((run.cross_section_to_m - run.cross_section_from_m) / run.cross_section_spacing_m)
-    return [run.cross_section_from_m + i * run.cross_section_spacing_m for i in range(count + 1)]
-
-
-def detectors_xml(scenario: RunScenario, geometry: CorridorGeometry) -> str:
-    """Instant loops at the measured-section ends and E1 loops at the mainline cross-sections."""
-    border = scenario.run.border_m
-    lines = ["<additional>"]
-    instant = [
-        (ENTRY_DETECTOR["main"], f"{MAIN_UP}_0", border),
-        (ENTRY_DETECTOR["ramp"], f"{RAMP}_0", border),
-        (EXIT_DETECTOR, f"{MAIN_DOWN}_0", geometry.downstream_m - border),
-    ]
-    for det_id, lane, pos in instant:
-        lines.append(
-            f'    <instantInductionLoop id="{det_id}" lane="{lane}" pos="{pos:.3f}" '
-            f'file="{records.PASSAGES}"/>'
-        )
-    period = scenario.run.cross_section_period_s
-    for dist in cross_section_distances_m(scenario):
-        lane, pos = mainline_position(geometry, dist)
-        lines.append(
-            f'    <inductionLoop id="xs_{dist:.0f}" lane="{lane}" pos="{pos:.3f}" period="{period:g}" '
-            f'file="{records.CROSS_SECTIONS}"/>'
-        )
-    lines.append("</additional>")
-    return "\n".join(lines) + "\n"
-
-
-def sumo_options(scenario: RunScenario, seed: int) -> dict[str, str]:
-    """The SUMO options of a run (written to ``sumo.sumocfg``)."""
-    s = scenario.sumo
-    return {
-        "net-file": NET_FILE,
-        "route-files": ROUTES_FILE,
-        "additional-files": DETECTORS_FILE,
-        "begin": "0",
-        "end": f"{scenario.run.duration_s:g}",
-        "step-length": f"{scenario.run.step_length_s:g}",
-        "seed": str(seed),
-        "collision.action": s.collision_action,
-        "collision.mingap-factor": f"{s.collision_mingap_factor:g}",
-        "collision.check-junctions": "true",
-        "time-to-teleport": f"{s.time_to_teleport_s:g}",
-        "tripinfo-output": records.TRIPINFO,
-        "tripinfo-output.write-unfinished": "true",
-        "fcd-output": records.FCD,
-        "device.fcd.period": f"{scenario.run.trajectory_period_s:g}",
-        "fcd-output.attributes": "id,lane,pos,speed",
-        "collision-output": records.COLLISIONS,
-        "statistic-output": records.STATISTICS,
-        "log": records.LOG,
-        "no-step-log": "true",
-        "duration-log.disable": "true",
-    }
-
-
-def sumocfg_xml(options: dict[str, str]) -> str:
-    """A SUMO configuration file holding ``options``."""
-    lines = ["<configuration>"]
-    lines.extend(f"    <{key} value={quoteattr(value)}/>" for key, value in options.items())
-    lines.append("</configuration>")
-    return "\n".join(lines) + "\n"
-
-
 class Simulation:
     """One SUMO run through libsumo; implements the controller :class:`~comc_sim.controllers.base.Facade`."""
 
@@ -175,7 +82,6 @@ class Simulation:
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
         self._geometry = scenario.network
         self._started = False
-        self._finished = False
         self._wall_start_s = 0.0
         self._dt_s = scenario.run.step_length_s
         self._edge_start = {e: self._geometry.edge_start_x_m(e) for e in (MAIN_UP, RAMP, ACC, MAIN_DOWN)}
@@ -189,27 +95,15 @@ class Simulation:
             self.out_dir = Path(self._tmp.name)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         net = network_for(self._geometry, self.out_dir / "net-build")
-        shutil.copyfile(net, self.out_dir / NET_FILE)
+        shutil.copyfile(net, self.out_dir / run_folder.NET_FILE)
+        routes = self.out_dir / run_folder.ROUTES_FILE
         if self._arrivals is None:
-            write_routes(self.scenario, self._geometry, self.seed, self.out_dir / ROUTES_FILE)
+            write_routes(self.scenario, self._geometry, self.seed, routes)
         else:
-            (self.out_dir / ROUTES_FILE).write_text(routes_xml(self.scenario, self._geometry, self._arrivals))
-        (self.out_dir / DETECTORS_FILE).write_text(detectors_xml(self.scenario, self._geometry))
-        cfg = self.out_dir / CONFIG_FILE
-        cfg.write_text(sumocfg_xml(sumo_options(self.scenario, self.seed)))
-        (self.out_dir / "config.json").write_text(
-            json.dumps(
-                {
-                    "scenario": self.scenario.resolved(),
-                    "seed": self.seed,
-                    "sumo_version": sumo_version(),
-                    "controller": type(self.controller).__name__,
-                },
-                indent=2,
-            )
-            + "\n"
+            routes.write_text(routes_xml(self.scenario, self._geometry, self._arrivals))
+        return run_folder.write_sumo_inputs(
+            self.out_dir, self.scenario, self.seed, sumo_version(), type(self.controller).__name__
         )
-        return cfg
 
     def __enter__(self) -> Simulation:
         self._wall_start_s = time.perf_counter()
@@ -267,7 +161,6 @@ class Simulation:
                     bar.update(int(step * dt) - bar.n)
                     shown = step
         self.close()
-        self._finished = True
         wall_s = time.perf_counter() - self._wall_start_s
         return records.read_run(self.out_dir, self.scenario, self.seed, sumo_version(), wall_s)
 
@@ -422,31 +315,6 @@ class Simulation:
         return self._geometry
 
 
-def _json_safe(value: object) -> object:
-    """NaN -> None so ``summary.json`` is valid JSON."""
-    if isinstance(value, float) and math.isnan(value):
-        return None
-    return value
-
-
-def write_outputs(rec: records.RunRecords, controller: Controller) -> dict[str, object]:
-    """Derive the tables and ``summary.json`` of a finished run into its directory; return the summary."""
-    out = rec.out_dir
-    vehicles = metrics.vehicle_table(rec)
-    vehicles.to_parquet(out / "vehicles.parquet", index=False)
-    metrics.trajectories(rec).to_parquet(out / "trajectories.parquet", index=False)
-    metrics.cross_section_speeds(rec).to_parquet(out / "cross_sections.parquet", index=False)
-    metrics.collision_pairs(rec).to_csv(out / "collisions.csv", index=False)
-    for name, table in controller.tables().items():
-        table.to_parquet(out / f"{name}.parquet", index=False)
-    result: dict[str, object] = dict(metrics.summary(rec, vehicles))
-    result.update(controller.summary())
-    (out / "summary.json").write_text(
-        json.dumps({k: _json_safe(v) for k, v in result.items()}, indent=2) + "\n"
-    )
-    return result
-
-
 def simulate(
     scenario: RunScenario,
     controller: Controller,
@@ -454,13 +322,9 @@ def simulate(
     out_dir: Path,
     progress: bool = False,
     arrivals: list[Arrival] | None = None,
-) -> dict[str, object]:
+) -> metrics.RunSummary:
     """Run one simulation and write everything into ``out_dir``; return the summary."""
     wall_start_s = time.perf_counter()
     with Simulation(scenario, controller, seed, out_dir, arrivals) as sim:
         rec = sim.run(progress=progress)
-    result = write_outputs(rec, controller)
-    result["wall_s"] = round(time.perf_counter() - wall_start_s, 3)
-    summary_path = out_dir / "summary.json"
-    summary_path.write_text(json.dumps({k: _json_safe(v) for k, v in result.items()}, indent=2) + "\n")
-    return result
+    return run_folder.write_outputs(rec, controller, wall_start_s)

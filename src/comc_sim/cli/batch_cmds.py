@@ -8,8 +8,7 @@ from typing import Annotated
 
 import typer
 
-from comc_sim.cli.app import app
-from comc_sim.cli.plan_cmds import fail
+from comc_sim.cli.app import app, fail
 from comc_sim.config import ConfigError
 
 JobsOption = Annotated[

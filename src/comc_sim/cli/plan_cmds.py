@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from comc_sim.cli.app import app, plot_app
+from comc_sim.cli.app import app, fail, plot_app
 from comc_sim.config import ConfigError, read_toml
 from comc_sim.planner import VARIANTS, Plan, Variant, plan_for
 from comc_sim.planner_inputs import PlannerParams, load_paper, mps_to_kmh, parse_params
@@ -23,12 +23,6 @@ ParamsOption = Annotated[
 VariantOption = Annotated[
     str, typer.Option("--variant", help="Gap constraint a: 'tabulated' (default) or 'printed' (eqs. 23-24).")
 ]
-
-
-def fail(message: str) -> typer.Exit:
-    """Print a one-line error to stderr and return the exit (status 2) to raise."""
-    typer.echo(f"error: {message}", err=True)
-    return typer.Exit(2)
 
 
 def load_params(path: Path | None) -> PlannerParams:

@@ -3,20 +3,13 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from comc_sim.cli.app import app, network_app, plot_app
+from comc_sim.cli.app import app, fail, network_app, plot_app
 from comc_sim.config import ConfigError
-
-
-def _fail(message: str) -> typer.Exit:
-    """Print a one-line error to stderr; the caller raises the returned exit (code 2)."""
-    print(f"error: {message}", file=sys.stderr)
-    return typer.Exit(2)
 
 
 @app.command("run")
@@ -37,24 +30,22 @@ def run_cmd(
     try:
         sc = load_scenario(scenario)
     except ConfigError as err:
-        raise _fail(str(err)) from None
+        raise fail(str(err)) from None
     if duration is not None:
         if duration <= 0:
-            raise _fail(f"--duration {duration:g}: must be positive (s)")
+            raise fail(f"--duration {duration:g}: must be positive (s)")
         sc = sc.with_duration(duration)
     if seed < 0:
-        raise _fail(f"--seed {seed}: must be a whole number >= 0")
+        raise fail(f"--seed {seed}: must be a whole number >= 0")
     if controller not in CONTROLLERS:
-        raise _fail(f"--controller {controller!r}: unknown; registered: {', '.join(sorted(CONTROLLERS))}")
+        raise fail(f"--controller {controller!r}: unknown; registered: {', '.join(sorted(CONTROLLERS))}")
     out_dir = out or Path("runs") / f"{sc.name}-{controller}-s{seed}"
+    from comc_sim.metrics import HEADLINE_METRICS, SAFETY_METRICS
     from comc_sim.sim import simulate
 
     result = simulate(sc, CONTROLLERS[controller](sc, seed), seed, out_dir, progress=progress)
-    keys = (
-        "mainline_delay_s", "ramp_delay_s", "overall_delay_s", "throughput_vph",
-        "vehicles_completed", "insertion_backlog", "collisions", "teleports", "emergency_brakes", "wall_s",
-    )  # fmt: skip
-    print(json.dumps({k: result[k] for k in keys}))
+    keys = (*HEADLINE_METRICS, *SAFETY_METRICS, "wall_s")
+    print(json.dumps({k: result.get(k) for k in keys}))
     print(f"wrote {out_dir}")
 
 
@@ -76,7 +67,7 @@ def network_build_cmd(
         try:
             geometry = load_scenario(scenario).network
         except ConfigError as err:
-            raise _fail(str(err)) from None
+            raise fail(str(err)) from None
     net = build_network(geometry, out or default_network_dir())
     print(f"wrote {net}")
 
@@ -84,7 +75,7 @@ def network_build_cmd(
 def _run_dir(run_dir: Path) -> Path:
     """Check that ``run_dir`` holds a finished run."""
     if not (run_dir / "summary.json").exists():
-        raise _fail(f"{run_dir}: not a finished run directory (no summary.json)")
+        raise fail(f"{run_dir}: not a finished run directory (no summary.json)")
     return run_dir
 
 
@@ -107,7 +98,7 @@ def plot_trajectories_cmd(
         end_s = float(traj["time_s"].max()) if len(traj) else 300.0
         window = (max(0.0, end_s - 300.0), end_s)
     if window[1] <= window[0]:
-        raise _fail(f"--window {window[0]:g} {window[1]:g}: END must be after START")
+        raise fail(f"--window {window[0]:g} {window[1]:g}: END must be after START")
     title = json.loads((run_dir / "summary.json").read_text()).get("scenario", run_dir.name)
     plot_trajectories(traj, window, output, title=f"{title}: {window[0]:g}-{window[1]:g} s")
     print(f"wrote {output}")

@@ -11,6 +11,7 @@ from typer.testing import CliRunner
 
 from comc_sim.cli import app
 from comc_sim.controllers import CONTROLLERS
+from comc_sim.metrics import COMC_METRICS, HEADLINE_METRICS, SAFETY_METRICS, RunSummary
 from comc_sim.run_scenario import load_scenario
 from comc_sim.sim import simulate
 
@@ -44,7 +45,7 @@ def test_comc_2c_coordination_accuracy(run_2c: tuple[dict[str, object], pd.DataF
     assert isinstance(plan, dict)
     extra = load_scenario("2C").comc.extra_members
     assert done["platoon_size"].between(plan["n"], plan["n"] + extra).all()
-    assert float(summary["arrival_error_s"]) < 1.0  # type: ignore[arg-type]
+    assert float(summary["arrival_error_s"]) < 1.0
     assert (done["leader_arrival_error_s"].abs() < 1.0).all()
     assert ((done["leader_speed_at_mp_kmh"] - plan["v_c_kmh"]).abs() < 2.0).all()
     assert ((done["mean_member_speed_at_mp_kmh"] - plan["v_c_kmh"]).abs() < 2.0).all()
@@ -109,3 +110,13 @@ def test_cli_runs_comc(tmp_path: Path) -> None:
     )
     assert result.exit_code == 0, result.output
     assert json.loads((tmp_path / "summary.json").read_text())["controller"] == "comc"
+
+
+def test_comc_summary_keys_are_the_declared_ones(
+    run_2c: tuple[dict[str, object], pd.DataFrame, Path],
+) -> None:
+    """summary.json holds the typed schema's keys only, and every CoMC figure the report reads."""
+    summary, _, _ = run_2c
+    assert set(summary) <= set(RunSummary.__annotations__)
+    assert set(COMC_METRICS) <= set(summary)
+    assert set(HEADLINE_METRICS) | set(SAFETY_METRICS) <= set(summary)

@@ -27,7 +27,7 @@ def test_comc_full_run_is_safe_and_merges_every_member(name: str, seed: int, tmp
     assert summary["collisions"] == 0
     assert summary["teleports"] == 0
     assert summary["emergency_brakes"] == 0
-    assert float(summary["arrival_error_s"]) < 1.0  # type: ignore[arg-type]
+    assert float(summary["arrival_error_s"]) < 1.0
     cycles = pd.read_parquet(tmp_path / "cycles.parquet")
     done = cycles[cycles["phase"] == "finished"]
     positions = [x for row in done["merge_positions_m"] for x in row.split(",")]

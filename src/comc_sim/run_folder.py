@@ -1,0 +1,160 @@
+"""The run folder: the SUMO inputs of a run (``sumo.sumocfg``, detectors, ``config.json``) and its outputs.
+
+``sumo.sumocfg`` replays the uncontrolled run with the plain ``sumo`` binary; the outputs are the
+derived tables and ``summary.json``, written once when the run is over.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from typing import cast
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+from comc_sim import metrics, records
+from comc_sim.controllers.base import Controller
+from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry
+from comc_sim.run_scenario import RunScenario
+
+NET_FILE = "corridor.net.xml"
+"""Network file name inside a run directory."""
+ROUTES_FILE = records.ROUTES
+"""Route (demand) file name inside a run directory."""
+DETECTORS_FILE = "detectors.add.xml"
+"""Detector definitions inside a run directory."""
+CONFIG_FILE = "sumo.sumocfg"
+"""The replayable SUMO configuration of a run."""
+
+ENTRY_DETECTOR = metrics.ENTRY
+"""Instant induction loops at the start of each stream's measured section."""
+EXIT_DETECTOR = metrics.EXIT
+"""Instant induction loop at the end of the measured section (shared by both streams)."""
+
+
+def mainline_position(geometry: CorridorGeometry, dist_m: float) -> tuple[str, float]:
+    """(lane id, lane position) of the mainline through lane at ``dist_m`` from the mainline entry."""
+    x_m = dist_m - geometry.upstream_m
+    if x_m < 0:
+        return f"{MAIN_UP}_0", dist_m
+    if x_m < geometry.acc_lane_m:
+        return f"{ACC}_1", x_m
+    return f"{MAIN_DOWN}_0", min(x_m - geometry.acc_lane_m, geometry.downstream_m)
+
+
+def cross_section_distances_m(scenario: RunScenario) -> list[float]:
+    """Mainline distances of the cross-section detectors."""
+    run = scenario.run
+    count = round((run.cross_section_to_m - run.cross_section_from_m) / run.cross_section_spacing_m)
+    return [run.cross_section_from_m + i * run.cross_section_spacing_m for i in range(count + 1)]
+
+
+def detectors_xml(scenario: RunScenario, geometry: CorridorGeometry) -> str:
+    """Instant loops at the measured-section ends and E1 loops at the mainline cross-sections."""
+    border = scenario.run.border_m
+    lines = ["<additional>"]
+    instant = [
+        (ENTRY_DETECTOR["main"], f"{MAIN_UP}_0", border),
+        (ENTRY_DETECTOR["ramp"], f"{RAMP}_0", border),
+        (EXIT_DETECTOR, f"{MAIN_DOWN}_0", geometry.downstream_m - border),
+    ]
+    for det_id, lane, pos in instant:
+        lines.append(
+            f'    <instantInductionLoop id="{det_id}" lane="{lane}" pos="{pos:.3f}" '
+            f'file="{records.PASSAGES}"/>'
+        )
+    period = scenario.run.cross_section_period_s
+    for dist in cross_section_distances_m(scenario):
+        lane, pos = mainline_position(geometry, dist)
+        lines.append(
+            f'    <inductionLoop id="xs_{dist:.0f}" lane="{lane}" pos="{pos:.3f}" period="{period:g}" '
+            f'file="{records.CROSS_SECTIONS}"/>'
+        )
+    lines.append("</additional>")
+    return "\n".join(lines) + "\n"
+
+
+def sumo_options(scenario: RunScenario, seed: int) -> dict[str, str]:
+    """The SUMO options of a run (written to ``sumo.sumocfg``)."""
+    s = scenario.sumo
+    return {
+        "net-file": NET_FILE,
+        "route-files": ROUTES_FILE,
+        "additional-files": DETECTORS_FILE,
+        "begin": "0",
+        "end": f"{scenario.run.duration_s:g}",
+        "step-length": f"{scenario.run.step_length_s:g}",
+        "seed": str(seed),
+        "collision.action": s.collision_action,
+        "collision.mingap-factor": f"{s.collision_mingap_factor:g}",
+        "collision.check-junctions": "true",
+        "time-to-teleport": f"{s.time_to_teleport_s:g}",
+        "tripinfo-output": records.TRIPINFO,
+        "tripinfo-output.write-unfinished": "true",
+        "fcd-output": records.FCD,
+        "device.fcd.period": f"{scenario.run.trajectory_period_s:g}",
+        "fcd-output.attributes": "id,lane,pos,speed",
+        "collision-output": records.COLLISIONS,
+        "statistic-output": records.STATISTICS,
+        "log": records.LOG,
+        "no-step-log": "true",
+        "duration-log.disable": "true",
+    }
+
+
+def sumocfg_xml(options: dict[str, str]) -> str:
+    """A SUMO configuration file holding ``options``."""
+    lines = ["<configuration>"]
+    lines.extend(f"    <{key} value={quoteattr(value)}/>" for key, value in options.items())
+    lines.append("</configuration>")
+    return "\n".join(lines) + "\n"
+
+
+def write_sumo_inputs(
+    out_dir: Path, scenario: RunScenario, seed: int, sumo_version: str, controller_name: str
+) -> Path:
+    """Write detectors, ``sumo.sumocfg`` and ``config.json`` next to the net and routes; return the cfg."""
+    (out_dir / DETECTORS_FILE).write_text(detectors_xml(scenario, scenario.network))
+    cfg = out_dir / CONFIG_FILE
+    cfg.write_text(sumocfg_xml(sumo_options(scenario, seed)))
+    config = {
+        "scenario": scenario.resolved(),
+        "seed": seed,
+        "sumo_version": sumo_version,
+        "controller": controller_name,
+    }
+    (out_dir / "config.json").write_text(json.dumps(config, indent=2) + "\n")
+    return cfg
+
+
+def _json_safe(value: object) -> object:
+    """NaN -> None so ``summary.json`` is valid JSON."""
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    return value
+
+
+def write_outputs(
+    rec: records.RunRecords, controller: Controller, wall_start_s: float
+) -> metrics.RunSummary:
+    """Derive the tables and ``summary.json`` of a finished run into its directory; return the summary.
+
+    ``wall_s`` in the summary is the wall time from ``wall_start_s`` (a ``time.perf_counter()``)
+    to the summary, the derived tables included.
+    """
+    out = rec.out_dir
+    vehicles = metrics.vehicle_table(rec)
+    vehicles.to_parquet(out / "vehicles.parquet", index=False)
+    metrics.trajectories(rec).to_parquet(out / "trajectories.parquet", index=False)
+    metrics.cross_section_speeds(rec).to_parquet(out / "cross_sections.parquet", index=False)
+    metrics.collision_pairs(rec).to_csv(out / "collisions.csv", index=False)
+    for name, table in controller.tables().items():
+        table.to_parquet(out / f"{name}.parquet", index=False)
+    result: dict[str, object] = dict(metrics.summary(rec, vehicles))
+    result.update(controller.summary())
+    result["wall_s"] = round(time.perf_counter() - wall_start_s, 3)
+    (out / "summary.json").write_text(
+        json.dumps({k: _json_safe(v) for k, v in result.items()}, indent=2) + "\n"
+    )
+    return cast(metrics.RunSummary, result)
