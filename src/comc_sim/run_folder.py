@@ -9,8 +9,8 @@ from __future__ import annotations
 import json
 import math
 import time
-from typing import cast
 from pathlib import Path
+from typing import cast
 from xml.sax.saxutils import quoteattr
 
 from comc_sim import metrics, records
