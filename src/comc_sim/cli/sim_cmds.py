@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from comc_sim.cli.app import app, fail, network_app, plot_app
+from comc_sim.cli.app import app, fail, network_app
 from comc_sim.config import ConfigError
 
 
@@ -70,52 +70,3 @@ def network_build_cmd(
             raise fail(str(err)) from None
     net = build_network(geometry, out or default_network_dir())
     print(f"wrote {net}")
-
-
-def _run_dir(run_dir: Path) -> Path:
-    """Check that ``run_dir`` holds a finished run."""
-    if not (run_dir / "summary.json").exists():
-        raise fail(f"{run_dir}: not a finished run directory (no summary.json)")
-    return run_dir
-
-
-@plot_app.command("trajectories")
-def plot_trajectories_cmd(
-    run_dir: Annotated[Path, typer.Argument(help="A run directory written by comc run.")],
-    output: Annotated[Path, typer.Option("-o", "--output", help="PNG file to write.")],
-    window: Annotated[
-        tuple[float, float] | None, typer.Option(help="START END in s (default: the last 5 minutes).")
-    ] = None,
-) -> None:
-    """Fig. 7-style trajectories: mainline black, ramp red, a 5-minute window."""
-    import pandas as pd
-
-    from comc_sim.plots.runs import plot_trajectories
-
-    run_dir = _run_dir(run_dir)
-    traj = pd.read_parquet(run_dir / "trajectories.parquet")
-    if window is None:
-        end_s = float(traj["time_s"].max()) if len(traj) else 300.0
-        window = (max(0.0, end_s - 300.0), end_s)
-    if window[1] <= window[0]:
-        raise fail(f"--window {window[0]:g} {window[1]:g}: END must be after START")
-    title = json.loads((run_dir / "summary.json").read_text()).get("scenario", run_dir.name)
-    plot_trajectories(traj, window, output, title=f"{title}: {window[0]:g}-{window[1]:g} s")
-    print(f"wrote {output}")
-
-
-@plot_app.command("contour")
-def plot_contour_cmd(
-    run_dir: Annotated[Path, typer.Argument(help="A run directory written by comc run.")],
-    output: Annotated[Path, typer.Option("-o", "--output", help="PNG file to write.")],
-) -> None:
-    """Fig. 9-style speed contour of the mainline cross-sections."""
-    import pandas as pd
-
-    from comc_sim.plots.runs import plot_contour
-
-    run_dir = _run_dir(run_dir)
-    cs = pd.read_parquet(run_dir / "cross_sections.parquet")
-    title = json.loads((run_dir / "summary.json").read_text()).get("scenario", run_dir.name)
-    plot_contour(cs, output, title=str(title))
-    print(f"wrote {output}")

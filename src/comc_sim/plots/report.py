@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import matplotlib
@@ -13,7 +14,15 @@ import pandas as pd
 
 from comc_sim.planner_inputs import load_paper
 from comc_sim.plots.planner import PAPER_RC, plot_capacity, plot_vc_curve
-from comc_sim.plots.runs import STREAM_COLOURS
+from comc_sim.plots.runs import (
+    FACILITATOR_COLOUR,
+    PLATOON_COLOURS,
+    draw_speed_contour,
+    draw_timespace,
+    run_marks,
+    run_title,
+)
+from comc_sim.timespace import CELL_M, CELL_S, Grid, edie_cells, mainline_samples, speed_grid
 
 WINDOW_S = 300.0
 """Length of the Fig. 7 trajectory window (five minutes, as in the paper)."""
@@ -36,24 +45,26 @@ def _run_dir(batch_dir: Path, scenario: str, controller: str, seed: int) -> Path
 
 
 def plot_trajectory_pair(batch_dir: Path, scenario: str, seed: int, duration_s: float, out: Path) -> Path:
-    """Fig. 7 for one scenario: base above, CoMC below, the same five minutes, mainline black, ramp red."""
+    """Fig. 7 for one scenario: base above, CoMC below, the same five minutes, annotated.
+
+    Mainline black, ramp red; with CoMC the plan's SC, WP, MP and EM, F (blue), each platoon in a
+    colour of its own and one cycle's shock front at omega (:func:`comc_sim.plots.runs.draw_timespace`).
+    """
     window = trajectory_window(duration_s)
     with plt.rc_context(PAPER_RC):
-        fig, axes = plt.subplots(2, 1, figsize=(7.0, 5.2), sharex=True, sharey=True)
+        fig, axes = plt.subplots(2, 1, figsize=(7.0, 5.6), sharex=True, sharey=True)
         for ax, controller in zip(axes, ("base", "comc"), strict=True):
-            path = _run_dir(batch_dir, scenario, controller, seed) / "trajectories.parquet"
-            traj = pd.read_parquet(path, columns=["time_s", "veh", "stream", "x_m"])
-            part = traj[traj["time_s"].between(*window)]
-            for stream in ("main", "ramp"):
-                rows = part[part["stream"] == stream].sort_values(["veh", "time_s"])
-                for _veh, one in rows.groupby("veh", sort=False):
-                    ax.plot(one["time_s"], one["x_m"], color=STREAM_COLOURS[stream], lw=0.45)
-            ax.axhline(0.0, color="0.5", lw=0.6, ls="--")
-            ax.set_title(f"{scenario} {CASE_LABEL[controller]} (seed {seed})", loc="left")
+            run_dir = _run_dir(batch_dir, scenario, controller, seed)
+            traj = pd.read_parquet(run_dir / "trajectories.parquet")
+            draw_timespace(ax, traj, window, run_marks(run_dir))
+            ax.set_title(run_title(run_dir), loc="left")
             ax.set_ylabel("position to MP (m)")
-            ax.set_xlim(*window)
-            ax.set_ylim(-1500, 500)
         axes[-1].set_xlabel("time (s)")
+        legend = [("black", 0.6, "mainline"), ("red", 0.6, "ramp"), (FACILITATOR_COLOUR, 1.8, "F")]
+        legend.append((PLATOON_COLOURS[0], 0.9, "platoon (a colour per cycle)"))
+        handles = [axes[-1].plot([], [], color=c, lw=w, label=label)[0] for c, w, label in legend]
+        handles += axes[-1].plot([], [], color="C4", lw=1.4, ls=":", label="shock front at omega from SC")
+        fig.legend(handles=handles, loc="lower center", ncol=5, frameon=False, bbox_to_anchor=(0.5, -0.04))
         fig.savefig(out)
         plt.close(fig)
     return out
@@ -92,8 +103,22 @@ def plot_delay_change(changes: pd.DataFrame, out: Path) -> Path:
     return out
 
 
+def edie_grid(run_dir: Path, cell_s: float = CELL_S, cell_m: float = CELL_M) -> tuple[np.ndarray, ...]:
+    """Edie speeds of a run's mainline over its whole horizon and recorded range (cell edges, speeds)."""
+    run = json.loads((run_dir / "config.json").read_text())["scenario"]["run"]
+    grid = Grid.regular(
+        0.0, float(run["duration_s"]), float(run["trajectory_from_m"]), float(run["trajectory_to_m"]),
+        cell_s, cell_m,
+    )  # fmt: skip
+    traj = pd.read_parquet(run_dir / "trajectories.parquet")
+    return speed_grid(edie_cells(mainline_samples(traj), grid, float(run["trajectory_period_s"])))
+
+
 def plot_contour_grid(batch_dir: Path, scenarios: list[str], seed: int, out: Path) -> Path:
-    """Fig. 9: mainline speed contours (5-minute cross-section means), a row per scenario."""
+    """Fig. 9: mainline speed contours from the trajectories (Edie, 30 s x 50 m), a row per scenario.
+
+    One colour scale for every panel (``SPEED_RANGE_KMH``), base left, CoMC right.
+    """
     with plt.rc_context(PAPER_RC):
         fig, axes = plt.subplots(
             len(scenarios),
@@ -107,28 +132,17 @@ def plot_contour_grid(batch_dir: Path, scenarios: list[str], seed: int, out: Pat
         for row, scenario in enumerate(scenarios):
             for col, controller in enumerate(("base", "comc")):
                 ax = axes[row][col]
-                cs = pd.read_parquet(
-                    _run_dir(batch_dir, scenario, controller, seed) / "cross_sections.parquet"
-                )
-                grid = cs.pivot_table(index="dist_m", columns="begin_s", values="speed_kmh", aggfunc="mean")
-                mesh = ax.pcolormesh(
-                    np.asarray(grid.columns, dtype=float) / 60.0,
-                    np.asarray(grid.index, dtype=float),
-                    grid.to_numpy(),
-                    cmap="RdYlGn",
-                    vmin=0,
-                    vmax=130,
-                    shading="nearest",
-                )
-                ax.set_title(f"{scenario} {CASE_LABEL[controller]}", loc="left")
+                run_dir = _run_dir(batch_dir, scenario, controller, seed)
+                mesh = draw_speed_contour(ax, *edie_grid(run_dir))
+                ax.set_title(run_title(run_dir), loc="left")
                 ax.grid(False)
                 if col == 0:
-                    ax.set_ylabel("mainline (m)")
+                    ax.set_ylabel("to MP (m)")
         for ax in axes[-1]:
             ax.set_xlabel("time (min)")
         fig.tight_layout()
         if mesh is not None:
-            fig.colorbar(mesh, ax=axes, label="speed (km/h)", shrink=0.8)
+            fig.colorbar(mesh, ax=axes, label="speed (km/h)", shrink=0.8)  # type: ignore[arg-type]
         fig.savefig(out)
         plt.close(fig)
     return out
@@ -148,11 +162,16 @@ def report_figures(batch_dir: Path, runs: pd.DataFrame, changes: pd.DataFrame) -
     duration = float(runs["duration_s"].max()) if "duration_s" in runs else 7200.0
     fig7 = []
     for scenario, seed in first_seed.items():
-        name = f"fig7_trajectories_{scenario}.png"
+        name = f"fig7_trajectories_{scenario}_seed{seed}.png"
         plot_trajectory_pair(batch_dir, scenario, seed, duration, batch_dir / name)
         fig7.append(name)
     if fig7:
-        images["Fig. 7: trajectories, five minutes (mainline black, ramp red)"] = fig7
+        images[
+            (
+                "Fig. 7: trajectories, five minutes (mainline black, ramp red; CoMC: F blue, platoons "
+                "coloured, SC/WP/MP/EM dashed, shock front dotted)"
+            )
+        ] = fig7
     if not changes.empty:
         plot_delay_change(changes, batch_dir / "fig8_changes.png")
         images["Fig. 8: change in travel time and delay with CoMC (bars: ours, ticks: paper)"] = [
@@ -161,8 +180,10 @@ def report_figures(batch_dir: Path, runs: pd.DataFrame, changes: pd.DataFrame) -
     if first_seed:
         seed = min(first_seed.values())
         scenarios = [s for s, sd in first_seed.items() if sd == seed]
-        plot_contour_grid(batch_dir, scenarios, seed, batch_dir / "fig9_speed_contours.png")
-        images[f"Fig. 9: mainline speed contours (seed {seed})"] = ["fig9_speed_contours.png"]
+        fig9 = f"fig9_speed_contours_seed{seed}.png"
+        plot_contour_grid(batch_dir, scenarios, seed, batch_dir / fig9)
+        title = f"Fig. 9: mainline speed contours, Edie speeds in 30 s x 50 m cells (seed {seed})"
+        images[title] = [fig9]
     paper = load_paper()
     plot_vc_curve(paper.params, 1800, 500, batch_dir / "fig5_vc_curve.png")
     plot_capacity(paper.params, batch_dir / "fig6_capacity.png", paper.table4)

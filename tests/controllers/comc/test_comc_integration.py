@@ -120,3 +120,32 @@ def test_comc_summary_keys_are_the_declared_ones(
     assert set(summary) <= set(RunSummary.__annotations__)
     assert set(COMC_METRICS) <= set(summary)
     assert set(HEADLINE_METRICS) | set(SAFETY_METRICS) <= set(summary)
+
+
+def test_annotated_plots_of_a_comc_run(
+    run_2c: tuple[dict[str, object], pd.DataFrame, Path], tmp_path: Path
+) -> None:
+    """The time-space diagram finds F, the platoons and the plan's positions; the contours draw."""
+    from comc_sim.plots.runs import run_marks, run_title
+
+    _, cycles, out = run_2c
+    marks = run_marks(out)
+    assert set(marks.positions_m) == {"SC", "WP", "MP", "EM"}
+    assert marks.positions_m["SC"] == pytest.approx(-float(cycles["planned_d_m"].iloc[0]))
+    assert marks.facilitators == set(cycles["facilitator"])
+    released = cycles[cycles["platoon_size"] > 0]
+    assert [len(p) for p in marks.platoons] == list(released["platoon_size"])
+    assert run_title(out) == "2C CoMC seed 3"
+    for cmd in (
+        ["plot", "trajectories", str(out), "--window", "300", "600", "-o", str(tmp_path / "t.png")],
+        ["plot", "trajectories", str(out), "--colour-by", "speed", "-o", str(tmp_path / "s.png")],
+        ["plot", "contour", str(out), "--cell", "60", "100", "-o", str(tmp_path / "e.png")],
+        ["plot", "contour", str(out), "--source", "loops", "-o", str(tmp_path / "l.png")],
+    ):
+        result = CliRunner().invoke(app, cmd)
+        assert result.exit_code == 0, result.output
+        assert Path(cmd[cmd.index("-o") + 1]).stat().st_size > 10_000
+    bad = CliRunner().invoke(
+        app, ["plot", "contour", str(out), "--source", "radar", "-o", str(tmp_path / "x.png")]
+    )
+    assert bad.exit_code == 2 and "allowed trajectories, loops" in bad.output

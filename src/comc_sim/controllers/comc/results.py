@@ -41,6 +41,7 @@ def cycles_table(plan: Plan, cycles: list[Cycle]) -> pd.DataFrame:
                 "appointed_s": c.appointed_s,
                 "facilitator": c.facilitator,
                 "declined": ",".join(c.declined),
+                "members": ",".join(m.veh for m in members),
                 "release_s": c.sc_time_s,
                 "facilitator_speed_at_sc_kmh": mps_to_kmh(c.sc_speed_mps),
                 "facilitator_mp_planned_s": c.f_mp_planned_s,
