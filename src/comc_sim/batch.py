@@ -31,6 +31,9 @@ RUNS_DIR = "runs"
 FAILED_DIR = "failed"
 """Sub-folder of a batch with one JSON record per failed run."""
 
+DASK_CONNECT_TIMEOUT_S = 5.0
+"""How long (s) a batch waits for a Dask scheduler to answer before it gives up."""
+
 RAW_SUMO_OUTPUTS = ("sumo_fcd.parquet", "sumo_passages.parquet", "net-build")
 """Large raw SUMO files a batch run does not keep (the derived tables hold what the report needs;
 ``sumo.sumocfg`` in the run folder regenerates them)."""
@@ -101,7 +104,42 @@ def load_spec(path: Path) -> BatchSpec:
     for name in spec.controllers:
         if name not in CONTROLLERS:
             raise ConfigError(f"{where}: controllers: {name!r} unknown; registered: {', '.join(CONTROLLERS)}")
+    check_scenarios(spec, where)
     return spec
+
+
+def check_scenarios(spec: BatchSpec, where: str) -> None:
+    """Load every scenario of ``spec`` (before a batch folder exists) and check the horizon against it."""
+    from comc_sim.run_scenario import load_scenario
+
+    for ref in spec.scenarios:
+        try:
+            scenario = load_scenario(ref)
+        except ConfigError as err:
+            raise ConfigError(f"{where}: scenarios: {Path(ref).name!r}: {err}") from err
+        step_s = scenario.run.step_length_s
+        if 0 < spec.duration_s < step_s:
+            raise ConfigError(
+                f"{where}: duration_s = {spec.duration_s:g} is shorter than one simulation step of "
+                f"{scenario.name} ([run] step_length_s = {step_s:g} s); allowed 0 (the scenario's own) "
+                f"or [{step_s:g}, 86400] s"
+            )
+
+
+def check_scheduler(address: str) -> None:
+    """A Dask scheduler answers at ``address`` within :data:`DASK_CONNECT_TIMEOUT_S`."""
+    try:
+        from distributed import Client
+    except ImportError as err:  # pragma: no cover - depends on the optional extra
+        raise ConfigError("--scheduler needs the optional Dask extra: pip install 'comc-sim[dask]'") from err
+    try:
+        with Client(address, timeout=DASK_CONNECT_TIMEOUT_S):  # type: ignore[no-untyped-call]
+            pass
+    except (OSError, TimeoutError, ValueError, TypeError) as err:
+        raise ConfigError(
+            f"--scheduler {address}: no Dask scheduler answered within {DASK_CONNECT_TIMEOUT_S:g} s "
+            f"({type(err).__name__}: {str(err).splitlines()[0] if str(err) else 'no reply'})"
+        ) from err
 
 
 def _scenario_ref(name: str, base: Path) -> str:

@@ -8,6 +8,7 @@ the key and the allowed range, so a traffic engineer can fix the input without r
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 import types
 import typing
@@ -29,8 +30,19 @@ def read_toml(path: Path) -> dict[str, Any]:
             return tomllib.load(handle)
     except FileNotFoundError as err:
         raise ConfigError(f"{path}: file not found") from err
+    except IsADirectoryError as err:
+        raise ConfigError(f"{path}: is a folder, not a TOML file") from err
+    except PermissionError as err:
+        raise ConfigError(f"{path}: cannot be read (permission denied)") from err
+    except UnicodeDecodeError as err:
+        raise ConfigError(
+            f"{path}: not UTF-8 text (byte {err.object[err.start]:#04x} at offset {err.start}); "
+            "a TOML file must be UTF-8 text"
+        ) from err
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: not valid TOML ({err})") from err
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot be read ({err.strerror or err})") from err
 
 
 def range_text(field: dataclasses.Field[Any]) -> str:
@@ -44,7 +56,10 @@ def range_text(field: dataclasses.Field[Any]) -> str:
 
 
 def check_range(value: float, field: dataclasses.Field[Any], where: str) -> None:
-    """Raise :class:`ConfigError` if ``value`` lies outside the field's declared range."""
+    """Raise :class:`ConfigError` if ``value`` is NaN or infinite or lies outside the declared range."""
+    if not math.isfinite(value):
+        allowed = f"; allowed {range_text(field)}" if "range" in field.metadata else ""
+        raise ConfigError(f"{where}: {value!r} is not a finite number{allowed}")
     if "range" not in field.metadata:
         return
     lo, hi = field.metadata["range"]

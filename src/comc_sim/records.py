@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
+import pyarrow.parquet as pq
 
 from comc_sim.demand import stream_of
 from comc_sim.network import CorridorGeometry
@@ -64,6 +65,17 @@ def _num(series: pd.Series) -> pd.Series:
     return pd.to_numeric(series, errors="coerce")
 
 
+def _read_parquet(path: Path, columns: list[str]) -> pd.DataFrame:
+    """``columns`` of a SUMO Parquet output, or an empty table of them.
+
+    SUMO writes a file without columns when it has no rows (no vehicle inserted or detected in a
+    very short run).
+    """
+    if not set(columns) <= set(pq.read_schema(path).names):
+        return pd.DataFrame({name: pd.Series(dtype=object) for name in columns})
+    return pd.read_parquet(path, columns=columns)
+
+
 def read_demand(path: Path) -> pd.DataFrame:
     """Demanded vehicles from the route file."""
     rows = [
@@ -76,7 +88,7 @@ def read_demand(path: Path) -> pd.DataFrame:
 
 def read_trips(path: Path) -> pd.DataFrame:
     """Insertion and arrival times from SUMO's tripinfo (unfinished trips have arrival NaN)."""
-    raw = pd.read_parquet(path)
+    raw = _read_parquet(path, ["tripinfo_id", "tripinfo_depart", "tripinfo_departDelay", "tripinfo_arrival"])
     frame = pd.DataFrame(
         {
             "veh": raw["tripinfo_id"].astype(str),
@@ -91,7 +103,7 @@ def read_trips(path: Path) -> pd.DataFrame:
 
 def read_passages(path: Path) -> pd.DataFrame:
     """Front-bumper crossings ("enter" events) of the instant induction loops."""
-    raw = pd.read_parquet(path)
+    raw = _read_parquet(path, ["instantOut_state", "instantOut_id", "instantOut_vehID", "instantOut_time"])
     enter = raw[raw["instantOut_state"] == "enter"]
     return pd.DataFrame(
         {
@@ -104,8 +116,8 @@ def read_passages(path: Path) -> pd.DataFrame:
 
 def read_fcd(path: Path, geometry: CorridorGeometry) -> pd.DataFrame:
     """FCD samples with each vehicle's signed position relative to MP."""
-    raw = pd.read_parquet(
-        path, columns=["timestep_time", "vehicle_id", "vehicle_lane", "vehicle_pos", "vehicle_speed"]
+    raw = _read_parquet(
+        path, ["timestep_time", "vehicle_id", "vehicle_lane", "vehicle_pos", "vehicle_speed"]
     ).dropna(subset=["vehicle_id"])
     # few distinct lanes and vehicles: map their categories, not every row
     lane = raw["vehicle_lane"].astype("category")

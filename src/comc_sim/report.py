@@ -7,7 +7,6 @@ Pure functions over the run folders of a batch (their ``summary.json``); the fig
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,9 +20,13 @@ from comc_sim.batch import FAILED_DIR, RUNS_DIR
 from comc_sim.config import read_toml
 from comc_sim.metrics import COMC_METRICS, SAFETY_METRICS, STREAMS, TRAVEL_METRICS
 from comc_sim.planner_inputs import builtin_scenario_dir
+from comc_sim.run_files import check_tables, read_json_object
 
 MEASURES = {"travel_time": "Travel time", "delay": "Delay"}
 """Measure key -> table title (Table V: travel time, Table VI: delay)."""
+
+FIGURE_TABLES = ("trajectories.parquet", "cross_sections.parquet")
+"""Run tables the report's figures read."""
 
 CONFIDENCE = 0.95
 """Level of the seed-to-seed confidence intervals (Student t over the seeds)."""
@@ -33,9 +36,9 @@ def load_runs(batch_dir: Path) -> pd.DataFrame:
     """One row per completed run: its task (scenario, controller, seed) and its summary figures."""
     rows = []
     for summary_path in sorted((batch_dir / RUNS_DIR).glob("*/summary.json")):
-        summary = json.loads(summary_path.read_text())
+        summary = read_json_object(summary_path)
         task_path = summary_path.parent / "task.json"
-        task = json.loads(task_path.read_text()) if task_path.exists() else {}
+        task = read_json_object(task_path) if task_path.exists() else {}
         rows.append(
             {
                 "run": summary_path.parent.name,
@@ -50,7 +53,7 @@ def load_runs(batch_dir: Path) -> pd.DataFrame:
 
 def load_failures(batch_dir: Path) -> pd.DataFrame:
     """One row per failed run with its error."""
-    rows = [json.loads(p.read_text()) for p in sorted((batch_dir / FAILED_DIR).glob("*.json"))]
+    rows = [read_json_object(p) for p in sorted((batch_dir / FAILED_DIR).glob("*.json"))]
     return pd.DataFrame([{"run": r["key"], "error": r["error"]} for r in rows], columns=["run", "error"])
 
 
@@ -235,6 +238,8 @@ def write_report(batch_dir: Path, figures: bool = True) -> Path:
     runs = load_runs(batch_dir)
     if runs.empty:
         raise FileNotFoundError(f"{batch_dir}: no completed runs (runs/*/summary.json)")
+    if figures:  # the figures read these tables: a corrupt one is an error before anything is written
+        check_tables(batch_dir / RUNS_DIR / r / name for r in runs["run"] for name in FIGURE_TABLES)
     paper = load_paper_results()
     agg = aggregate(runs, [c for c in METRIC_COLUMNS if c in runs])
     table5 = results_table(agg, paper, "travel_time")

@@ -254,6 +254,22 @@ def _read_chain(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
     return _merge(_read_chain(path.parent / parent, (*seen, path)), data)
 
 
+def builtin_scenario_names() -> list[str]:
+    """Names of the built-in simulation scenarios: the shipped files with ``extends`` or ``[demand]``.
+
+    Batch specs, ``defaults.toml``, ``paper.toml`` and ``paper-results.toml`` are not scenarios.
+    """
+    names = []
+    for path in sorted(builtin_scenario_dir().glob("*.toml")):
+        try:
+            data = read_toml(path)
+        except ConfigError:
+            continue
+        if "extends" in data or "demand" in data:
+            names.append(path.stem)
+    return names
+
+
 def resolve_path(name_or_path: str) -> Path:
     """A TOML path, or a built-in scenario name such as ``2C``."""
     candidate = Path(name_or_path)
@@ -262,9 +278,7 @@ def resolve_path(name_or_path: str) -> Path:
     builtin = builtin_scenario_dir() / f"{name_or_path}.toml"
     if builtin.exists():
         return builtin
-    names = sorted(
-        p.stem for p in builtin_scenario_dir().glob("*.toml") if p.stem not in ("defaults", "paper")
-    )
+    names = builtin_scenario_names()
     raise ConfigError(
         f"{name_or_path}: no such file and no built-in scenario of that name; built-in: {', '.join(names)}"
     )

@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from comc_sim.cli.app import app, fail
+from comc_sim.cli.checks import check_jobs, check_out_dir
 from comc_sim.config import ConfigError
 
 JobsOption = Annotated[
@@ -22,12 +23,14 @@ ProgressOption = Annotated[bool, typer.Option(help="Show a progress bar.")]
 
 def _run(spec_path: Path, out: Path, jobs: int | None, scheduler: str | None, progress: bool) -> bool:
     """Run a batch spec into ``out``; print what failed; True when every run succeeded."""
-    from comc_sim.batch import load_spec, run_batch
+    from comc_sim.batch import check_scheduler, load_spec, run_batch
 
-    if jobs is not None and jobs < 1:
-        raise fail(f"--jobs {jobs}: must be at least 1")
+    check_jobs(jobs)
     try:
         spec = load_spec(spec_path)
+        check_out_dir(out)
+        if scheduler is not None:
+            check_scheduler(scheduler)
         result = run_batch(spec, out, jobs=jobs, scheduler=scheduler, progress=progress)
     except ConfigError as err:
         raise fail(str(err)) from err
@@ -45,7 +48,7 @@ def _report(out: Path) -> Path:
 
     try:
         report = write_report(out)
-    except FileNotFoundError as err:
+    except (FileNotFoundError, ConfigError) as err:
         raise fail(str(err)) from err
     typer.echo(f"wrote {report}")
     return report
@@ -86,6 +89,7 @@ def reproduce_cmd(
     """The paper's experiment (batch + report) in one command; ``--quick`` is a reduced default."""
     from comc_sim.batch import builtin_spec
 
+    check_jobs(jobs)
     name = "quick-batch" if quick else "paper-batch"
     folder = out or Path("runs") / ("reproduce-quick" if quick else "reproduce-paper")
     ok = _run(builtin_spec(name), folder, jobs or os.cpu_count(), scheduler, progress)

@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from comc_sim.cli.app import app, fail, plot_app
+from comc_sim.cli.checks import check_finite, check_image
 from comc_sim.config import ConfigError, read_toml
 from comc_sim.planner import VARIANTS, Plan, Variant, plan_for
 from comc_sim.planner_inputs import PlannerParams, load_paper, mps_to_kmh, parse_params
@@ -122,6 +123,8 @@ def plan(
             return
         if main is None or ramp is None:
             raise fail("give --main VPH and --ramp VPH (or --table4)")
+        check_finite("--main", main)
+        check_finite("--ramp", ramp)
         result = plan_for(load_params(params), main, ramp, chosen)
     except ConfigError as err:
         raise fail(str(err)) from err
@@ -141,6 +144,9 @@ def plot_vc_curve_cmd(
     """Fig. 5: D_opt | v_C against v_C with the optimum marked."""
     from comc_sim.plots.planner import plot_vc_curve
 
+    check_image(out)
+    check_finite("--main", main)
+    check_finite("--ramp", ramp)
     chosen = check_variant(variant)
     try:
         plot_vc_curve(load_params(params), main, ramp, out, chosen)
@@ -157,6 +163,7 @@ def plot_capacity_cmd(
     """Fig. 6: the maximum ramp flow CoMC can serve against mainline flow, both variants."""
     from comc_sim.plots.planner import plot_capacity
 
+    check_image(out)
     try:
         plot_capacity(load_params(params), out, load_paper().table4)
     except ConfigError as err:

@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from comc_sim.cli.app import app, fail, network_app, plot_app
+from comc_sim.cli.checks import check_duration, check_image, check_out_dir, check_seed, check_window
 from comc_sim.config import ConfigError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 @app.command("run")
@@ -32,14 +36,13 @@ def run_cmd(
     except ConfigError as err:
         raise fail(str(err)) from None
     if duration is not None:
-        if duration <= 0:
-            raise fail(f"--duration {duration:g}: must be positive (s)")
+        check_duration(duration, sc)
         sc = sc.with_duration(duration)
-    if seed < 0:
-        raise fail(f"--seed {seed}: must be a whole number >= 0")
+    check_seed(seed)
     if controller not in CONTROLLERS:
         raise fail(f"--controller {controller!r}: unknown; registered: {', '.join(sorted(CONTROLLERS))}")
     out_dir = out or Path("runs") / f"{sc.name}-{controller}-s{seed}"
+    check_out_dir(out_dir)
     from comc_sim.metrics import HEADLINE_METRICS, SAFETY_METRICS
     from comc_sim.sim import simulate
 
@@ -68,7 +71,9 @@ def network_build_cmd(
             geometry = load_scenario(scenario).network
         except ConfigError as err:
             raise fail(str(err)) from None
-    net = build_network(geometry, out or default_network_dir())
+    net_dir = out or default_network_dir()
+    check_out_dir(net_dir)
+    net = build_network(geometry, net_dir)
     print(f"wrote {net}")
 
 
@@ -77,6 +82,26 @@ def _run_dir(run_dir: Path) -> Path:
     if not (run_dir / "summary.json").exists():
         raise fail(f"{run_dir}: not a finished run directory (no summary.json)")
     return run_dir
+
+
+def _title(run_dir: Path) -> str:
+    """The scenario name from the run's ``summary.json`` (a corrupt file is an error naming it)."""
+    from comc_sim.run_files import read_summary
+
+    try:
+        return str(read_summary(run_dir / "summary.json").get("scenario", run_dir.name))
+    except ConfigError as err:
+        raise fail(str(err)) from None
+
+
+def _table(path: Path, columns: list[str]) -> pd.DataFrame:
+    """A run table, or a one-line error naming the missing or unreadable file."""
+    from comc_sim.run_files import read_table
+
+    try:
+        return read_table(path, columns)
+    except ConfigError as err:
+        raise fail(str(err)) from None
 
 
 @plot_app.command("trajectories")
@@ -88,18 +113,19 @@ def plot_trajectories_cmd(
     ] = None,
 ) -> None:
     """Fig. 7-style trajectories: mainline black, ramp red, a 5-minute window."""
-    import pandas as pd
-
     from comc_sim.plots.runs import plot_trajectories
 
+    check_image(output)
     run_dir = _run_dir(run_dir)
-    traj = pd.read_parquet(run_dir / "trajectories.parquet")
+    title = _title(run_dir)
+    path = run_dir / "trajectories.parquet"
+    traj = _table(path, ["time_s", "veh", "stream", "x_m"])
+    if traj.empty:
+        raise fail(f"{path}: no trajectory samples to draw")
+    first_s, last_s = float(traj["time_s"].min()), float(traj["time_s"].max())
     if window is None:
-        end_s = float(traj["time_s"].max()) if len(traj) else 300.0
-        window = (max(0.0, end_s - 300.0), end_s)
-    if window[1] <= window[0]:
-        raise fail(f"--window {window[0]:g} {window[1]:g}: END must be after START")
-    title = json.loads((run_dir / "summary.json").read_text()).get("scenario", run_dir.name)
+        window = (max(first_s, last_s - 300.0), last_s)
+    check_window(window, first_s, last_s)
     plot_trajectories(traj, window, output, title=f"{title}: {window[0]:g}-{window[1]:g} s")
     print(f"wrote {output}")
 
@@ -110,12 +136,14 @@ def plot_contour_cmd(
     output: Annotated[Path, typer.Option("-o", "--output", help="PNG file to write.")],
 ) -> None:
     """Fig. 9-style speed contour of the mainline cross-sections."""
-    import pandas as pd
-
     from comc_sim.plots.runs import plot_contour
 
+    check_image(output)
     run_dir = _run_dir(run_dir)
-    cs = pd.read_parquet(run_dir / "cross_sections.parquet")
-    title = json.loads((run_dir / "summary.json").read_text()).get("scenario", run_dir.name)
-    plot_contour(cs, output, title=str(title))
+    title = _title(run_dir)
+    path = run_dir / "cross_sections.parquet"
+    cs = _table(path, ["begin_s", "dist_m", "speed_kmh"])
+    if cs.empty:
+        raise fail(f"{path}: no cross-section intervals to draw")
+    plot_contour(cs, output, title=title)
     print(f"wrote {output}")
