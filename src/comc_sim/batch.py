@@ -13,9 +13,12 @@ import json
 import multiprocessing
 import os
 import shutil
+import signal
+import threading
 import traceback
-from collections.abc import Iterable, Iterator
+from collections.abc import Generator, Iterable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from contextlib import closing
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -207,6 +210,15 @@ def run_task(task: RunTask, batch_dir: str) -> dict[str, Any]:
 
 
 # ---- the batch ---------------------------------------------------------------------------------
+class BatchInterruptedError(Exception):
+    """The batch was stopped by SIGINT (Ctrl-C): its workers are stopped, its partial runs removed."""
+
+    def __init__(self, complete: int, total: int) -> None:
+        super().__init__(f"interrupted: {complete} of {total} runs complete")
+        self.complete = complete
+        self.total = total
+
+
 @dataclass
 class BatchResult:
     """What a batch did: how many runs were done, skipped (already complete) and failed."""
@@ -225,9 +237,14 @@ def prepare(batch_dir: Path, spec: BatchSpec) -> list[RunTask]:
     """Create the batch folder, write the resolved spec, clear partial runs; return the runs to do."""
     (batch_dir / RUNS_DIR).mkdir(parents=True, exist_ok=True)
     (batch_dir / "batch.json").write_text(json.dumps(asdict(spec), indent=2) + "\n")
+    remove_partial_runs(batch_dir)
+    return spec.tasks()
+
+
+def remove_partial_runs(batch_dir: Path) -> None:
+    """Delete the hidden folders of runs that did not finish."""
     for partial in (batch_dir / RUNS_DIR).glob(".*.partial-*"):
         shutil.rmtree(partial, ignore_errors=True)
-    return spec.tasks()
 
 
 def run_batch(
@@ -237,7 +254,27 @@ def run_batch(
     scheduler: str | None = None,
     progress: bool = True,
 ) -> BatchResult:
-    """Run every task not yet complete, ``jobs`` processes at a time (or on a Dask cluster)."""
+    """Run every task not yet complete, ``jobs`` processes at a time (or on a Dask cluster).
+
+    SIGINT (Ctrl-C) stops the workers at once and raises :class:`BatchInterruptedError`; completed runs
+    stay, partial ones are removed, and running the same batch again resumes it.
+    """
+    tasks = spec.tasks()
+    try:
+        return _run_tasks(spec, batch_dir, jobs, scheduler, progress)
+    except KeyboardInterrupt:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C waits for the clean-up
+        try:
+            remove_partial_runs(batch_dir)
+            complete = sum(is_complete(batch_dir, task) for task in tasks)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        raise BatchInterruptedError(complete, len(tasks)) from None
+
+
+def _run_tasks(
+    spec: BatchSpec, batch_dir: Path, jobs: int | None, scheduler: str | None, progress: bool
+) -> BatchResult:
     tasks = prepare(batch_dir, spec)
     result = BatchResult()
     todo = []
@@ -251,7 +288,8 @@ def run_batch(
         if scheduler is not None
         else _on_processes(todo, batch_dir, jobs or os.cpu_count() or 1)
     )
-    with tqdm(total=len(tasks), initial=len(result.skipped), unit="run", disable=not progress) as bar:
+    bar = tqdm(total=len(tasks), initial=len(result.skipped), unit="run", disable=not progress)
+    with closing(outcomes), bar:
         bar.set_postfix(failed=0)
         for outcome in outcomes:
             status = outcome["status"]
@@ -267,19 +305,44 @@ def run_batch(
     return result
 
 
-def _on_processes(tasks: list[RunTask], batch_dir: Path, jobs: int) -> Iterator[dict[str, Any]]:
+def _init_worker() -> None:
+    """Worker initialiser: Ctrl-C reaches the whole process group, but the parent alone acts on it.
+
+    tqdm gets a thread lock: its default lock is a named semaphore, which a worker stopped by the
+    parent would leave behind (and Python's resource tracker would warn about).
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    tqdm.set_lock(threading.RLock())
+
+
+def _on_processes(tasks: list[RunTask], batch_dir: Path, jobs: int) -> Generator[dict[str, Any]]:
     """One spawned worker process per concurrent run (libsumo allows one simulation per process)."""
     if not tasks:
         return
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context) as pool:
+    with ProcessPoolExecutor(
+        max_workers=min(jobs, len(tasks)), mp_context=context, initializer=_init_worker
+    ) as pool:
         futures = [pool.submit(run_task, task, str(batch_dir)) for task in tasks]
         try:
             yield from _results(futures, tasks)
-        except BaseException:
-            for future in futures:
-                future.cancel()
+        except BaseException:  # Ctrl-C, or the consumer stopped: stop the workers, start nothing more
+            _stop_workers(pool)
             raise
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Terminate the pool's worker processes now (Python 3.11's executor can only wait for them).
+
+    The pool cancels the runs not yet started itself (a future cancelled from outside makes its
+    manager thread fail when it marks the pool broken).
+    """
+    workers = list((pool._processes or {}).values())
+    for worker in workers:
+        worker.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+    for worker in workers:
+        worker.join(timeout=5.0)
 
 
 def _results(futures: Iterable[Future[dict[str, Any]]], tasks: list[RunTask]) -> Iterator[dict[str, Any]]:
@@ -291,7 +354,7 @@ def _results(futures: Iterable[Future[dict[str, Any]]], tasks: list[RunTask]) ->
             yield {"key": keys[id(future)], "status": "failed", "error": f"worker died: {err}"}
 
 
-def _on_dask(tasks: list[RunTask], batch_dir: Path, address: str) -> Iterator[dict[str, Any]]:
+def _on_dask(tasks: list[RunTask], batch_dir: Path, address: str) -> Generator[dict[str, Any]]:
     """The same runs on an existing Dask distributed cluster (workers need one thread each)."""
     try:
         from distributed import Client
@@ -305,5 +368,9 @@ def _on_dask(tasks: list[RunTask], batch_dir: Path, address: str) -> Iterator[di
             client.submit(run_task, task, str(batch_dir), key=f"comc-{task.key}", pure=False)
             for task in tasks
         ]
-        for future in dask_completed(futures):  # type: ignore[no-untyped-call]
-            yield future.result()
+        try:
+            for future in dask_completed(futures):  # type: ignore[no-untyped-call]
+                yield future.result()
+        except BaseException:  # Ctrl-C: start nothing more on the cluster
+            client.cancel(futures)
+            raise

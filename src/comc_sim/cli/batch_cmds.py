@@ -18,12 +18,14 @@ JobsOption = Annotated[
 SchedulerOption = Annotated[
     str | None, typer.Option("--scheduler", help="Address of an existing Dask scheduler (tcp://host:port).")
 ]
+INTERRUPTED_EXIT = 130
+"""Exit status after Ctrl-C (128 + SIGINT), as a shell reports it."""
 ProgressOption = Annotated[bool, typer.Option(help="Show a progress bar.")]
 
 
 def _run(spec_path: Path, out: Path, jobs: int | None, scheduler: str | None, progress: bool) -> bool:
     """Run a batch spec into ``out``; print what failed; True when every run succeeded."""
-    from comc_sim.batch import check_scheduler, load_spec, run_batch
+    from comc_sim.batch import BatchInterruptedError, check_scheduler, load_spec, run_batch
 
     check_jobs(jobs)
     try:
@@ -34,6 +36,9 @@ def _run(spec_path: Path, out: Path, jobs: int | None, scheduler: str | None, pr
         result = run_batch(spec, out, jobs=jobs, scheduler=scheduler, progress=progress)
     except ConfigError as err:
         raise fail(str(err)) from err
+    except BatchInterruptedError as stop:
+        typer.echo(f"{out}: {stop}; run the same command again to resume", err=True)
+        raise typer.Exit(INTERRUPTED_EXIT) from None
     typer.echo(
         f"{out}: {len(result.done)} runs done, {len(result.skipped)} already complete, "
         f"{len(result.failed)} failed"
