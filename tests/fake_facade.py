@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from comc_sim.controllers.base import LaneChanges
+from comc_sim.controllers.base import LaneChanges, Role
 from comc_sim.network import CorridorGeometry
 
 SPACING_M = 6.0
@@ -40,6 +40,7 @@ class FakeFacade:
         self.fleet: dict[str, FakeVehicle] = {}
         self.log: list[tuple[float, str, str]] = []
         self._departed: list[str] = []
+        self.roles: dict[str, Role] = {}
 
     # ---- test set-up -------------------------------------------------------------------------
     def add(self, veh: str, stream: str, x_m: float, speed_mps: float | None = None) -> None:
@@ -173,3 +174,6 @@ class FakeFacade:
 
     def geometry(self) -> CorridorGeometry:
         return self.geo
+
+    def mark(self, veh: str, role: Role) -> None:
+        self.roles[veh] = role

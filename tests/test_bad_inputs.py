@@ -300,6 +300,9 @@ if not IS_ROOT:  # root writes into read-only folders, so these cases need an or
     CATALOGUE["batch-out-read-only"] = bad("batch", "specs/ok.toml", "--out", "readonly/b", names="readonly")
     CATALOGUE["plot-out-read-only"] = bad(*RUN_PLOTS, "-o", "readonly/t.png", names="readonly")
 
+if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):  # else sumo-gui would open
+    CATALOGUE["run-gui-without-display"] = bad("run", "2C", "--gui", names=("--gui", "DISPLAY"))
+
 
 def snapshot(*roots: Path) -> dict[str, tuple[bool, str]]:
     """Every file and folder under ``roots``: (is a folder, content hash and modification time)."""

@@ -168,8 +168,11 @@ def is_complete(batch_dir: Path, task: RunTask) -> bool:
     return (run_folder(batch_dir, task) / "summary.json").is_file()
 
 
-def run_task(task: RunTask, batch_dir: str) -> dict[str, Any]:
-    """Run one task into its folder (atomic rename on success); never raises for a failed run."""
+def run_task(task: RunTask, batch_dir: str, verbose: bool = False) -> dict[str, Any]:
+    """Run one task into its folder (atomic rename on success); never raises for a failed run.
+
+    ``verbose`` shows SUMO's own warnings live; they are in the run's ``sumo.log`` always.
+    """
     from comc_sim.controllers import CONTROLLERS
     from comc_sim.run_scenario import load_scenario
     from comc_sim.sim import simulate
@@ -186,7 +189,7 @@ def run_task(task: RunTask, batch_dir: str) -> dict[str, Any]:
         if task.duration_s > 0:
             scenario = scenario.with_duration(task.duration_s)
         controller = CONTROLLERS[task.controller](scenario, task.seed)
-        summary = simulate(scenario, controller, task.seed, partial)
+        summary = simulate(scenario, controller, task.seed, partial, verbose=verbose)
         if not task.keep_raw:
             for name in RAW_SUMO_OUTPUTS:
                 target = partial / name
@@ -199,7 +202,8 @@ def run_task(task: RunTask, batch_dir: str) -> dict[str, Any]:
             shutil.rmtree(final)
         os.replace(partial, final)
         failed_record.unlink(missing_ok=True)
-        return {"key": task.key, "status": "done", "wall_s": summary.get("wall_s")}
+        warnings = summary.get("sumo_warnings", {})
+        return {"key": task.key, "status": "done", "wall_s": summary.get("wall_s"), "warnings": warnings}
     except Exception as err:  # a failed run is a result: record it, let the batch go on
         shutil.rmtree(partial, ignore_errors=True)
         failed_record.parent.mkdir(parents=True, exist_ok=True)
@@ -226,6 +230,8 @@ class BatchResult:
     done: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     failed: dict[str, str] = field(default_factory=dict)
+    warnings: dict[str, int] = field(default_factory=dict)
+    """SUMO warnings by kind over the runs done (each run's ``sumo.log`` has them)."""
 
     @property
     def ok(self) -> bool:
@@ -253,6 +259,7 @@ def run_batch(
     jobs: int | None = None,
     scheduler: str | None = None,
     progress: bool = True,
+    verbose: bool = False,
 ) -> BatchResult:
     """Run every task not yet complete, ``jobs`` processes at a time (or on a Dask cluster).
 
@@ -261,7 +268,7 @@ def run_batch(
     """
     tasks = spec.tasks()
     try:
-        return _run_tasks(spec, batch_dir, jobs, scheduler, progress)
+        return _run_tasks(spec, batch_dir, jobs, scheduler, progress, verbose)
     except KeyboardInterrupt:
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C waits for the clean-up
         try:
@@ -273,7 +280,7 @@ def run_batch(
 
 
 def _run_tasks(
-    spec: BatchSpec, batch_dir: Path, jobs: int | None, scheduler: str | None, progress: bool
+    spec: BatchSpec, batch_dir: Path, jobs: int | None, scheduler: str | None, progress: bool, verbose: bool
 ) -> BatchResult:
     tasks = prepare(batch_dir, spec)
     result = BatchResult()
@@ -284,9 +291,9 @@ def _run_tasks(
         else:
             todo.append(task)
     outcomes = (
-        _on_dask(todo, batch_dir, scheduler)
+        _on_dask(todo, batch_dir, scheduler, verbose)
         if scheduler is not None
-        else _on_processes(todo, batch_dir, jobs or os.cpu_count() or 1)
+        else _on_processes(todo, batch_dir, jobs or os.cpu_count() or 1, verbose)
     )
     bar = tqdm(total=len(tasks), initial=len(result.skipped), unit="run", disable=not progress)
     with closing(outcomes), bar:
@@ -299,6 +306,8 @@ def _run_tasks(
                 result.skipped.append(outcome["key"])
             else:
                 result.done.append(outcome["key"])
+                for kind, count in outcome.get("warnings", {}).items():
+                    result.warnings[kind] = result.warnings.get(kind, 0) + count
             bar.update(1)
             bar.set_postfix(failed=len(result.failed))
     (batch_dir / "batch-status.json").write_text(json.dumps(asdict(result), indent=2) + "\n")
@@ -315,7 +324,9 @@ def _init_worker() -> None:
     tqdm.set_lock(threading.RLock())
 
 
-def _on_processes(tasks: list[RunTask], batch_dir: Path, jobs: int) -> Generator[dict[str, Any]]:
+def _on_processes(
+    tasks: list[RunTask], batch_dir: Path, jobs: int, verbose: bool = False
+) -> Generator[dict[str, Any]]:
     """One spawned worker process per concurrent run (libsumo allows one simulation per process)."""
     if not tasks:
         return
@@ -323,7 +334,7 @@ def _on_processes(tasks: list[RunTask], batch_dir: Path, jobs: int) -> Generator
     with ProcessPoolExecutor(
         max_workers=min(jobs, len(tasks)), mp_context=context, initializer=_init_worker
     ) as pool:
-        futures = [pool.submit(run_task, task, str(batch_dir)) for task in tasks]
+        futures = [pool.submit(run_task, task, str(batch_dir), verbose) for task in tasks]
         try:
             yield from _results(futures, tasks)
         except BaseException:  # Ctrl-C, or the consumer stopped: stop the workers, start nothing more
@@ -354,7 +365,9 @@ def _results(futures: Iterable[Future[dict[str, Any]]], tasks: list[RunTask]) ->
             yield {"key": keys[id(future)], "status": "failed", "error": f"worker died: {err}"}
 
 
-def _on_dask(tasks: list[RunTask], batch_dir: Path, address: str) -> Generator[dict[str, Any]]:
+def _on_dask(
+    tasks: list[RunTask], batch_dir: Path, address: str, verbose: bool = False
+) -> Generator[dict[str, Any]]:
     """The same runs on an existing Dask distributed cluster (workers need one thread each)."""
     try:
         from distributed import Client
@@ -365,7 +378,7 @@ def _on_dask(tasks: list[RunTask], batch_dir: Path, address: str) -> Generator[d
         return
     with Client(address) as client:  # type: ignore[no-untyped-call]
         futures = [
-            client.submit(run_task, task, str(batch_dir), key=f"comc-{task.key}", pure=False)
+            client.submit(run_task, task, str(batch_dir), verbose, key=f"comc-{task.key}", pure=False)
             for task in tasks
         ]
         try:

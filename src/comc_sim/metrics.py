@@ -89,6 +89,7 @@ class RunSummary(TypedDict, total=False):
     running_at_end: int
     seed_sumo: int
     sumo_version: str
+    sumo_warnings: dict[str, int]
     wall_s: float
     controller: str
     comc_active: bool

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import cast
 from xml.sax.saxutils import quoteattr
 
-from comc_sim import metrics, records
+from comc_sim import metrics, records, sumo_log
 from comc_sim.controllers.base import Controller
 from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry
 from comc_sim.run_scenario import RunScenario
@@ -153,6 +153,7 @@ def write_outputs(
         table.to_parquet(out / f"{name}.parquet", index=False)
     result: dict[str, object] = dict(metrics.summary(rec, vehicles))
     result.update(controller.summary())
+    result["sumo_warnings"] = sumo_log.count_warnings(out / records.LOG)
     result["wall_s"] = round(time.perf_counter() - wall_start_s, 3)
     (out / "summary.json").write_text(
         json.dumps({k: _json_safe(v) for k, v in result.items()}, indent=2) + "\n"

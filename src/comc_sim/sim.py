@@ -1,6 +1,8 @@
-"""The libsumo runner: ``with Simulation(scenario, controller, seed, out_dir) as sim: sim.run()``.
+"""The SUMO runner: ``with Simulation(scenario, controller, seed, out_dir) as sim: sim.run()``.
 
-This is the only module that imports libsumo: the step loop and the controller facade. The run
+This is the only module that imports libsumo (and traci, for ``sumo-gui``): the step loop and the
+controller facade. Both share one API, so the facade drives either (:class:`Backend`) and the
+controllers cannot tell which. The run
 folder's files are written by :mod:`comc_sim.run_folder`. Every measurement is a SUMO output
 declared in the run's ``sumo.sumocfg`` (tripinfo, 1 s FCD, instant induction loops at the
 measured-section ends, E1 cross-sections, collisions, statistics), so the plain ``sumo`` binary
@@ -13,11 +15,16 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import os
 import shutil
+import subprocess
+import sys
 import tempfile
 import time
+from collections.abc import Iterator
+from enum import Enum
 from pathlib import Path
-from types import TracebackType
+from types import ModuleType, TracebackType
 
 from tqdm import tqdm
 
@@ -26,7 +33,7 @@ with contextlib.redirect_stdout(io.StringIO()):
     import libsumo
 
 from comc_sim import metrics, records, run_folder
-from comc_sim.controllers.base import Controller, LaneChanges
+from comc_sim.controllers.base import Controller, LaneChanges, Role
 from comc_sim.demand import Arrival, routes_xml, stream_of, write_routes
 from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry, network_for, sumo_tool
 from comc_sim.run_scenario import RunScenario
@@ -51,6 +58,57 @@ LANE_CHANGE_MODES = {LaneChanges.NONE: 0, LaneChanges.COMMANDED: 256, LaneChange
 = 1) with no strategic, cooperative, speed-gain or keep-right changes; 1621 SUMO's default."""
 
 
+ROLE_COLOURS = {
+    Role.HELD: (255, 140, 0, 255),
+    Role.FACILITATOR: (0, 120, 255, 255),
+    Role.MEMBER: (220, 0, 220, 255),
+    Role.NONE: (255, 255, 0, 255),
+}
+"""sumo-gui colour (RGBA) of each controller role: held ramp vehicles orange, F blue, platoon
+members magenta; SUMO's default vehicle yellow otherwise."""
+GUI_VIEW = "View #0"
+"""sumo-gui's first view."""
+GUI_ZOOM_PCT = 400.0
+"""sumo-gui zoom (%) of the merge area."""
+GUI_DELAY_MS = 20.0
+"""sumo-gui delay per step (ms), so the run can be watched; the user can change it in the window."""
+
+
+class Backend(Enum):
+    """How a run drives SUMO: in-process through libsumo, or through TraCI's socket."""
+
+    LIBSUMO = "libsumo"
+    """In-process, fastest; no GUI (the default)."""
+    TRACI = "traci"
+    """The plain ``sumo`` binary through TraCI (what the GUI uses, headless)."""
+    GUI = "gui"
+    """``sumo-gui`` through TraCI, the view on the merge, the controller's roles coloured."""
+
+
+@contextlib.contextmanager
+def sumo_console_quiet() -> Iterator[None]:
+    """SUMO's own console messages (file descriptor 2) to nowhere; Python's stderr stays on the terminal.
+
+    Every message SUMO prints is also in the run's ``sumo.log`` (its ``--log`` option); a progress
+    bar or a Python warning written in between still reaches the console.
+    """
+    sys.stderr.flush()
+    saved_fd = os.dup(2)
+    console = os.fdopen(os.dup(saved_fd), "w", buffering=1)
+    null_fd = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null_fd, 2)
+    os.close(null_fd)
+    python_stderr = sys.stderr
+    sys.stderr = console
+    try:
+        yield
+    finally:
+        sys.stderr = python_stderr
+        console.close()
+        os.dup2(saved_fd, 2)
+        os.close(saved_fd)
+
+
 def sumo_version() -> str:
     """The SUMO version behind libsumo, e.g. ``1.28.0``."""
     return str(libsumo.__version__)
@@ -71,9 +129,18 @@ class Simulation:
         seed: int,
         out_dir: Path | None = None,
         arrivals: list[Arrival] | None = None,
+        backend: Backend = Backend.LIBSUMO,
+        verbose: bool = False,
     ) -> None:
-        """``arrivals`` replaces the Poisson demand by an explicit list (probes, tests of lone vehicles)."""
+        """``arrivals`` replaces the Poisson demand by an explicit list (probes, tests of lone vehicles).
+
+        ``verbose`` shows SUMO's own warnings live on the console (they are in ``sumo.log`` always).
+        """
         self.scenario = scenario
+        self.backend = backend
+        self._sumo: ModuleType = libsumo
+        self._verbose = verbose
+        self._console = contextlib.ExitStack()
         self._arrivals = arrivals
         self.controller = controller
         self.seed = seed
@@ -108,9 +175,35 @@ class Simulation:
     def __enter__(self) -> Simulation:
         self._wall_start_s = time.perf_counter()
         cfg = self.prepare()
-        libsumo.start(["sumo", "-c", str(cfg)])
+        if not self._verbose:
+            self._console.enter_context(sumo_console_quiet())
+        try:
+            self._start(cfg)
+        except BaseException:
+            self._console.close()
+            raise
         self._started = True
         return self
+
+    def _start(self, cfg: Path) -> None:
+        """Start SUMO on ``cfg``: in-process, or the ``sumo`` / ``sumo-gui`` binary through TraCI."""
+        if self.backend is Backend.LIBSUMO:
+            libsumo.start(["sumo", "-c", str(cfg)])
+            return
+        import traci
+
+        self._sumo = traci
+        if self.backend is Backend.TRACI:
+            command = [sumo_binary(), "-c", str(cfg)]
+        else:
+            command = [sumo_tool("sumo-gui"), "-c", str(cfg), "--start", "--delay", f"{GUI_DELAY_MS:g}"]
+        with contextlib.redirect_stdout(io.StringIO()) if not self._verbose else contextlib.nullcontext():
+            # traci prints its connection retries
+            traci.start(command, stdout=subprocess.DEVNULL, label=f"comc-{id(self)}")
+        if self.backend is Backend.TRACI:
+            return
+        traci.gui.setZoom(GUI_VIEW, GUI_ZOOM_PCT)
+        traci.gui.setOffset(GUI_VIEW, self._geometry.acc_lane_m / 2, 0.0)  # MP is the origin
 
     def __exit__(
         self,
@@ -126,8 +219,9 @@ class Simulation:
     def close(self) -> None:
         """Stop SUMO (this flushes its output files)."""
         if self._started:
-            libsumo.close()
+            self._sumo.close()
             self._started = False
+        self._console.close()
 
     def cleanup(self) -> None:
         """Delete a temporary run directory (only when no ``out_dir`` was given)."""
@@ -155,7 +249,7 @@ class Simulation:
         ) as bar:
             while step < total_steps:
                 step = min(step + per_decision, total_steps)
-                libsumo.simulationStep(round(step * dt, 6))
+                self._sumo.simulationStep(round(step * dt, 6))
                 self.controller.step(self)
                 if step - shown >= per_update or step == total_steps:
                     bar.update(int(step * dt) - bar.n)
@@ -167,7 +261,7 @@ class Simulation:
     # --- the facade -------------------------------------------------------------------------------
     def time_s(self) -> float:
         """Current simulation time (s)."""
-        return float(libsumo.simulation.getTime())
+        return float(self._sumo.simulation.getTime())
 
     def step_length_s(self) -> float:
         """Simulation step (s)."""
@@ -177,8 +271,8 @@ class Simulation:
         """Vehicles of ``stream`` now in the network, downstream-first."""
         out: list[str] = []
         for edge in self._edges_down_first[stream]:
-            on_edge = [v for v in libsumo.edge.getLastStepVehicleIDs(edge) if stream_of(v) == stream]
-            on_edge.sort(key=libsumo.vehicle.getLanePosition, reverse=True)
+            on_edge = [v for v in self._sumo.edge.getLastStepVehicleIDs(edge) if stream_of(v) == stream]
+            on_edge.sort(key=self._sumo.vehicle.getLanePosition, reverse=True)
             out.extend(on_edge)
         return out
 
@@ -192,46 +286,46 @@ class Simulation:
         NaN while SUMO teleports the vehicle (it is on no road then) or once it has left.
         """
         try:
-            road = libsumo.vehicle.getRoadID(veh)
-        except libsumo.TraCIException:  # no longer in the network
+            road = self._sumo.vehicle.getRoadID(veh)
+        except self._sumo.TraCIException:  # no longer in the network
             return math.nan
         start = self._edge_start.get(road)
         if start is None:
             return math.nan
-        return start + float(libsumo.vehicle.getLanePosition(veh))
+        return start + float(self._sumo.vehicle.getLanePosition(veh))
 
     def speed_mps(self, veh: str) -> float:
         """Current speed (m/s)."""
-        return float(libsumo.vehicle.getSpeed(veh))
+        return float(self._sumo.vehicle.getSpeed(veh))
 
     def on_acceleration_lane(self, veh: str) -> bool:
         """True on the dead-end lane 0 of the acceleration-lane edge."""
-        return bool(libsumo.vehicle.getRoadID(veh) == ACC and libsumo.vehicle.getLaneIndex(veh) == 0)
+        return bool(self._sumo.vehicle.getRoadID(veh) == ACC and self._sumo.vehicle.getLaneIndex(veh) == 0)
 
     def leader(self, veh: str) -> tuple[str, float] | None:
         """(id, net bumper-to-bumper gap m) of the leader on the own lane, or None."""
-        found = libsumo.vehicle.getLeader(veh, LEADER_LOOKAHEAD_M)
+        found = self._sumo.vehicle.getLeader(veh, LEADER_LOOKAHEAD_M)
         if not found or not found[0]:
             return None
         # TraCI reports the gap minus the follower's minGap; add it back for the physical gap.
-        return str(found[0]), float(found[1]) + float(libsumo.vehicle.getMinGap(veh))
+        return str(found[0]), float(found[1]) + float(self._sumo.vehicle.getMinGap(veh))
 
     def departed(self) -> list[str]:
         """Vehicles that entered the network in the last simulation step."""
-        return list(libsumo.simulation.getDepartedIDList())
+        return list(self._sumo.simulation.getDepartedIDList())
 
     def through_lane_neighbours(self, veh: str) -> tuple[tuple[str, float] | None, tuple[str, float] | None]:
         """(leader, follower) on the lane to the left, each (id, net bumper-to-bumper gap m) or None."""
         found: list[tuple[str, float] | None] = []
         for mode, gap_owner in ((0b010, veh), (0b000, None)):  # left leaders, then left followers
-            near = libsumo.vehicle.getNeighbors(veh, mode)
+            near = self._sumo.vehicle.getNeighbors(veh, mode)
             if not near:
                 found.append(None)
                 continue
             other, gap = min(near, key=lambda pair: pair[1])
             # TraCI reports the gap minus the follower's minGap; add it back for the physical gap.
             follower = gap_owner if gap_owner is not None else other
-            found.append((str(other), float(gap) + float(libsumo.vehicle.getMinGap(follower))))
+            found.append((str(other), float(gap) + float(self._sumo.vehicle.getMinGap(follower))))
         return found[0], found[1]
 
     def _hold_place(self, x_m: float) -> tuple[str, float]:
@@ -252,67 +346,72 @@ class Simulation:
         False (and no stop) when SUMO refuses because the vehicle is too close to brake for it.
         """
         edge, pos = self._hold_place(x_m)
-        speed = float(libsumo.vehicle.getSpeed(veh))
+        speed = float(self._sumo.vehicle.getSpeed(veh))
         room = x_m - self.x_m(veh)
         margin = HOLD_MARGIN_M if speed > 0.1 else 0.0
-        if room < 0 or room < speed**2 / (2.0 * float(libsumo.vehicle.getDecel(veh))) + margin:
+        if room < 0 or room < speed**2 / (2.0 * float(self._sumo.vehicle.getDecel(veh))) + margin:
             return False  # SUMO would accept it but later skip a stop it cannot brake for
         try:
-            libsumo.vehicle.setStop(veh, edge, pos=pos, laneIndex=0, duration=HOLD_DURATION_S)
-        except libsumo.TraCIException:
+            self._sumo.vehicle.setStop(veh, edge, pos=pos, laneIndex=0, duration=HOLD_DURATION_S)
+        except self._sumo.TraCIException:
             return False
         return True
 
     def move_hold(self, veh: str, x_m: float) -> bool:
         """Move a held vehicle's stop downstream to ``x_m`` (resuming it first if it stands there)."""
-        if libsumo.vehicle.isStopped(veh):
-            libsumo.vehicle.resume(veh)
+        if self._sumo.vehicle.isStopped(veh):
+            self._sumo.vehicle.resume(veh)
             return self.hold(veh, x_m)
         edge, pos = self._hold_place(x_m)
         try:
-            libsumo.vehicle.replaceStop(veh, 0, edge, pos=pos, laneIndex=0, duration=HOLD_DURATION_S)
-        except libsumo.TraCIException:
+            self._sumo.vehicle.replaceStop(veh, 0, edge, pos=pos, laneIndex=0, duration=HOLD_DURATION_S)
+        except self._sumo.TraCIException:
             return False
         return True
 
     def release(self, veh: str) -> None:
         """Resume a vehicle standing at its hold, or drop a hold it has not reached yet."""
-        if libsumo.vehicle.isStopped(veh):
-            libsumo.vehicle.resume(veh)
-        elif libsumo.vehicle.getStops(veh, 1):
-            libsumo.vehicle.replaceStop(veh, 0, "")
+        if self._sumo.vehicle.isStopped(veh):
+            self._sumo.vehicle.resume(veh)
+        elif self._sumo.vehicle.getStops(veh, 1):
+            self._sumo.vehicle.replaceStop(veh, 0, "")
 
     def is_stopped(self, veh: str) -> bool:
         """True while the vehicle stands at its stop."""
-        return bool(libsumo.vehicle.isStopped(veh))
+        return bool(self._sumo.vehicle.isStopped(veh))
 
     def set_speed(self, veh: str, speed_mps: float | None) -> None:
         """Command a speed; None hands the vehicle back to the model."""
-        libsumo.vehicle.setSpeed(veh, -1.0 if speed_mps is None else speed_mps)
+        self._sumo.vehicle.setSpeed(veh, -1.0 if speed_mps is None else speed_mps)
 
     def slow_down(self, veh: str, speed_mps: float, duration_s: float) -> None:
         """Linear speed change over ``duration_s``, then normal driving."""
-        libsumo.vehicle.slowDown(veh, speed_mps, duration_s)
+        self._sumo.vehicle.slowDown(veh, speed_mps, duration_s)
 
     def set_acceleration(self, veh: str, accel_mps2: float, duration_s: float) -> None:
         """Constant acceleration for ``duration_s``."""
-        libsumo.vehicle.setAcceleration(veh, accel_mps2, duration_s)
+        self._sumo.vehicle.setAcceleration(veh, accel_mps2, duration_s)
 
     def set_safe_speed(self, veh: str, on: bool) -> None:
         """Speed mode 31 (all checks) or 30 (all but the car-following safe speed, bit 0)."""
-        libsumo.vehicle.setSpeedMode(veh, SPEED_MODE_SAFE if on else SPEED_MODE_UNCAPPED)
+        self._sumo.vehicle.setSpeedMode(veh, SPEED_MODE_SAFE if on else SPEED_MODE_UNCAPPED)
 
     def set_lane_changes(self, veh: str, changes: LaneChanges) -> None:
         """The SUMO lane-change mode for ``changes`` (:data:`LANE_CHANGE_MODES`)."""
-        libsumo.vehicle.setLaneChangeMode(veh, LANE_CHANGE_MODES[changes])
+        self._sumo.vehicle.setLaneChangeMode(veh, LANE_CHANGE_MODES[changes])
 
     def change_lane(self, veh: str, lane: int, duration_s: float) -> None:
         """Request a change to ``lane`` for ``duration_s``."""
-        libsumo.vehicle.changeLane(veh, lane, duration_s)
+        self._sumo.vehicle.changeLane(veh, lane, duration_s)
 
     def geometry(self) -> CorridorGeometry:
         """The corridor's lengths and design speeds."""
         return self._geometry
+
+    def mark(self, veh: str, role: Role) -> None:
+        """Colour ``veh`` by its controller role in sumo-gui (:data:`ROLE_COLOURS`); nothing otherwise."""
+        if self.backend is Backend.GUI:
+            self._sumo.vehicle.setColor(veh, ROLE_COLOURS[role])
 
 
 def simulate(
@@ -322,9 +421,11 @@ def simulate(
     out_dir: Path,
     progress: bool = False,
     arrivals: list[Arrival] | None = None,
+    backend: Backend = Backend.LIBSUMO,
+    verbose: bool = False,
 ) -> metrics.RunSummary:
     """Run one simulation and write everything into ``out_dir``; return the summary."""
     wall_start_s = time.perf_counter()
-    with Simulation(scenario, controller, seed, out_dir, arrivals) as sim:
+    with Simulation(scenario, controller, seed, out_dir, arrivals, backend, verbose) as sim:
         rec = sim.run(progress=progress)
     return run_folder.write_outputs(rec, controller, wall_start_s)

@@ -21,9 +21,14 @@ SchedulerOption = Annotated[
 INTERRUPTED_EXIT = 130
 """Exit status after Ctrl-C (128 + SIGINT), as a shell reports it."""
 ProgressOption = Annotated[bool, typer.Option(help="Show a progress bar.")]
+VerboseOption = Annotated[
+    bool, typer.Option("--verbose", help="Show SUMO's own warnings live (they are in each run's sumo.log).")
+]
 
 
-def _run(spec_path: Path, out: Path, jobs: int | None, scheduler: str | None, progress: bool) -> bool:
+def _run(
+    spec_path: Path, out: Path, jobs: int | None, scheduler: str | None, progress: bool, verbose: bool = False
+) -> bool:
     """Run a batch spec into ``out``; print what failed; True when every run succeeded."""
     from comc_sim.batch import BatchInterruptedError, check_scheduler, load_spec, run_batch
 
@@ -33,7 +38,7 @@ def _run(spec_path: Path, out: Path, jobs: int | None, scheduler: str | None, pr
         check_out_dir(out)
         if scheduler is not None:
             check_scheduler(scheduler)
-        result = run_batch(spec, out, jobs=jobs, scheduler=scheduler, progress=progress)
+        result = run_batch(spec, out, jobs=jobs, scheduler=scheduler, progress=progress, verbose=verbose)
     except ConfigError as err:
         raise fail(str(err)) from err
     except BatchInterruptedError as stop:
@@ -43,6 +48,9 @@ def _run(spec_path: Path, out: Path, jobs: int | None, scheduler: str | None, pr
         f"{out}: {len(result.done)} runs done, {len(result.skipped)} already complete, "
         f"{len(result.failed)} failed"
     )
+    if result.warnings:
+        counts = ", ".join(f"{count} {kind}" for kind, count in result.warnings.items())
+        typer.echo(f"SUMO warnings: {counts} (each run's sumo.log; --verbose shows them live)")
     for key, error in result.failed.items():
         typer.echo(f"  failed {key}: {error}", err=True)
     return result.ok
@@ -66,9 +74,10 @@ def batch_cmd(
     jobs: JobsOption = None,
     scheduler: SchedulerOption = None,
     progress: ProgressOption = True,
+    verbose: VerboseOption = False,
 ) -> None:
     """Run a grid of scenarios x controllers x seeds; rerunning resumes where it stopped."""
-    ok = _run(spec, out or Path("runs") / f"batch-{spec.stem}", jobs, scheduler, progress)
+    ok = _run(spec, out or Path("runs") / f"batch-{spec.stem}", jobs, scheduler, progress, verbose)
     if not ok:
         raise typer.Exit(1)
 
@@ -90,6 +99,7 @@ def reproduce_cmd(
     jobs: JobsOption = None,
     scheduler: SchedulerOption = None,
     progress: ProgressOption = True,
+    verbose: VerboseOption = False,
 ) -> None:
     """The paper's experiment (batch + report) in one command; ``--quick`` is a reduced default."""
     from comc_sim.batch import builtin_spec
@@ -97,7 +107,7 @@ def reproduce_cmd(
     check_jobs(jobs)
     name = "quick-batch" if quick else "paper-batch"
     folder = out or Path("runs") / ("reproduce-quick" if quick else "reproduce-paper")
-    ok = _run(builtin_spec(name), folder, jobs or os.cpu_count(), scheduler, progress)
+    ok = _run(builtin_spec(name), folder, jobs or os.cpu_count(), scheduler, progress, verbose)
     _report(folder)
     if not ok:
         raise typer.Exit(1)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import sys
 from pathlib import Path
 
 import typer
@@ -115,3 +116,11 @@ def check_window(window: tuple[float, float], first_s: float, last_s: float) -> 
 def exit_error(err: Exception) -> typer.Exit:
     """The one-line exit for a :class:`ConfigError` (or another expected error) raised by a command."""
     return fail(str(err).splitlines()[0] if str(err) else type(err).__name__)
+
+
+def check_display() -> None:
+    """``--gui`` needs a display to open sumo-gui on (X11 or Wayland on Linux)."""
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise fail("--gui: no display to open sumo-gui on (DISPLAY is not set); run without --gui")

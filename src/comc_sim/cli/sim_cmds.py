@@ -9,7 +9,14 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from comc_sim.cli.app import app, fail, network_app, plot_app
-from comc_sim.cli.checks import check_duration, check_image, check_out_dir, check_seed, check_window
+from comc_sim.cli.checks import (
+    check_display,
+    check_duration,
+    check_image,
+    check_out_dir,
+    check_seed,
+    check_window,
+)
 from comc_sim.config import ConfigError
 
 if TYPE_CHECKING:
@@ -26,6 +33,12 @@ def run_cmd(
         Path | None, typer.Option(help="Run directory (default runs/NAME-CONTROLLER-sSEED).")
     ] = None,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+    gui: Annotated[
+        bool, typer.Option("--gui", help="Watch the same run, controller included, in sumo-gui (TraCI).")
+    ] = False,
+    verbose: Annotated[
+        bool, typer.Option("--verbose", help="Show SUMO's own warnings live (also in the run's sumo.log).")
+    ] = False,
 ) -> None:
     """Run one simulation and write its configuration, tables and summary.json."""
     from comc_sim.controllers import CONTROLLERS
@@ -43,10 +56,15 @@ def run_cmd(
         raise fail(f"--controller {controller!r}: unknown; registered: {', '.join(sorted(CONTROLLERS))}")
     out_dir = out or Path("runs") / f"{sc.name}-{controller}-s{seed}"
     check_out_dir(out_dir)
+    if gui:
+        check_display()
     from comc_sim.metrics import HEADLINE_METRICS, SAFETY_METRICS
-    from comc_sim.sim import simulate
+    from comc_sim.sim import Backend, simulate
 
-    result = simulate(sc, CONTROLLERS[controller](sc, seed), seed, out_dir, progress=progress)
+    backend = Backend.GUI if gui else Backend.LIBSUMO
+    result = simulate(
+        sc, CONTROLLERS[controller](sc, seed), seed, out_dir, progress, backend=backend, verbose=verbose
+    )
     keys = (*HEADLINE_METRICS, *SAFETY_METRICS, "wall_s")
     print(json.dumps({k: result.get(k) for k in keys}))
     print(f"wrote {out_dir}")

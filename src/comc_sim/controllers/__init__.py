@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from comc_sim.controllers.base import BaseController, Controller, Facade, LaneChanges
+from comc_sim.controllers.base import BaseController, Controller, Facade, LaneChanges, Role
 from comc_sim.run_scenario import RunScenario
 
 ControllerFactory = Callable[[RunScenario, int], Controller]
@@ -30,4 +30,12 @@ def _comc(scenario: RunScenario, seed: int) -> Controller:
 CONTROLLERS: dict[str, ControllerFactory] = {"base": _base, "comc": _comc}
 """Registered controllers by name."""
 
-__all__ = ["CONTROLLERS", "BaseController", "Controller", "ControllerFactory", "Facade", "LaneChanges"]
+__all__ = [
+    "CONTROLLERS",
+    "BaseController",
+    "Controller",
+    "ControllerFactory",
+    "Facade",
+    "LaneChanges",
+    "Role",
+]

@@ -26,6 +26,19 @@ class LaneChanges(Enum):
     """The lane-change model's own behaviour (SUMO's default mode)."""
 
 
+class Role(Enum):
+    """What a vehicle is doing for the controller (the facade may show it, e.g. colour it in sumo-gui)."""
+
+    HELD = "held"
+    """A ramp vehicle queued at a hold."""
+    FACILITATOR = "facilitator"
+    """The mainline vehicle F that creates the gap."""
+    MEMBER = "member"
+    """A released platoon member."""
+    NONE = "none"
+    """No role (back to normal driving)."""
+
+
 class Facade(Protocol):
     """What a controller may read and command in the running simulation."""
 
@@ -120,6 +133,10 @@ class Facade(Protocol):
 
     def geometry(self) -> CorridorGeometry:
         """The corridor's lengths and design speeds."""
+        ...
+
+    def mark(self, veh: str, role: Role) -> None:
+        """Show ``veh``'s role to someone watching the run (no effect on the simulation)."""
         ...
 
 

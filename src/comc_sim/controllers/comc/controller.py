@@ -35,7 +35,7 @@ import math
 import pandas as pd
 
 from comc_sim.config import ConfigError
-from comc_sim.controllers.base import Facade
+from comc_sim.controllers.base import Facade, Role
 from comc_sim.controllers.comc import results
 from comc_sim.controllers.comc.facilitator import Facilitation, through_lane_in_jam_area
 from comc_sim.controllers.comc.merge import Merging
@@ -128,6 +128,7 @@ class CoMCController:
         for veh in sim.departed():
             if sim.stream(veh) == "ramp":
                 self.queue.register(sim, veh, self._front_limit())
+                sim.mark(veh, Role.HELD)
         if slow:
             frozen = bool(self.cycles) and self.cycles[-1].phase in BEFORE_SC
             self.queue.tidy(sim, self._front_limit(), frozen)
@@ -157,6 +158,7 @@ class CoMCController:
         if cycle is not None:
             self.cycles.append(cycle)
             self._open.append(cycle)
+            sim.mark(cycle.facilitator, Role.FACILITATOR)
 
     def _drive(self, sim: Facade, now: float, cycle: Cycle, slow: bool) -> None:
         """Steps 3-5 for one cycle, by its phase."""
@@ -179,6 +181,8 @@ class CoMCController:
             return
         cycle.phase = CyclePhase.RELEASED
         cycle.members = members
+        for member in members:
+            sim.mark(member.veh, Role.MEMBER)
         self.queue.pop_front(len(members))  # the queue moves up from the next queue period on
         self.facilitation.chain(sim, cycle)
 

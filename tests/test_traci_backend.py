@@ -1,0 +1,30 @@
+"""The TraCI path (what ``comc run --gui`` drives) gives the same run as libsumo, headless with ``sumo``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from comc_sim.controllers import CONTROLLERS
+from comc_sim.run_scenario import load_scenario
+from comc_sim.sim import Backend, simulate
+
+pytestmark = pytest.mark.integration
+
+
+def test_traci_and_libsumo_runs_of_2c_comc_are_identical(tmp_path: Path) -> None:
+    scenario = load_scenario("2C").with_duration(900.0)
+    summaries = {}
+    for backend in (Backend.LIBSUMO, Backend.TRACI):
+        controller = CONTROLLERS["comc"](scenario, 1)
+        summary = simulate(scenario, controller, 1, tmp_path / backend.value, backend=backend)
+        summaries[backend] = {k: v for k, v in summary.items() if k != "wall_s"}
+    assert summaries[Backend.LIBSUMO]["cycles"] > 0  # the controller did act
+    assert summaries[Backend.TRACI] == summaries[Backend.LIBSUMO]
+    for table in ("vehicles", "cycles", "trajectories"):
+        pd.testing.assert_frame_equal(
+            pd.read_parquet(tmp_path / "traci" / f"{table}.parquet"),
+            pd.read_parquet(tmp_path / "libsumo" / f"{table}.parquet"),
+        )
