@@ -364,3 +364,20 @@ def test_the_console_script_prints_one_line_too(case_id: str, workdir: Path) -> 
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and done.stderr.startswith("error: ") and done.stdout == ""
     assert snapshot(workdir) == before
+
+
+def test_a_read_only_place_is_refused_even_where_the_user_is_root(
+    workdir: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # root may write anywhere, so the read-only cases above need an ordinary user; here the
+    # permission check itself is made to say no
+    from comc_sim.cli import checks
+
+    monkeypatch.chdir(workdir)
+    monkeypatch.setattr(checks.os, "access", lambda path, mode: not mode & os.W_OK)  # reads still allowed
+    before = snapshot(workdir)
+    for argv in (["run", "2C", "--out", "ro/run"], ["batch", "specs/ok.toml", "--out", "ro/b"]):
+        result = RUNNER.invoke(app, argv)
+        assert result.exit_code == 2 and "permission denied" in result.stderr, result.output
+        assert workdir.name in result.stderr
+    assert snapshot(workdir) == before

@@ -68,8 +68,11 @@ ROLE_COLOURS = {
 members magenta; SUMO's default vehicle yellow otherwise."""
 GUI_VIEW = "View #0"
 """sumo-gui's first view."""
-GUI_ZOOM_PCT = 400.0
-"""sumo-gui zoom (%) of the merge area."""
+GUI_ZOOM_PCT = 800.0
+"""sumo-gui zoom (%): about 700 m across a 1400-pixel view, the ramp queue to the acceleration lane's end."""
+GUI_CENTRE_X_M = -100.0
+"""Where the sumo-gui view is centred, relative to MP (m): between the ramp's waiting area and the
+acceleration lane."""
 GUI_DELAY_MS = 20.0
 """sumo-gui delay per step (ms), so the run can be watched; the user can change it in the window."""
 
@@ -196,14 +199,15 @@ class Simulation:
         if self.backend is Backend.TRACI:
             command = [sumo_binary(), "-c", str(cfg)]
         else:
-            command = [sumo_tool("sumo-gui"), "-c", str(cfg), "--start", "--delay", f"{GUI_DELAY_MS:g}"]
+            gui_options = ["--start", "--quit-on-end", "--delay", f"{GUI_DELAY_MS:g}"]
+            command = [sumo_tool("sumo-gui"), "-c", str(cfg), *gui_options]
         with contextlib.redirect_stdout(io.StringIO()) if not self._verbose else contextlib.nullcontext():
             # traci prints its connection retries
             traci.start(command, stdout=subprocess.DEVNULL, label=f"comc-{id(self)}")
         if self.backend is Backend.TRACI:
             return
         traci.gui.setZoom(GUI_VIEW, GUI_ZOOM_PCT)
-        traci.gui.setOffset(GUI_VIEW, self._geometry.acc_lane_m / 2, 0.0)  # MP is the origin
+        traci.gui.setOffset(GUI_VIEW, GUI_CENTRE_X_M, 0.0)  # MP is the network's origin
 
     def __exit__(
         self,
