@@ -13,9 +13,12 @@ import json
 import multiprocessing
 import os
 import shutil
+import signal
+import threading
 import traceback
-from collections.abc import Iterable, Iterator
+from collections.abc import Generator, Iterable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from contextlib import closing
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,6 +33,9 @@ RUNS_DIR = "runs"
 
 FAILED_DIR = "failed"
 """Sub-folder of a batch with one JSON record per failed run."""
+
+DASK_CONNECT_TIMEOUT_S = 5.0
+"""How long (s) a batch waits for a Dask scheduler to answer before it gives up."""
 
 RAW_SUMO_OUTPUTS = ("sumo_fcd.parquet", "sumo_passages.parquet", "net-build")
 """Large raw SUMO files a batch run does not keep (the derived tables hold what the report needs;
@@ -101,7 +107,42 @@ def load_spec(path: Path) -> BatchSpec:
     for name in spec.controllers:
         if name not in CONTROLLERS:
             raise ConfigError(f"{where}: controllers: {name!r} unknown; registered: {', '.join(CONTROLLERS)}")
+    check_scenarios(spec, where)
     return spec
+
+
+def check_scenarios(spec: BatchSpec, where: str) -> None:
+    """Load every scenario of ``spec`` (before a batch folder exists) and check the horizon against it."""
+    from comc_sim.run_scenario import load_scenario
+
+    for ref in spec.scenarios:
+        try:
+            scenario = load_scenario(ref)
+        except ConfigError as err:
+            raise ConfigError(f"{where}: scenarios: {Path(ref).name!r}: {err}") from err
+        step_s = scenario.run.step_length_s
+        if 0 < spec.duration_s < step_s:
+            raise ConfigError(
+                f"{where}: duration_s = {spec.duration_s:g} is shorter than one simulation step of "
+                f"{scenario.name} ([run] step_length_s = {step_s:g} s); allowed 0 (the scenario's own) "
+                f"or [{step_s:g}, 86400] s"
+            )
+
+
+def check_scheduler(address: str) -> None:
+    """A Dask scheduler answers at ``address`` within :data:`DASK_CONNECT_TIMEOUT_S`."""
+    try:
+        from distributed import Client
+    except ImportError as err:  # pragma: no cover - depends on the optional extra
+        raise ConfigError("--scheduler needs the optional Dask extra: pip install 'comc-sim[dask]'") from err
+    try:
+        with Client(address, timeout=DASK_CONNECT_TIMEOUT_S):  # type: ignore[no-untyped-call]
+            pass
+    except (OSError, TimeoutError, ValueError, TypeError) as err:
+        raise ConfigError(
+            f"--scheduler {address}: no Dask scheduler answered within {DASK_CONNECT_TIMEOUT_S:g} s "
+            f"({type(err).__name__}: {str(err).splitlines()[0] if str(err) else 'no reply'})"
+        ) from err
 
 
 def _scenario_ref(name: str, base: Path) -> str:
@@ -127,8 +168,11 @@ def is_complete(batch_dir: Path, task: RunTask) -> bool:
     return (run_folder(batch_dir, task) / "summary.json").is_file()
 
 
-def run_task(task: RunTask, batch_dir: str) -> dict[str, Any]:
-    """Run one task into its folder (atomic rename on success); never raises for a failed run."""
+def run_task(task: RunTask, batch_dir: str, verbose: bool = False) -> dict[str, Any]:
+    """Run one task into its folder (atomic rename on success); never raises for a failed run.
+
+    ``verbose`` shows SUMO's own warnings live; they are in the run's ``sumo.log`` always.
+    """
     from comc_sim.controllers import CONTROLLERS
     from comc_sim.run_scenario import load_scenario
     from comc_sim.sim import simulate
@@ -145,7 +189,7 @@ def run_task(task: RunTask, batch_dir: str) -> dict[str, Any]:
         if task.duration_s > 0:
             scenario = scenario.with_duration(task.duration_s)
         controller = CONTROLLERS[task.controller](scenario, task.seed)
-        summary = simulate(scenario, controller, task.seed, partial)
+        summary = simulate(scenario, controller, task.seed, partial, verbose=verbose)
         if not task.keep_raw:
             for name in RAW_SUMO_OUTPUTS:
                 target = partial / name
@@ -158,7 +202,8 @@ def run_task(task: RunTask, batch_dir: str) -> dict[str, Any]:
             shutil.rmtree(final)
         os.replace(partial, final)
         failed_record.unlink(missing_ok=True)
-        return {"key": task.key, "status": "done", "wall_s": summary.get("wall_s")}
+        warnings = summary.get("sumo_warnings", {})
+        return {"key": task.key, "status": "done", "wall_s": summary.get("wall_s"), "warnings": warnings}
     except Exception as err:  # a failed run is a result: record it, let the batch go on
         shutil.rmtree(partial, ignore_errors=True)
         failed_record.parent.mkdir(parents=True, exist_ok=True)
@@ -169,6 +214,15 @@ def run_task(task: RunTask, batch_dir: str) -> dict[str, Any]:
 
 
 # ---- the batch ---------------------------------------------------------------------------------
+class BatchInterruptedError(Exception):
+    """The batch was stopped by SIGINT (Ctrl-C): its workers are stopped, its partial runs removed."""
+
+    def __init__(self, complete: int, total: int) -> None:
+        super().__init__(f"interrupted: {complete} of {total} runs complete")
+        self.complete = complete
+        self.total = total
+
+
 @dataclass
 class BatchResult:
     """What a batch did: how many runs were done, skipped (already complete) and failed."""
@@ -176,6 +230,8 @@ class BatchResult:
     done: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     failed: dict[str, str] = field(default_factory=dict)
+    warnings: dict[str, int] = field(default_factory=dict)
+    """SUMO warnings by kind over the runs done (each run's ``sumo.log`` has them)."""
 
     @property
     def ok(self) -> bool:
@@ -187,9 +243,14 @@ def prepare(batch_dir: Path, spec: BatchSpec) -> list[RunTask]:
     """Create the batch folder, write the resolved spec, clear partial runs; return the runs to do."""
     (batch_dir / RUNS_DIR).mkdir(parents=True, exist_ok=True)
     (batch_dir / "batch.json").write_text(json.dumps(asdict(spec), indent=2) + "\n")
+    remove_partial_runs(batch_dir)
+    return spec.tasks()
+
+
+def remove_partial_runs(batch_dir: Path) -> None:
+    """Delete the hidden folders of runs that did not finish."""
     for partial in (batch_dir / RUNS_DIR).glob(".*.partial-*"):
         shutil.rmtree(partial, ignore_errors=True)
-    return spec.tasks()
 
 
 def run_batch(
@@ -198,8 +259,29 @@ def run_batch(
     jobs: int | None = None,
     scheduler: str | None = None,
     progress: bool = True,
+    verbose: bool = False,
 ) -> BatchResult:
-    """Run every task not yet complete, ``jobs`` processes at a time (or on a Dask cluster)."""
+    """Run every task not yet complete, ``jobs`` processes at a time (or on a Dask cluster).
+
+    SIGINT (Ctrl-C) stops the workers at once and raises :class:`BatchInterruptedError`; completed runs
+    stay, partial ones are removed, and running the same batch again resumes it.
+    """
+    tasks = spec.tasks()
+    try:
+        return _run_tasks(spec, batch_dir, jobs, scheduler, progress, verbose)
+    except KeyboardInterrupt:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C waits for the clean-up
+        try:
+            remove_partial_runs(batch_dir)
+            complete = sum(is_complete(batch_dir, task) for task in tasks)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        raise BatchInterruptedError(complete, len(tasks)) from None
+
+
+def _run_tasks(
+    spec: BatchSpec, batch_dir: Path, jobs: int | None, scheduler: str | None, progress: bool, verbose: bool
+) -> BatchResult:
     tasks = prepare(batch_dir, spec)
     result = BatchResult()
     todo = []
@@ -209,11 +291,12 @@ def run_batch(
         else:
             todo.append(task)
     outcomes = (
-        _on_dask(todo, batch_dir, scheduler)
+        _on_dask(todo, batch_dir, scheduler, verbose)
         if scheduler is not None
-        else _on_processes(todo, batch_dir, jobs or os.cpu_count() or 1)
+        else _on_processes(todo, batch_dir, jobs or os.cpu_count() or 1, verbose)
     )
-    with tqdm(total=len(tasks), initial=len(result.skipped), unit="run", disable=not progress) as bar:
+    bar = tqdm(total=len(tasks), initial=len(result.skipped), unit="run", disable=not progress)
+    with closing(outcomes), bar:
         bar.set_postfix(failed=0)
         for outcome in outcomes:
             status = outcome["status"]
@@ -223,25 +306,54 @@ def run_batch(
                 result.skipped.append(outcome["key"])
             else:
                 result.done.append(outcome["key"])
+                for kind, count in outcome.get("warnings", {}).items():
+                    result.warnings[kind] = result.warnings.get(kind, 0) + count
             bar.update(1)
             bar.set_postfix(failed=len(result.failed))
     (batch_dir / "batch-status.json").write_text(json.dumps(asdict(result), indent=2) + "\n")
     return result
 
 
-def _on_processes(tasks: list[RunTask], batch_dir: Path, jobs: int) -> Iterator[dict[str, Any]]:
+def _init_worker() -> None:
+    """Worker initialiser: Ctrl-C reaches the whole process group, but the parent alone acts on it.
+
+    tqdm gets a thread lock: its default lock is a named semaphore, which a worker stopped by the
+    parent would leave behind (and Python's resource tracker would warn about).
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    tqdm.set_lock(threading.RLock())
+
+
+def _on_processes(
+    tasks: list[RunTask], batch_dir: Path, jobs: int, verbose: bool = False
+) -> Generator[dict[str, Any]]:
     """One spawned worker process per concurrent run (libsumo allows one simulation per process)."""
     if not tasks:
         return
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context) as pool:
-        futures = [pool.submit(run_task, task, str(batch_dir)) for task in tasks]
+    with ProcessPoolExecutor(
+        max_workers=min(jobs, len(tasks)), mp_context=context, initializer=_init_worker
+    ) as pool:
+        futures = [pool.submit(run_task, task, str(batch_dir), verbose) for task in tasks]
         try:
             yield from _results(futures, tasks)
-        except BaseException:
-            for future in futures:
-                future.cancel()
+        except BaseException:  # Ctrl-C, or the consumer stopped: stop the workers, start nothing more
+            _stop_workers(pool)
             raise
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Terminate the pool's worker processes now (Python 3.11's executor can only wait for them).
+
+    The pool cancels the runs not yet started itself (a future cancelled from outside makes its
+    manager thread fail when it marks the pool broken).
+    """
+    workers = list((pool._processes or {}).values())
+    for worker in workers:
+        worker.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+    for worker in workers:
+        worker.join(timeout=5.0)
 
 
 def _results(futures: Iterable[Future[dict[str, Any]]], tasks: list[RunTask]) -> Iterator[dict[str, Any]]:
@@ -253,7 +365,9 @@ def _results(futures: Iterable[Future[dict[str, Any]]], tasks: list[RunTask]) ->
             yield {"key": keys[id(future)], "status": "failed", "error": f"worker died: {err}"}
 
 
-def _on_dask(tasks: list[RunTask], batch_dir: Path, address: str) -> Iterator[dict[str, Any]]:
+def _on_dask(
+    tasks: list[RunTask], batch_dir: Path, address: str, verbose: bool = False
+) -> Generator[dict[str, Any]]:
     """The same runs on an existing Dask distributed cluster (workers need one thread each)."""
     try:
         from distributed import Client
@@ -264,8 +378,12 @@ def _on_dask(tasks: list[RunTask], batch_dir: Path, address: str) -> Iterator[di
         return
     with Client(address) as client:  # type: ignore[no-untyped-call]
         futures = [
-            client.submit(run_task, task, str(batch_dir), key=f"comc-{task.key}", pure=False)
+            client.submit(run_task, task, str(batch_dir), verbose, key=f"comc-{task.key}", pure=False)
             for task in tasks
         ]
-        for future in dask_completed(futures):  # type: ignore[no-untyped-call]
-            yield future.result()
+        try:
+            for future in dask_completed(futures):  # type: ignore[no-untyped-call]
+                yield future.result()
+        except BaseException:  # Ctrl-C: start nothing more on the cluster
+            client.cancel(futures)
+            raise

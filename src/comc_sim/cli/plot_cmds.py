@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from comc_sim.cli.app import fail, plot_app
+from comc_sim.cli.checks import check_image, check_window
+from comc_sim.config import ConfigError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 COLOUR_BY = ("role", "speed")
 """How trajectories may be coloured."""
@@ -17,10 +22,26 @@ SOURCES = ("trajectories", "loops")
 
 
 def _run_dir(run_dir: Path) -> Path:
-    """Check that ``run_dir`` holds a finished run."""
+    """Check that ``run_dir`` holds a finished run with a readable ``summary.json``."""
+    from comc_sim.run_files import read_summary
+
     if not (run_dir / "summary.json").exists():
         raise fail(f"{run_dir}: not a finished run directory (no summary.json)")
+    try:
+        read_summary(run_dir / "summary.json")
+    except ConfigError as err:
+        raise fail(str(err)) from None
     return run_dir
+
+
+def _table(path: Path, columns: list[str] | None = None) -> pd.DataFrame:
+    """A run table, or a one-line error naming the missing or unreadable file."""
+    from comc_sim.run_files import read_table
+
+    try:
+        return read_table(path, columns)
+    except ConfigError as err:
+        raise fail(str(err)) from None
 
 
 @plot_app.command("trajectories")
@@ -37,17 +58,18 @@ def plot_trajectories_cmd(
     """Fig. 7-style time-space diagram with SC, WP, MP, EM, F, the platoons and a shock front."""
     if colour_by not in COLOUR_BY:
         raise fail(f"--colour-by {colour_by!r}: allowed {', '.join(COLOUR_BY)}")
-    import pandas as pd
-
     from comc_sim.plots.runs import plot_trajectories, run_marks, run_title
 
+    check_image(output)
     run_dir = _run_dir(run_dir)
-    traj = pd.read_parquet(run_dir / "trajectories.parquet")
+    path = run_dir / "trajectories.parquet"
+    traj = _table(path)
+    if traj.empty:
+        raise fail(f"{path}: no trajectory samples to draw")
+    first_s, last_s = float(traj["time_s"].min()), float(traj["time_s"].max())
     if window is None:
-        end_s = float(traj["time_s"].max()) if len(traj) else 300.0
-        window = (max(0.0, end_s - 300.0), end_s)
-    if window[1] <= window[0]:
-        raise fail(f"--window {window[0]:g} {window[1]:g}: END must be after START")
+        window = (max(first_s, last_s - 300.0), last_s)
+    check_window(window, first_s, last_s)
     title = f"{run_title(run_dir)}: {window[0]:g}-{window[1]:g} s"
     plot_trajectories(traj, window, output, title=title, marks=run_marks(run_dir), colour_by=colour_by)
     print(f"wrote {output}")
@@ -67,24 +89,32 @@ def plot_contour_cmd(
     """Fig. 9-style mainline speed contour: Edie's speeds from the trajectories, or the loops' means."""
     if source not in SOURCES:
         raise fail(f"--source {source!r}: allowed {', '.join(SOURCES)}")
-    if not (cell[0] > 0 and cell[1] > 0):
+    if not (cell[0] > 0 and cell[1] > 0):  # NaN fails too
         raise fail(f"--cell {cell[0]:g} {cell[1]:g}: both must be positive (s, m)")
-    import json
-
-    import pandas as pd
-
     from comc_sim.plots.runs import loop_grid, plot_contour, run_title
     from comc_sim.timespace import Grid, edie_cells, mainline_samples, speed_grid
 
+    check_image(output)
     run_dir = _run_dir(run_dir)
     title = run_title(run_dir)
     if source == "loops":
-        grid = loop_grid(pd.read_parquet(run_dir / "cross_sections.parquet"))
+        path = run_dir / "cross_sections.parquet"
+        cs = _table(path)
+        if cs.empty:
+            raise fail(f"{path}: no cross-section intervals to draw")
+        grid = loop_grid(cs)
         plot_contour(*grid, output, f"{title}: cross-section loops", "distance from the mainline entry (m)")
     else:
-        scenario = json.loads((run_dir / "config.json").read_text())["scenario"]
-        run = scenario["run"]
-        traj = pd.read_parquet(run_dir / "trajectories.parquet")
+        from comc_sim.run_files import read_json_object
+
+        try:
+            run = read_json_object(run_dir / "config.json")["scenario"]["run"]
+        except ConfigError as err:
+            raise fail(str(err)) from None
+        path = run_dir / "trajectories.parquet"
+        traj = _table(path, ["time_s", "veh", "x_m", "edge", "lane_index"])
+        if traj.empty:
+            raise fail(f"{path}: no trajectory samples to draw")
         cells = Grid.regular(
             0.0,
             float(run["duration_s"]),

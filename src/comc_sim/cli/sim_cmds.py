@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from comc_sim.cli.app import app, fail, network_app
+from comc_sim.cli.checks import check_display, check_duration, check_out_dir, check_seed
 from comc_sim.config import ConfigError
 
 
@@ -22,6 +23,12 @@ def run_cmd(
         Path | None, typer.Option(help="Run directory (default runs/NAME-CONTROLLER-sSEED).")
     ] = None,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+    gui: Annotated[
+        bool, typer.Option("--gui", help="Watch the same run, controller included, in sumo-gui (TraCI).")
+    ] = False,
+    verbose: Annotated[
+        bool, typer.Option("--verbose", help="Show SUMO's own warnings live (also in the run's sumo.log).")
+    ] = False,
 ) -> None:
     """Run one simulation and write its configuration, tables and summary.json."""
     from comc_sim.controllers import CONTROLLERS
@@ -32,18 +39,22 @@ def run_cmd(
     except ConfigError as err:
         raise fail(str(err)) from None
     if duration is not None:
-        if duration <= 0:
-            raise fail(f"--duration {duration:g}: must be positive (s)")
+        check_duration(duration, sc)
         sc = sc.with_duration(duration)
-    if seed < 0:
-        raise fail(f"--seed {seed}: must be a whole number >= 0")
+    check_seed(seed)
     if controller not in CONTROLLERS:
         raise fail(f"--controller {controller!r}: unknown; registered: {', '.join(sorted(CONTROLLERS))}")
     out_dir = out or Path("runs") / f"{sc.name}-{controller}-s{seed}"
+    check_out_dir(out_dir)
+    if gui:
+        check_display()
     from comc_sim.metrics import HEADLINE_METRICS, SAFETY_METRICS
-    from comc_sim.sim import simulate
+    from comc_sim.sim import Backend, simulate
 
-    result = simulate(sc, CONTROLLERS[controller](sc, seed), seed, out_dir, progress=progress)
+    backend = Backend.GUI if gui else Backend.LIBSUMO
+    result = simulate(
+        sc, CONTROLLERS[controller](sc, seed), seed, out_dir, progress, backend=backend, verbose=verbose
+    )
     keys = (*HEADLINE_METRICS, *SAFETY_METRICS, "wall_s")
     print(json.dumps({k: result.get(k) for k in keys}))
     print(f"wrote {out_dir}")
@@ -68,5 +79,7 @@ def network_build_cmd(
             geometry = load_scenario(scenario).network
         except ConfigError as err:
             raise fail(str(err)) from None
-    net = build_network(geometry, out or default_network_dir())
+    net_dir = out or default_network_dir()
+    check_out_dir(net_dir)
+    net = build_network(geometry, net_dir)
     print(f"wrote {net}")
