@@ -48,12 +48,15 @@ class BatchSpec:
     """Horizon of every run; 0 keeps each scenario's own."""
     keep_raw: bool = False
     """Keep SUMO's raw FCD and passage files in the run folders."""
+    behaviours: tuple[str, ...] = ()
+    """Driver-behaviour profiles (names or TOML paths); empty: each scenario's own, run keys unchanged."""
 
     def tasks(self) -> list[RunTask]:
         """Every run of the grid, in a stable order."""
         return [
-            RunTask(scenario, controller, seed, self.duration_s, self.keep_raw)
+            RunTask(scenario, controller, seed, self.duration_s, self.keep_raw, behaviour)
             for scenario in self.scenarios
+            for behaviour in (self.behaviours or ("",))
             for controller in self.controllers
             for seed in self.seeds
         ]
@@ -68,10 +71,14 @@ class RunTask:
     seed: int
     duration_s: float = 0.0
     keep_raw: bool = False
+    behaviour: str = ""
+    """Driver-behaviour profile; "" keeps the scenario's own."""
 
     @property
     def key(self) -> str:
-        """Folder name of the run: ``SCENARIO-CONTROLLER-sSEED``."""
+        """Run folder name: ``SCENARIO-CONTROLLER-sSEED`` or ``SCENARIO-BEHAVIOUR-CONTROLLER-sSEED``."""
+        if self.behaviour:
+            return f"{Path(self.scenario).stem}-{Path(self.behaviour).stem}-{self.controller}-s{self.seed}"
         return f"{Path(self.scenario).stem}-{self.controller}-s{self.seed}"
 
 
@@ -88,13 +95,14 @@ def load_spec(path: Path) -> BatchSpec:
         raise ConfigError(f"{where}: seeds must be a count >= 1 or a non-empty list of whole numbers >= 0")
     if len(set(data["seeds"])) != len(data["seeds"]):
         raise ConfigError(f"{where}: seeds repeat a seed: {data['seeds']}")
-    for key in ("scenarios", "controllers"):
+    for key in ("scenarios", "controllers", "behaviours"):
         value = data.get(key)
         if key in data and not (isinstance(value, list) and value and all(isinstance(v, str) for v in value)):
             raise ConfigError(f"{where}: {key} must be a non-empty list of names")
     if "scenarios" not in data:
         raise ConfigError(f"{where}: scenarios: missing (a list of scenario names or TOML paths)")
     data["scenarios"] = [_scenario_ref(s, path.parent) for s in data["scenarios"]]
+    data["behaviours"] = [_behaviour_ref(b, path.parent, where) for b in data.get("behaviours", [])]
     spec = from_mapping(BatchSpec, data, where)
     from comc_sim.controllers import CONTROLLERS
 
@@ -109,6 +117,18 @@ def _scenario_ref(name: str, base: Path) -> str:
     if (builtin_scenario_dir() / f"{name}.toml").exists() and not name.endswith(".toml"):
         return name
     return str((base / name).resolve())
+
+
+def _behaviour_ref(name: str, base: Path, where: str) -> str:
+    """A built-in profile name stays a name; a path is made absolute; both must load."""
+    from comc_sim.behaviour import load_behaviour
+
+    ref = str((base / name).resolve()) if name.endswith(".toml") else name
+    try:
+        load_behaviour(ref)
+    except ConfigError as err:
+        raise ConfigError(f"{where}: behaviours: {err}") from err
+    return ref
 
 
 def builtin_spec(name: str) -> Path:
@@ -141,7 +161,7 @@ def run_task(task: RunTask, batch_dir: str) -> dict[str, Any]:
     failed_record = root / FAILED_DIR / f"{task.key}.json"
     shutil.rmtree(partial, ignore_errors=True)
     try:
-        scenario = load_scenario(task.scenario)
+        scenario = load_scenario(task.scenario, task.behaviour or None)
         if task.duration_s > 0:
             scenario = scenario.with_duration(task.duration_s)
         controller = CONTROLLERS[task.controller](scenario, task.seed)

@@ -97,6 +97,12 @@ def vtype_xml(scenario: SimScenario, stream: str) -> str:
         "lcKeepRight": lc.lc_keep_right,
         "lcAssertive": lc.lc_assertive,
     }
+    optional = {
+        "lcCooperativeSpeed": lc.lc_cooperative_speed,
+        "lcCooperativeHelpTime": lc.lc_cooperative_help_time_s,
+        "lcSigma": lc.lc_sigma,
+    }  # written only when a profile sets them, so SUMO's defaults stay SUMO's
+    attrs.update({k: value for k, value in optional.items() if value is not None})
     body = " ".join(f'{k}="{val}"' for k, val in attrs.items())
     return f"    <vType {body}/>"
 

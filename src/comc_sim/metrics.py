@@ -3,7 +3,10 @@
 - Travel time over the whole trip except its first and last ``border_m`` (100 m), from the
   front-bumper crossings of the two ends; ideal time = sum over links of length / design speed;
   delay = travel time - ideal. Means are over vehicles that completed the section.
-- Insertion delay (waiting to enter the network) is kept apart, with the backlog at the end.
+- Insertion wait counts as delay (:data:`DELAY_BASIS`): a vehicle SUMO cannot insert because the
+  queue reaches the network's upstream end waits outside the network, and that wait is part of its
+  trip. ``travel_time_s`` / ``delay_s`` include it; ``section_travel_time_s`` / ``section_delay_s``
+  are the measured section alone. Vehicles never inserted are in the backlog, not in the means.
 - Throughput: vehicles crossing the end of the measured section per hour, counted from the time
   the first free-flowing mainline vehicle could reach it.
 - Collisions: distinct (collider, victim) pairs in physical contact (see docs/testbed.md).
@@ -25,6 +28,9 @@ ENTRY = {"main": "entry_main", "ramp": "entry_ramp"}
 """Entry detector of each stream (must match :mod:`comc_sim.sim`)."""
 EXIT = "exit"
 """Exit detector."""
+
+DELAY_BASIS = "section + insertion wait"
+"""What the headline travel times and delays hold (the tables and reports say it)."""
 
 
 def section_ideal_s(geometry: CorridorGeometry, stream: str, border_m: float) -> float:
@@ -50,13 +56,16 @@ def vehicle_table(rec: RunRecords) -> pd.DataFrame:
     table["entry_s"] = table["veh"].map(entry)
     table["exit_s"] = table["veh"].map(entry_by_det[EXIT])
     table["completed"] = table["entry_s"].notna() & table["exit_s"].notna()
-    table["travel_time_s"] = table["exit_s"] - table["entry_s"]
+    table["section_travel_time_s"] = table["exit_s"] - table["entry_s"]
+    table["travel_time_s"] = table["section_travel_time_s"] + table["insertion_delay_s"].fillna(0.0)
     ideal = {s: section_ideal_s(geometry, s, border) for s in ("main", "ramp")}
     table["ideal_time_s"] = table["stream"].map(ideal)
+    table["section_delay_s"] = table["section_travel_time_s"] - table["ideal_time_s"]
     table["delay_s"] = table["travel_time_s"] - table["ideal_time_s"]
     columns = [
         "veh", "stream", "desired_depart_s", "inserted", "depart_s", "insertion_delay_s",
-        "entry_s", "exit_s", "completed", "travel_time_s", "ideal_time_s", "delay_s", "arrival_s",
+        "entry_s", "exit_s", "completed", "section_travel_time_s", "travel_time_s", "ideal_time_s",
+        "section_delay_s", "delay_s", "arrival_s",
     ]  # fmt: skip
     return table[columns].sort_values(["desired_depart_s", "veh"], ignore_index=True)
 
@@ -112,6 +121,12 @@ def summary(rec: RunRecords, vehicles: pd.DataFrame) -> dict[str, Any]:
         "mainline_delay_s": _mean(main["delay_s"]),
         "ramp_delay_s": _mean(ramp["delay_s"]),
         "overall_delay_s": _mean(done["delay_s"]),
+        "delay_basis": DELAY_BASIS,
+        "mainline_section_delay_s": _mean(main["section_delay_s"]),
+        "ramp_section_delay_s": _mean(ramp["section_delay_s"]),
+        "overall_section_delay_s": _mean(done["section_delay_s"]),
+        "mainline_section_travel_time_s": _mean(main["section_travel_time_s"]),
+        "behaviour": rec.scenario.behaviour,
         "mainline_ideal_time_s": float(
             section_ideal_s(rec.scenario.network, "main", rec.scenario.run.border_m)
         ),

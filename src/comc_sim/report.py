@@ -44,6 +44,7 @@ def load_runs(batch_dir: Path) -> pd.DataFrame:
                 "scenario": Path(task.get("scenario", summary.get("scenario", "?"))).stem,
                 "controller": task.get("controller", summary.get("controller", "?")),
                 "seed": task.get("seed", summary.get("seed")),
+                "behaviour": summary.get("behaviour", "sumo-default"),
                 **{k: v for k, v in summary.items() if not isinstance(v, dict | list)},
             }
         )
@@ -266,7 +267,9 @@ def write_report(batch_dir: Path, figures: bool = True) -> Path:
         f"SUMO {', '.join(sorted(set(map(str, runs.get('sumo_version', ['?'])))))}.",
         "Ours: mean over seeds ± half-width of the 95 % confidence interval (Student t); the paper's "
         "VISSIM values in brackets. Travel time and delay over the measured section (the trip "
-        "without its first and last 100 m), delay = travel time - ideal time at the design speeds.",
+        "without its first and last 100 m) plus the wait to enter the network (SUMO's insertion delay), "
+        "delay = travel time - ideal time at the design speeds. Driver behaviour: "
+        f"{', '.join(sorted(set(map(str, runs.get('behaviour', ['?'])))))}.",
         "",
         "## Table V: travel time",
         "",

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from comc_sim.behaviour import DEFAULT_BEHAVIOUR, Behaviour, load_behaviour
 from comc_sim.config import ConfigError, from_mapping, read_toml
 from comc_sim.network import CorridorGeometry
 from comc_sim.scenario import PlannerParams, PlannerSpec, VehicleSpec, builtin_scenario_dir, to_kmh
@@ -56,6 +57,15 @@ class LaneChangeSpec:
     lc_speed_gain: float = field(default=0.0, metadata={"range": (0.0, 100.0)})
     lc_keep_right: float = field(default=0.0, metadata={"range": (0.0, 100.0)})
     lc_assertive: float = field(default=1.0, metadata={"range": (0.0, 100.0), "open": "lo"})
+    # Optional LC2013 keys: None leaves SUMO's own default (the attribute is not written).
+    lc_cooperative_speed: float | None = field(default=None, metadata={"range": (0.0, 1.0)})
+    """lcCooperativeSpeed: how far a through-lane driver adapts its speed to help (SUMO: = lcCooperative)."""
+    lc_cooperative_help_time_s: float | None = field(
+        default=None, metadata={"range": (0.0, 3600.0), "unit": "s"}
+    )
+    """lcCooperativeHelpTime: after this wait of a merger, drivers yield to it fully (SUMO: 60 s)."""
+    lc_sigma: float | None = field(default=None, metadata={"range": (0.0, 1.0)})
+    """lcSigma: lateral imperfection (SUMO: 0)."""
 
 
 @dataclass(frozen=True)
@@ -170,6 +180,8 @@ class SimScenario:
     demand: DemandSpec
     run: RunSpec
     sumo: SumoSpec
+    behaviour: str = "sumo-default"
+    """Driver-behaviour profile applied over [lane_change] and [w99] (comc_sim.behaviour)."""
 
     def planner_params(self) -> PlannerParams:
         """The planner's SI parameters from this scenario's ``[planner]`` and ``[vehicle]`` tables."""
@@ -270,11 +282,18 @@ def resolve_path(name_or_path: str) -> Path:
     )
 
 
-def load_scenario(name_or_path: str | Path) -> SimScenario:
-    """Load and validate a simulation scenario (path or built-in name)."""
+def load_scenario(name_or_path: str | Path, behaviour: str | None = None) -> SimScenario:
+    """Load and validate a simulation scenario (path or built-in name).
+
+    ``behaviour`` (a profile name or path) replaces the scenario's own ``behaviour`` key.
+    """
     path = resolve_path(str(name_or_path))
     data = _read_chain(path)
     where = str(path)
+    profile = _behaviour_profile(data.pop("behaviour", None), behaviour, path, where)
+    for table, overrides in (("lane_change", profile.lane_change), ("w99", profile.w99)):
+        if overrides and isinstance(data.get(table, {}), dict):
+            data[table] = {**data.get(table, {}), **overrides}
     name = data.pop("name", path.stem)
     if not isinstance(name, str):
         raise ConfigError(f"{where}: name: expected a string, got {name!r}")
@@ -306,6 +325,7 @@ def load_scenario(name_or_path: str | Path) -> SimScenario:
         demand=from_mapping(DemandSpec, data["demand"], f"{where} [demand]"),
         run=run,
         sumo=from_mapping(SumoSpec, data.get("sumo", {}), f"{where} [sumo]"),
+        behaviour=profile.name,
     )
     if abs(to_kmh(network.main_speed_mps) - planner.v_o_kmh) > 1e-9:
         raise ConfigError(
@@ -313,3 +333,18 @@ def load_scenario(name_or_path: str | Path) -> SimScenario:
             f"[planner] v_o_kmh = {planner.v_o_kmh:g}; the plan assumes the design speed"
         )
     return scenario
+
+
+def _behaviour_profile(own: object, chosen: str | None, path: Path, where: str) -> Behaviour:
+    """The run's profile: ``chosen``, else the scenario's ``behaviour`` key, else the default."""
+    if own is not None and not isinstance(own, str):
+        raise ConfigError(f"{where}: behaviour: expected a profile name or a .toml path, got {own!r}")
+    if chosen is not None:
+        return load_behaviour(chosen)
+    if own is None:
+        return load_behaviour(DEFAULT_BEHAVIOUR)
+    relative = path.parent / own if own.endswith(".toml") else own
+    try:
+        return load_behaviour(str(relative))
+    except ConfigError as err:
+        raise ConfigError(f"{where}: behaviour: {err}") from err

@@ -29,13 +29,17 @@ def run_cmd(
         Path | None, typer.Option(help="Run directory (default runs/NAME-CONTROLLER-sSEED).")
     ] = None,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+    behaviour: Annotated[
+        str | None,
+        typer.Option(help="Driver-behaviour profile: built-in name or TOML path (default: the scenario's)."),
+    ] = None,
 ) -> None:
     """Run one simulation and write its configuration, tables and summary.json."""
     from comc_sim.controllers import CONTROLLERS
     from comc_sim.simscenario import load_scenario
 
     try:
-        sc = load_scenario(scenario)
+        sc = load_scenario(scenario, behaviour)
     except ConfigError as err:
         raise _fail(str(err)) from None
     if duration is not None:
