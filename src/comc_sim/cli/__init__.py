@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from comc_sim.cli import batch_cmds, plan_cmds, sim_cmds
+from comc_sim.cli import batch_cmds, calibrate_cmds, plan_cmds, sim_cmds
 from comc_sim.cli.app import app
 
-__all__ = ["app", "batch_cmds", "main", "plan_cmds", "sim_cmds"]
+__all__ = ["app", "batch_cmds", "calibrate_cmds", "main", "plan_cmds", "sim_cmds"]
 
 
 def main() -> None:

@@ -1,0 +1,242 @@
+"""``comc map``: where CoMC pays. Base against CoMC over a demand grid, per driver-behaviour profile.
+
+The spec (e.g. ``scenarios/benefit-map.toml``) gives the mainline and ramp flow ranges, the seeds,
+the horizon and the profiles. Every grid cell becomes a scenario file ``OUT/scenarios/mQ-rR.toml``
+that extends the built-in ``defaults.toml`` with that demand; one batch (:mod:`comc_sim.batch`) runs
+cells x profiles x {base, comc} x seeds, so the map resumes like a batch. Both controllers of a cell
+share the seeds (same arrivals). In a cell where the planner finds no feasible plan the CoMC
+controller runs as the base case (it falls back by itself) and the cell is marked.
+
+- change in overall delay = CoMC - base (s and %), means over seeds;
+- breakdown (of the base): the mean mainline speed over the measured section, section length /
+  mean mainline section travel time, is below the paper's critical speed v_crit (75 km/h, Table III);
+- feasibility boundary: the planner's maximum ramp flow per mainline flow (Fig. 6).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from comc_sim.batch import BatchSpec, run_batch
+from comc_sim.config import ConfigError, from_mapping, read_toml
+from comc_sim.scenario import builtin_scenario_dir
+
+MAP_CSV = "map.csv"
+"""The aggregated grid (one row per profile and cell)."""
+
+MAP_FIGURE = "map.png"
+"""The heatmaps, one panel per profile."""
+
+
+@dataclass(frozen=True)
+class MapSpec:
+    """A benefit map, as written in its TOML file."""
+
+    main_vph: tuple[float, ...]
+    """[first, last, step] of the mainline flow (veh/h)."""
+    ramp_vph: tuple[float, ...]
+    """[first, last, step] of the ramp flow (veh/h)."""
+    seeds: tuple[int, ...] = (1,)
+    duration_s: float = field(default=3600.0, metadata={"range": (0.0, 86400.0), "open": "lo", "unit": "s"})
+    behaviours: tuple[str, ...] = ("sumo-default",)
+    base_scenario: str = "defaults.toml"
+    """Scenario file (built-in name or path) every cell extends; its [demand] is replaced."""
+
+    def validate(self) -> None:
+        """Ranges are [first, last, step] with step > 0 and last >= first."""
+        for name in ("main_vph", "ramp_vph"):
+            values = getattr(self, name)
+            if len(values) != 3 or values[2] <= 0 or values[1] < values[0] or values[0] <= 0:
+                raise ConfigError(
+                    f"{name} = {list(values)}; allowed [first, last, step] veh/h, 0 < first <= last, step > 0"
+                )
+
+    @property
+    def mains(self) -> list[float]:
+        """Mainline flows of the grid."""
+        return _grid(self.main_vph)
+
+    @property
+    def ramps(self) -> list[float]:
+        """Ramp flows of the grid."""
+        return _grid(self.ramp_vph)
+
+
+def _grid(first_last_step: tuple[float, ...]) -> list[float]:
+    first, last, step = first_last_step
+    count = math.floor((last - first) / step + 1e-9) + 1
+    return [first + i * step for i in range(count)]
+
+
+def load_map_spec(path: Path) -> MapSpec:
+    """Read and validate a map spec (profiles must load; the base scenario too)."""
+    from comc_sim.behaviour import load_behaviour
+
+    data = read_toml(path)
+    where = str(path)
+    base = data.get("base_scenario", "defaults.toml")
+    if isinstance(base, str) and base.endswith(".toml") and not (builtin_scenario_dir() / base).exists():
+        data["base_scenario"] = str((path.parent / base).resolve())
+    spec = from_mapping(MapSpec, data, where)
+    for name in spec.behaviours:
+        try:
+            load_behaviour(name)
+        except ConfigError as err:
+            raise ConfigError(f"{where}: behaviours: {err}") from err
+    if not spec.seeds or len(set(spec.seeds)) != len(spec.seeds):
+        raise ConfigError(f"{where}: seeds = {list(spec.seeds)}; allowed a non-empty list without repeats")
+    return spec
+
+
+def cell_name(main_vph: float, ramp_vph: float) -> str:
+    """Scenario name of a grid cell, e.g. ``m1800-r500``."""
+    return f"m{main_vph:.0f}-r{ramp_vph:.0f}"
+
+
+def write_cell_scenarios(spec: MapSpec, out: Path) -> list[Path]:
+    """One scenario file per cell in ``OUT/scenarios`` (extending the base scenario)."""
+    folder = out / "scenarios"
+    folder.mkdir(parents=True, exist_ok=True)
+    base = Path(spec.base_scenario)
+    parent = base if base.is_absolute() else builtin_scenario_dir() / base
+    paths = []
+    for main in spec.mains:
+        for ramp in spec.ramps:
+            name = cell_name(main, ramp)
+            text = (
+                f"# Benefit-map cell: mainline {main:g} veh/h, ramp {ramp:g} veh/h (written by comc map).\n"
+                f'extends = "{parent.resolve()}"\nname = "{name}"\n\n'
+                f"[demand]\nmain_vph = {main:.1f}\nramp_vph = {ramp:.1f}\n"
+            )
+            path = folder / f"{name}.toml"
+            if not path.exists() or path.read_text() != text:
+                path.write_text(text)
+            paths.append(path)
+    return paths
+
+
+def map_batch(spec: MapSpec, cells: list[Path]) -> BatchSpec:
+    """The batch of the map: cells x profiles x {base, comc} x seeds."""
+    return BatchSpec(
+        scenarios=tuple(str(p) for p in cells),
+        controllers=("base", "comc"),
+        seeds=spec.seeds,
+        duration_s=spec.duration_s,
+        behaviours=spec.behaviours,
+    )
+
+
+def aggregate_map(runs: pd.DataFrame, v_o_kmh: float, v_crit_kmh: float) -> pd.DataFrame:
+    """One row per profile and cell from run rows (behaviour, controller, seed, main_vph, ramp_vph, ...).
+
+    Needs per run: ``overall_delay_s``, ``mainline_delay_s``, ``ramp_delay_s``,
+    ``mainline_section_travel_time_s``, ``mainline_ideal_time_s``, ``throughput_vph``, the safety
+    counts, and for CoMC ``comc_active``. Only seeds run by both controllers are compared.
+    """
+    rows = []
+    for (behaviour, main, ramp), cell in runs.groupby(["behaviour", "main_vph", "ramp_vph"], sort=True):
+        base = cell[cell["controller"] == "base"].set_index("seed")
+        comc = cell[cell["controller"] == "comc"].set_index("seed")
+        seeds = sorted(set(base.index) & set(comc.index))
+        if not seeds:
+            continue
+        base, comc = base.loc[seeds], comc.loc[seeds]
+        b_overall, c_overall = float(base["overall_delay_s"].mean()), float(comc["overall_delay_s"].mean())
+        ideal = float(base["mainline_ideal_time_s"].mean())
+        speed_kmh = v_o_kmh * ideal / float(base["mainline_section_travel_time_s"].mean())
+        row: dict[str, Any] = {
+            "behaviour": behaviour,
+            "main_vph": float(main),  # type: ignore[arg-type]
+            "ramp_vph": float(ramp),  # type: ignore[arg-type]
+            "seeds": len(seeds),
+            "base_mainline_delay_s": float(base["mainline_delay_s"].mean()),
+            "base_ramp_delay_s": float(base["ramp_delay_s"].mean()),
+            "base_overall_delay_s": b_overall,
+            "comc_mainline_delay_s": float(comc["mainline_delay_s"].mean()),
+            "comc_ramp_delay_s": float(comc["ramp_delay_s"].mean()),
+            "comc_overall_delay_s": c_overall,
+            "change_overall_delay_s": c_overall - b_overall,
+            "change_overall_delay_pct": 100.0 * (c_overall - b_overall) / b_overall
+            if b_overall
+            else math.nan,
+            "base_mainline_speed_kmh": speed_kmh,
+            "base_breakdown": bool(speed_kmh < v_crit_kmh),
+            "base_throughput_vph": float(base["throughput_vph"].mean()),
+            "comc_throughput_vph": float(comc["throughput_vph"].mean()),
+            "plan_feasible": bool(comc["comc_active"].astype(bool).all()),
+        }
+        for who, frame in (("base", base), ("comc", comc)):
+            for col in ("collisions", "teleports", "emergency_brakes"):
+                row[f"{who}_{col}"] = int(frame[col].sum())
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def feasibility_curve(mains: list[float]) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]:
+    """The planner's maximum ramp flow (Fig. 6) over a fine grid spanning ``mains``."""
+    from comc_sim.planner import max_ramp_flow
+    from comc_sim.simscenario import load_scenario
+
+    params = load_scenario("1A").planner_params()
+    x = np.linspace(min(mains) - 100.0, max(mains) + 100.0, 49)
+    y = np.array([max_ramp_flow(params, float(q)) for q in x])
+    return x, y
+
+
+def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True) -> list[Path]:
+    """Run (or resume) the map's batch, then write ``map.csv``, ``map.md`` and the figure."""
+    from comc_sim.plots.benefit_map import plot_benefit_map
+    from comc_sim.report import load_runs
+    from comc_sim.simscenario import load_scenario
+
+    cells = write_cell_scenarios(spec, out)
+    result = run_batch(map_batch(spec, cells), out, jobs=jobs, progress=progress)
+    if not result.ok:
+        raise RuntimeError(f"{len(result.failed)} map runs failed: {sorted(result.failed)[:5]}")
+    runs = load_runs(out)
+    planner = load_scenario(cells[0]).planner
+    table = aggregate_map(runs, planner.v_o_kmh, planner.v_crit_kmh)
+    table.to_csv(out / MAP_CSV, index=False)
+    curve = feasibility_curve(spec.mains)
+    figure = plot_benefit_map(table, curve, out / MAP_FIGURE, v_crit_kmh=planner.v_crit_kmh)
+    (out / "map.md").write_text(map_markdown(spec, table))
+    return [out / MAP_CSV, out / "map.md", figure]
+
+
+def map_markdown(spec: MapSpec, table: pd.DataFrame) -> str:
+    """Per profile, the change in overall delay (%) as a grid; b = base breaks down, i = plan infeasible."""
+    parts = [
+        "# Benefit map: change in overall delay with CoMC against base (%)",
+        "",
+        f"Seeds {list(spec.seeds)}, {spec.duration_s:g} s each, base and CoMC on the same seeds; delay = "
+        "section + insertion wait. Marks: `b` base breaks down (mean mainline section speed < v_crit), "
+        "`i` no feasible plan (CoMC runs as base).",
+    ]
+    for behaviour, frame in table.groupby("behaviour", sort=True):
+        ramps = sorted(frame["ramp_vph"].unique(), reverse=True)
+        mains = sorted(frame["main_vph"].unique())
+        parts += [
+            "",
+            f"## {behaviour}",
+            "",
+            "| ramp \\ main | " + " | ".join(f"{m:.0f}" for m in mains) + " |",
+        ]
+        parts.append("|---|" + "---|" * len(mains))
+        by = {(r["main_vph"], r["ramp_vph"]): r for _, r in frame.iterrows()}
+        for ramp in ramps:
+            cells = []
+            for main in mains:
+                r = by.get((main, ramp))
+                if r is None:
+                    cells.append("")
+                    continue
+                marks = ("b" if r["base_breakdown"] else "") + ("" if r["plan_feasible"] else "i")
+                cells.append(f"{r['change_overall_delay_pct']:+.0f}{' ' + marks if marks else ''}")
+            parts.append(f"| {ramp:.0f} | " + " | ".join(cells) + " |")
+    return "\n".join(parts) + "\n"

@@ -1,0 +1,83 @@
+"""Benefit-map figure: change in overall delay with CoMC, per profile, with Fig. 6's boundary."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.colors import TwoSlopeNorm
+from matplotlib.patches import Rectangle
+
+from comc_sim.plots.planner import PAPER_RC
+
+
+def plot_benefit_map(
+    table: pd.DataFrame,
+    curve: tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]],
+    out: Path,
+    v_crit_kmh: float = 75.0,
+) -> Path:
+    """One heatmap per profile: CoMC - base overall delay (%), breakdowns hatched, infeasible cells marked."""
+    behaviours = sorted(table["behaviour"].unique())
+    mains = np.array(sorted(table["main_vph"].unique()))
+    ramps = np.array(sorted(table["ramp_vph"].unique()))
+    step_m = float(np.diff(mains).min()) if len(mains) > 1 else 200.0
+    step_r = float(np.diff(ramps).min()) if len(ramps) > 1 else 100.0
+    edges_m = np.append(mains - step_m / 2, mains[-1] + step_m / 2)
+    edges_r = np.append(ramps - step_r / 2, ramps[-1] + step_r / 2)
+    values = table["change_overall_delay_pct"].to_numpy(dtype=float)
+    vmax = max(100.0, float(np.nanmax(values)) if np.isfinite(values).any() else 100.0)
+    norm = TwoSlopeNorm(vmin=-100.0, vcenter=0.0, vmax=vmax)
+    with plt.rc_context(PAPER_RC):
+        fig, axes = plt.subplots(1, len(behaviours), figsize=(3.6 * len(behaviours), 3.2), squeeze=False)
+        mesh = None
+        for ax, behaviour in zip(axes[0], behaviours, strict=True):
+            frame = table[table["behaviour"] == behaviour]
+            grid = np.full((len(ramps), len(mains)), np.nan)
+            for _, r in frame.iterrows():
+                i, j = int(np.searchsorted(ramps, r["ramp_vph"])), int(np.searchsorted(mains, r["main_vph"]))
+                grid[i, j] = r["change_overall_delay_pct"]
+                x, y = float(r["main_vph"]), float(r["ramp_vph"])
+                ax.text(x, y, f"{r['change_overall_delay_pct']:+.0f}", ha="center", va="center", fontsize=5)
+                if r["base_breakdown"]:
+                    ax.add_patch(
+                        Rectangle(
+                            (x - step_m / 2, y - step_r / 2),
+                            step_m,
+                            step_r,
+                            fill=False,
+                            hatch="///",
+                            edgecolor="0.2",
+                            lw=0.0,
+                        )
+                    )
+                if not r["plan_feasible"]:
+                    ax.plot(x, y - step_r * 0.3, "kx", ms=3, mew=0.6)
+            mesh = ax.pcolormesh(edges_m, edges_r, grid, cmap="RdBu_r", norm=norm)
+            ax.plot(curve[0], curve[1], "k-", lw=1.2, label="max ramp flow (Fig. 6)")
+            ax.set_xlim(edges_m[0], edges_m[-1])
+            ax.set_ylim(edges_r[0], edges_r[-1])
+            ax.set_title(f"{behaviour}")
+            ax.set_xlabel("mainline flow (veh/h)")
+            ax.set_ylabel("ramp flow (veh/h)")
+            ax.grid(False)
+        axes[0][0].legend(loc="upper right", fontsize=6)
+        fig.subplots_adjust(wspace=0.35)
+        if mesh is not None:
+            bar = fig.colorbar(mesh, ax=axes[0].tolist(), shrink=0.9)
+            bar.set_label("overall delay, CoMC vs base (%)")
+        fig.text(
+            0.01, -0.02,
+            f"hatched: base breaks down (mean mainline speed < {v_crit_kmh:g} km/h); "
+            "x: no feasible plan (CoMC runs as base)",
+            fontsize=6,
+        )  # fmt: skip
+        fig.savefig(out)
+        plt.close(fig)
+    return out

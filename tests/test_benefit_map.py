@@ -1,0 +1,82 @@
+"""The benefit map: grid, cell scenarios, aggregation against hand-made numbers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from comc_sim.benefit_map import aggregate_map, cell_name, load_map_spec, map_batch, write_cell_scenarios
+from comc_sim.config import ConfigError
+from comc_sim.simscenario import load_scenario
+
+GRID = "main_vph = [1200.0, 2400.0, 200.0]\nramp_vph = [200.0, 800.0, 100.0]\n"
+
+
+def write(path: Path, body: str) -> Path:
+    path.write_text(body)
+    return path
+
+
+def test_grid_cells_and_batch(tmp_path: Path) -> None:
+    spec = load_map_spec(
+        write(tmp_path / "m.toml", GRID + 'seeds = [1, 2, 3]\nbehaviours = ["calibrated", "sumo-default"]\n')
+    )
+    assert spec.mains == [1200.0, 1400.0, 1600.0, 1800.0, 2000.0, 2200.0, 2400.0] and len(spec.ramps) == 7
+    cells = write_cell_scenarios(spec, tmp_path / "map")
+    assert len(cells) == 49 and cells[0].stem == cell_name(1200.0, 200.0) == "m1200-r200"
+    sc = load_scenario(cells[-1])
+    assert (sc.demand.main_vph, sc.demand.ramp_vph) == (2400.0, 800.0) and sc.run.step_length_s == 0.1
+    assert len(map_batch(spec, cells).tasks()) == 49 * 2 * 2 * 3
+
+
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        (GRID.replace("2400.0", "1000.0"), r"main_vph = \[1200\.0, 1000\.0"),
+        (GRID.replace("200.0]", "0.0]"), r"allowed \[first, last, step\]"),
+        (GRID + 'behaviours = ["x"]\n', r"m\.toml: behaviours: behaviour 'x': no such profile"),
+        ("main_vph = [1200.0, 2400.0, 200.0]\n", r"ramp_vph: missing"),
+    ],
+)  # fmt: skip
+def test_bad_map_specs(tmp_path: Path, body: str, message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        load_map_spec(write(tmp_path / "m.toml", body))
+
+
+def _run(
+    controller: str, seed: int, overall: float, section_tt: float, active: bool = True
+) -> dict[str, object]:
+    return {
+        "behaviour": "p", "main_vph": 1800.0, "ramp_vph": 500.0, "controller": controller, "seed": seed,
+        "overall_delay_s": overall, "mainline_delay_s": overall + 1.0, "ramp_delay_s": overall - 1.0,
+        "mainline_section_travel_time_s": section_tt, "mainline_ideal_time_s": 76.2,
+        "throughput_vph": 2000.0 + seed, "collisions": 0, "teleports": seed - 1, "emergency_brakes": 1,
+        "comc_active": active if controller == "comc" else None,
+    }  # fmt: skip
+
+
+def test_aggregation_by_hand() -> None:
+    runs = pd.DataFrame(
+        [
+            _run("base", 1, 100.0, 152.4),  # 120 * 76.2 / 152.4 = 60 km/h
+            _run("base", 2, 200.0, 152.4),
+            _run("base", 3, 999.0, 76.2),  # no CoMC run with seed 3: left out
+            _run("comc", 1, 20.0, 80.0),
+            _run("comc", 2, 40.0, 80.0),
+        ]
+    )
+    row = aggregate_map(runs, v_o_kmh=120.0, v_crit_kmh=75.0).iloc[0]
+    assert row["seeds"] == 2
+    assert row["base_overall_delay_s"] == pytest.approx(150.0) and row[
+        "comc_overall_delay_s"
+    ] == pytest.approx(30.0)
+    assert row["change_overall_delay_s"] == pytest.approx(-120.0)
+    assert row["change_overall_delay_pct"] == pytest.approx(-80.0)
+    assert row["base_mainline_speed_kmh"] == pytest.approx(60.0) and bool(row["base_breakdown"])
+    assert bool(row["plan_feasible"]) and row["base_teleports"] == 1 and row["comc_emergency_brakes"] == 2
+    fast = runs.assign(mainline_section_travel_time_s=100.0, comc_active=[None, None, None, False, True])
+    row = aggregate_map(fast, v_o_kmh=120.0, v_crit_kmh=75.0).iloc[0]
+    assert row["base_mainline_speed_kmh"] == pytest.approx(91.44) and not bool(row["base_breakdown"])
+    assert not bool(row["plan_feasible"])  # one CoMC run fell back to base
