@@ -158,6 +158,8 @@ def test_aggregation_against_hand_computed_numbers(tmp_path: Path) -> None:
     assert safety["emergency_brakes"].tolist() == [2, 2]  # seeds 1 and 3 had one each
     report = (batch / "report.md").read_text()
     assert "| 2C | base | 3 | 12.00 ± 4.97 [235.72]" in report
+    # ramp +50 % against the paper's -20.9 %, overall 16 -> 18 s (+12.5 %) against -91.6 %
+    assert "delay changes that agree with the paper's: 0 of 2." in report
     assert not math.isnan(table6.loc["comc", "overall_delay_s"])
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import optuna
 import pandas as pd
 import pytest
 
@@ -75,8 +76,13 @@ def test_profile_id_is_stable() -> None:
 def test_tiny_calibration_writes_profile_fit_and_figure_and_resumes(tmp_path: Path) -> None:
     spec = load_calibration_spec(write(tmp_path / "c.toml", HEAD + PARAM))
     out = tmp_path / "study"
+    out.mkdir()
+    # A trial left RUNNING, as kill -9 leaves it: it is failed and asked again with the same value.
+    killed = optuna.create_study(study_name="t", storage=f"sqlite:///{out / 'optuna.db'}").ask()
+    killed_value = killed.suggest_float("lane_change.lc_assertive", 1.0, 2.0, step=0.01)
     result = calibrate(spec, out, jobs=2, progress=False)
-    assert len(result.trials) == 2 and (out / "optuna.db").is_file()
+    assert len(result.trials) == 2 and result.trials["trial"].tolist() == [1, 2]
+    assert result.trials["lane_change.lc_assertive"].iloc[0] == killed_value
     profile = load_behaviour(str(out / "t.toml"))
     assert 1.0 <= profile.lane_change["lc_assertive"] <= 2.0
     assert profile.lane_change["lc_cooperative"] == 1.0  # the base profile's other keys are kept

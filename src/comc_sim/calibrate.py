@@ -305,12 +305,14 @@ def _study(spec: CalibrationSpec, out: Path) -> Any:
         storage=f"sqlite:///{(out / 'optuna.db').resolve()}",
         load_if_exists=True,
         direction="minimize",
-        sampler=optuna.samplers.TPESampler(seed=spec.sampler_seed),
     )
+    # A resumed study gets a sampler seeded past the trials it holds: the same seed would replay the
+    # random start-up draws of the first session (they reuse their runs, but waste the budget).
+    study.sampler = optuna.samplers.TPESampler(seed=spec.sampler_seed + len(study.trials))
     stale = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
     for trial in stale:
         study.tell(trial.number, state=optuna.trial.TrialState.FAIL)
-        study.enqueue_trial(trial.params, skip_if_exists=True)
+        study.enqueue_trial(trial.params)
     if not study.trials and spec.start:
         study.enqueue_trial({p.key: float(spec.start[p.key]) for p in spec.parameters if p.key in spec.start})
     return study

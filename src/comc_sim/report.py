@@ -143,6 +143,16 @@ def change_table(agg: pd.DataFrame, paper: PaperResults) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def sign_agreement(changes: pd.DataFrame, streams: tuple[str, ...] = ("ramp", "overall")) -> tuple[int, int]:
+    """How many delay-change signs (CoMC against base) agree with the paper's: (agreeing, compared)."""
+    if changes.empty:
+        return 0, 0
+    cells = changes[(changes["measure"] == "delay") & changes["stream"].isin(streams)]
+    cells = cells.dropna(subset=["change_pct", "paper_change_pct"])
+    agree = int((np.sign(cells["change_pct"]) == np.sign(cells["paper_change_pct"])).sum())
+    return agree, len(cells)
+
+
 METRIC_COLUMNS = [f"{s}_{m}_s" for m in MEASURES for s in STREAMS] + [
     "throughput_vph",
     "vehicles_completed",
@@ -282,6 +292,9 @@ def write_report(batch_dir: Path, figures: bool = True) -> Path:
         "## Fig. 8: change with CoMC against base",
         "",
         markdown_changes(changes),
+        "",
+        "Signs of the ramp and overall delay changes that agree with the paper's: "
+        "{} of {}.".format(*sign_agreement(changes)),
         "",
         "## Throughput (veh/h leaving the merge area)",
         "",
