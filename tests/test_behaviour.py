@@ -12,9 +12,9 @@ from comc_sim.behaviour import builtin_behaviours, load_behaviour
 from comc_sim.config import ConfigError
 from comc_sim.controllers import BaseController
 from comc_sim.demand import vtype_xml
-from comc_sim.scenario import builtin_scenario_dir
-from comc_sim.sim import run_scenario
-from comc_sim.simscenario import LaneChangeSpec, W99Spec, load_scenario
+from comc_sim.planner_inputs import builtin_scenario_dir
+from comc_sim.run_scenario import LaneChangeSpec, W99Spec, load_scenario
+from comc_sim.sim import simulate
 
 
 def write(path: Path, body: str) -> Path:
@@ -121,7 +121,7 @@ def test_batch_behaviours_axis_is_in_the_run_key(tmp_path: Path) -> None:
 @pytest.mark.integration
 def test_run_records_its_profile(tmp_path: Path) -> None:
     sc = load_scenario("1A", "calibrated").with_duration(30.0)
-    summary = run_scenario(sc, BaseController(), 1, tmp_path)
+    summary = simulate(sc, BaseController(), 1, tmp_path)
     config = json.loads((tmp_path / "config.json").read_text())
     assert summary["behaviour"] == "calibrated" and config["scenario"]["behaviour"] == "calibrated"
     assert (

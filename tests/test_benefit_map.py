@@ -9,7 +9,7 @@ import pytest
 
 from comc_sim.benefit_map import aggregate_map, cell_name, load_map_spec, map_batch, write_cell_scenarios
 from comc_sim.config import ConfigError
-from comc_sim.simscenario import load_scenario
+from comc_sim.run_scenario import load_scenario
 
 GRID = "main_vph = [1200.0, 2400.0, 200.0]\nramp_vph = [200.0, 800.0, 100.0]\n"
 

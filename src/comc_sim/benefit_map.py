@@ -25,7 +25,7 @@ import pandas as pd
 
 from comc_sim.batch import BatchSpec, run_batch
 from comc_sim.config import ConfigError, from_mapping, read_toml
-from comc_sim.scenario import builtin_scenario_dir
+from comc_sim.planner_inputs import builtin_scenario_dir
 
 MAP_CSV = "map.csv"
 """The aggregated grid (one row per profile and cell)."""
@@ -181,7 +181,7 @@ def aggregate_map(runs: pd.DataFrame, v_o_kmh: float, v_crit_kmh: float) -> pd.D
 def feasibility_curve(mains: list[float]) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]:
     """The planner's maximum ramp flow (Fig. 6) over a fine grid spanning ``mains``."""
     from comc_sim.planner import max_ramp_flow
-    from comc_sim.simscenario import load_scenario
+    from comc_sim.run_scenario import load_scenario
 
     params = load_scenario("1A").planner_params()
     x = np.linspace(min(mains) - 100.0, max(mains) + 100.0, 49)
@@ -193,7 +193,7 @@ def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True) -> l
     """Run (or resume) the map's batch, then write ``map.csv``, ``map.md`` and the figure."""
     from comc_sim.plots.benefit_map import plot_benefit_map
     from comc_sim.report import load_runs
-    from comc_sim.simscenario import load_scenario
+    from comc_sim.run_scenario import load_scenario
 
     cells = write_cell_scenarios(spec, out)
     result = run_batch(map_batch(spec, cells), out, jobs=jobs, progress=progress)

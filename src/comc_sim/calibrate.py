@@ -111,7 +111,7 @@ class CalibrationSpec:
 
 def load_calibration_spec(path: Path) -> CalibrationSpec:
     """Read and validate a calibration spec; errors name the file, key and allowed values."""
-    from comc_sim.simscenario import LaneChangeSpec, W99Spec, load_scenario
+    from comc_sim.run_scenario import LaneChangeSpec, W99Spec, load_scenario
 
     data = read_toml(path)
     where = str(path)

@@ -12,18 +12,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from comc_sim.config import ConfigError
 from comc_sim.fundamental import FundamentalDiagram, W99Diagram
-from comc_sim.scenario import SECONDS_PER_HOUR, PlannerParams, check_params, to_kmh
+from comc_sim.plan import VARIANTS, Plan, Variant
+from comc_sim.planner_inputs import SECONDS_PER_HOUR, PlannerParams, check_params, mps_to_kmh
 
-Variant = Literal["tabulated", "printed"]
-VARIANTS: tuple[Variant, ...] = ("tabulated", "printed")
-"""The two readings of gap constraint a."""
+__all__ = ["VARIANTS", "Model", "Plan", "Variant", "max_ramp_flow", "plan_for", "solve", "vc_curve"]
 
 FloatArray = NDArray[np.float64]
 Num = float | FloatArray
@@ -74,7 +72,8 @@ class Model:
             raise ConfigError(
                 f"mainline flow {self.q_o * SECONDS_PER_HOUR:.0f} veh/h is at or above the fundamental "
                 f"diagram's capacity {capacity * SECONDS_PER_HOUR:.0f} veh/h at v_O = "
-                f"{to_kmh(self.params.v_o):.0f} km/h; allowed (0, {capacity * SECONDS_PER_HOUR:.0f}) veh/h"
+                f"{mps_to_kmh(self.params.v_o):.0f} km/h; "
+                f"allowed (0, {capacity * SECONDS_PER_HOUR:.0f}) veh/h"
             )
         if self.variant not in VARIANTS:
             raise ConfigError(f"variant {self.variant!r} unknown; allowed: {', '.join(VARIANTS)}")
@@ -262,82 +261,6 @@ class Model:
         return self.params.v_crit, self.v_o * (1 - V_TOP_MARGIN)
 
 
-@dataclass(frozen=True)
-class Plan:
-    """A CoMC control plan and everything needed to execute and check it (SI units)."""
-
-    feasible: bool
-    reason: str
-    variant: Variant
-    main_vph: float
-    ramp_vph: float
-    n: int = 0
-    v_c: float = math.nan
-    d: float = math.nan
-    h_c: float = math.nan
-    q_c_vph: float = math.nan
-    k_c_vpkm: float = math.nan
-    h_o: float = math.nan
-    omega: float = math.nan
-    m: int = 0
-    m_relaxed: float = math.nan
-    t_sw: float = math.nan
-    cycle_s: float = math.nan
-    cycles_per_hour: float = math.nan
-    t_acc: float = math.nan
-    a: float = math.nan
-    wait_position_m: float = math.nan
-    braking_distance_m: float = math.nan
-    g_create: float = math.nan
-    g_require: float = math.nan
-    sum_main_delay: float = math.nan
-    sum_ramp_delay: float = math.nan
-    delay_veh_s_per_h: float = math.nan
-    delay_exact_m_veh_s_per_h: float = math.nan
-    binding: tuple[str, ...] = ()
-
-    def as_json(self) -> dict[str, object]:
-        """The plan as JSON-ready data, with km/h and the keys the CLI promises."""
-        out: dict[str, object] = {
-            "feasible": self.feasible,
-            "reason": self.reason,
-            "variant": self.variant,
-            "main_vph": self.main_vph,
-            "ramp_vph": self.ramp_vph,
-        }
-        if not self.feasible:
-            return out
-        out.update(
-            n=self.n,
-            v_c_kmh=to_kmh(self.v_c),
-            v_c_mps=self.v_c,
-            d_m=self.d,
-            h_c_s=self.h_c,
-            q_c_vph=self.q_c_vph,
-            k_c_vpkm=self.k_c_vpkm,
-            h_o_s=self.h_o,
-            omega_mps=self.omega,
-            omega_kmh=to_kmh(self.omega),
-            m=self.m,
-            m_relaxed=self.m_relaxed,
-            t_sw_s=self.t_sw,
-            cycle_s=self.cycle_s,
-            cycles_per_hour=self.cycles_per_hour,
-            t_acc_s=self.t_acc,
-            a_mps2=self.a,
-            wait_position_m=self.wait_position_m,
-            braking_distance_m=self.braking_distance_m,
-            g_create_s=self.g_create,
-            g_require_s=self.g_require,
-            sum_main_delay_veh_s=self.sum_main_delay,
-            sum_ramp_delay_veh_s=self.sum_ramp_delay,
-            delay_veh_s_per_h=self.delay_veh_s_per_h,
-            delay_exact_m_veh_s_per_h=self.delay_exact_m_veh_s_per_h,
-            binding=list(self.binding),
-        )
-        return out
-
-
 BINDING_TOLERANCE = 1e-4
 """Relative slack under which a constraint is reported as binding (breakpoints are found to ~3e-6)."""
 
@@ -369,26 +292,26 @@ def make_plan(model: Model, n: int, d: float, v_c: float) -> Plan:
         main_vph=model.q_o * SECONDS_PER_HOUR,
         ramp_vph=model.lam * SECONDS_PER_HOUR,
         n=n,
-        v_c=v_c,
-        d=d,
-        h_c=h_c,
+        v_c_mps=v_c,
+        d_m=d,
+        h_c_s=h_c,
         q_c_vph=float(model.fd.flow_vps(v_c)) * SECONDS_PER_HOUR,
         k_c_vpkm=float(model.fd.density_vpm(v_c)) * 1000.0,
-        h_o=model.h_o,
-        omega=float(model.omega(v_c)),
+        h_o_s=model.h_o,
+        omega_mps=float(model.omega(v_c)),
         m=int(model.m_exact(d, v_c)),
         m_relaxed=m_rel,
-        t_sw=t_sw,
+        t_sw_s=t_sw,
         cycle_s=cycle,
         cycles_per_hour=float(model.cycles_per_hour(n)),
-        t_acc=t_acc,
-        a=a,
+        t_acc_s=t_acc,
+        a_mps2=a,
         wait_position_m=v_c * t_acc / 2,  # eq. (17)
         braking_distance_m=p.v_r**2 / (2 * p.b),  # eq. (13)
-        g_create=g_create,
-        g_require=g_require,
-        sum_main_delay=float(model.sum_main_delay(d, v_c, m_rel)),
-        sum_ramp_delay=float(model.sum_ramp_delay(n, d, v_c)),
+        g_create_s=g_create,
+        g_require_s=g_require,
+        sum_main_delay_veh_s=float(model.sum_main_delay(d, v_c, m_rel)),
+        sum_ramp_delay_veh_s=float(model.sum_ramp_delay(n, d, v_c)),
         delay_veh_s_per_h=float(model.objective(n, d, v_c)),
         delay_exact_m_veh_s_per_h=float(model.objective(n, d, v_c, exact_m=True)),
         binding=tuple(binding),
@@ -455,21 +378,21 @@ def solve(model: Model) -> Plan:
     """The breakpoint method of eqs. (29)-(32): the global optimum lies at a breakpoint of D_opt|v_C."""
     n_b, v_b = breakpoints(model)
     if len(n_b) == 0:
-        return infeasible_plan(model, _why_infeasible(model))
+        return infeasible_plan(model, why_infeasible(model))
     values = model.d_opt_objective(n_b, v_b)
     best = int(np.argmin(values))
     n, v_c = int(n_b[best]), float(v_b[best])
     return make_plan(model, n, float(model.d_opt(n, v_c)), v_c)
 
 
-def _why_infeasible(model: Model) -> str:
+def why_infeasible(model: Model) -> str:
     """Explain an empty feasible set in traffic terms."""
     v_lo, v_hi = model.speed_range()
     ramp = model.lam * SECONDS_PER_HOUR
     main = model.q_o * SECONDS_PER_HOUR
     if np.all(model.omega(np.linspace(v_lo, v_hi, 50)) <= 0):
         return (
-            f"no cooperative speed in [{to_kmh(v_lo):.1f}, {to_kmh(model.v_o):.1f}) km/h compresses "
+            f"no cooperative speed in [{mps_to_kmh(v_lo):.1f}, {mps_to_kmh(model.v_o):.1f}) km/h compresses "
             f"{main:.0f} veh/h into a denser state C (shockwave speed <= 0)"
         )
     return (
@@ -477,43 +400,6 @@ def _why_infeasible(model: Model) -> str:
         f"with n <= {model.params.max_platoon_size}: for every n and v_C the gap and acceleration "
         "constraints (a, d) need a longer speed-change distance than the shockwave constraint (b) allows"
     )
-
-
-BRUTE_SPEED_STEP_MPS = 0.002
-"""Speed grid of the brute-force solver (m/s; 0.0072 km/h)."""
-
-
-def solve_bruteforce(model: Model, speed_step_mps: float = BRUTE_SPEED_STEP_MPS) -> Plan:
-    """Independent global search: a fine grid over v_C, every n, and the exact best d for each.
-
-    It shares only the delay sums (27) with :func:`solve`: the bounds on d come from evaluating the
-    constraint definitions (8), (16), (23)-(24) directly, and the best d from a parabola through
-    three values of the objective, so it checks the breakpoint reasoning and eqs. (28)-(30).
-    """
-    v_lo, v_hi = model.speed_range()
-    v = np.arange(v_lo, v_hi, speed_step_mps)[None, :]
-    n = model.n_range()
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # G_create(d) and T_sw(d) are affine in d: locate their limits from two evaluations each.
-        g0 = model.g_create(0.0, v)
-        d_gap = (model.g_require(n, v) - g0) / (model.g_create(1.0, v) - g0)
-        d_acc = v * (v / model.params.a_max + n * model.h_c(v))  # a(d) = v / (d / v - n h_C) = a_max
-        t0 = model.t_sw(0.0, v)
-        d_sw = (n / model.lam - t0) / (model.t_sw(1.0, v) - t0)
-        lo = np.maximum(np.maximum(d_gap, d_acc), 0.0)
-        hi = np.where(model.omega(v) > 0, d_sw, -np.inf)
-        feasible = lo <= hi
-        lo, hi = np.where(feasible, lo, 0.0), np.where(feasible, hi, 1.0)
-        mid = 0.5 * (lo + hi)
-        y0, y1, y2 = (model.objective(n, x, v) for x in (lo, mid, hi))
-        curvature = y0 - 2 * y1 + y2
-        vertex = mid - 0.5 * (hi - lo) * (y2 - y0) / (2 * curvature)
-        d = np.where(curvature > 0, np.clip(vertex, lo, hi), np.where(y0 <= y2, lo, hi))
-        value = np.where(feasible, model.objective(n, d, v), np.inf)
-    if not np.any(np.isfinite(value)):
-        return infeasible_plan(model, _why_infeasible(model))
-    i, j = np.unravel_index(int(np.argmin(value)), value.shape)
-    return make_plan(model, int(n[i, 0]), float(d[i, j]), float(v[0, j]))
 
 
 def vc_curve(model: Model, speeds: FloatArray) -> tuple[FloatArray, NDArray[np.int64]]:
