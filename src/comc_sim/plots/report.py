@@ -32,7 +32,12 @@ def trajectory_window(duration_s: float) -> tuple[float, float]:
 
 
 def _run_dir(batch_dir: Path, scenario: str, controller: str, seed: int) -> Path:
-    return batch_dir / "runs" / f"{scenario}-{controller}-s{seed}"
+    plain = batch_dir / "runs" / f"{scenario}-{controller}-s{seed}"
+    if plain.exists():
+        return plain
+    # a batch with a behaviours axis keys its runs SCENARIO-BEHAVIOUR-CONTROLLER-sSEED
+    keyed = sorted((batch_dir / "runs").glob(f"{scenario}-*-{controller}-s{seed}"))
+    return keyed[0] if keyed else plain
 
 
 def plot_trajectory_pair(batch_dir: Path, scenario: str, seed: int, duration_s: float, out: Path) -> Path:
