@@ -7,7 +7,15 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from comc_sim.benefit_map import aggregate_map, cell_name, load_map_spec, map_batch, write_cell_scenarios
+from comc_sim.benefit_map import (
+    aggregate_map,
+    cell_name,
+    load_map_spec,
+    map_batches,
+    split_cells,
+    with_fallback_runs,
+    write_cell_scenarios,
+)
 from comc_sim.config import ConfigError
 from comc_sim.run_scenario import load_scenario
 
@@ -28,7 +36,11 @@ def test_grid_cells_and_batch(tmp_path: Path) -> None:
     assert len(cells) == 49 and cells[0].stem == cell_name(1200.0, 200.0) == "m1200-r200"
     sc = load_scenario(cells[-1])
     assert (sc.demand.main_vph, sc.demand.ramp_vph) == (2400.0, 800.0) and sc.run.step_length_s == 0.1
-    assert len(map_batch(spec, cells).tasks()) == 49 * 2 * 2 * 3
+    # Fig. 6: 14 of the 49 cells lie above the largest ramp flow a plan serves (1400: 800; 2400: 500-800)
+    _feasible, infeasible = split_cells(cells)
+    assert len(infeasible) == 14 and cell_name(2400.0, 500.0) in [c.stem for c in infeasible]
+    tasks = [t for b in map_batches(spec, cells) for t in b.tasks()]
+    assert len(tasks) == 35 * 2 * 2 * 3 + 14 * 2 * 3 + 1  # infeasible cells: base only, plus one check
 
 
 @pytest.mark.parametrize(
@@ -80,3 +92,14 @@ def test_aggregation_by_hand() -> None:
     row = aggregate_map(fast, v_o_kmh=120.0, v_crit_kmh=75.0).iloc[0]
     assert row["base_mainline_speed_kmh"] == pytest.approx(91.44) and not bool(row["base_breakdown"])
     assert not bool(row["plan_feasible"])  # one CoMC run fell back to base
+
+
+def test_infeasible_cells_take_the_base_run_as_comc() -> None:
+    runs = pd.DataFrame([_run("base", 1, 100.0, 152.4), _run("base", 2, 200.0, 152.4)]).assign(run=["a", "b"])
+    filled = with_fallback_runs(runs)
+    comc = filled[filled["controller"] == "comc"]
+    assert len(comc) == 2 and not comc["comc_active"].astype(bool).any()
+    row = aggregate_map(filled, v_o_kmh=120.0, v_crit_kmh=75.0).iloc[0]
+    assert row["change_overall_delay_s"] == 0.0 and not bool(row["plan_feasible"])
+    real = pd.concat([runs, pd.DataFrame([_run("comc", 1, 20.0, 80.0), _run("comc", 2, 40.0, 80.0)])])
+    assert len(with_fallback_runs(real)) == 4  # a cell with real CoMC runs is left alone

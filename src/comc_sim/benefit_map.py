@@ -10,7 +10,10 @@ controller runs as the base case (it falls back by itself) and the cell is marke
 - change in overall delay = CoMC - base (s and %), means over seeds;
 - breakdown (of the base): the mean mainline speed over the measured section, section length /
   mean mainline section travel time, is below the paper's critical speed v_crit (75 km/h, Table III);
-- feasibility boundary: the planner's maximum ramp flow per mainline flow (Fig. 6).
+- feasibility boundary: the planner's maximum ramp flow per mainline flow (Fig. 6); a cell is
+  marked infeasible when the planner finds no plan, or when its plan does not fit the corridor
+  (waiting position S beyond the 700 m ramp, or d plus F's braking beyond the 2000 m upstream:
+  the CoMC controller refuses to start), and CoMC is then the base case.
 """
 
 from __future__ import annotations
@@ -121,14 +124,93 @@ def write_cell_scenarios(spec: MapSpec, out: Path) -> list[Path]:
     return paths
 
 
-def map_batch(spec: MapSpec, cells: list[Path]) -> BatchSpec:
-    """The batch of the map: cells x profiles x {base, comc} x seeds."""
-    return BatchSpec(
-        scenarios=tuple(str(p) for p in cells),
-        controllers=("base", "comc"),
-        seeds=spec.seeds,
-        duration_s=spec.duration_s,
-        behaviours=spec.behaviours,
+def split_cells(cells: list[Path]) -> tuple[list[Path], list[Path]]:
+    """Cells with a feasible CoMC plan, and cells without one (where CoMC runs as the base case)."""
+    from comc_sim.planner import plan_for
+    from comc_sim.run_scenario import load_scenario
+
+    feasible: list[Path] = []
+    infeasible: list[Path] = []
+    for cell in cells:
+        sc = load_scenario(cell)
+        plan = plan_for(sc.planner_params(), sc.demand.main_vph, sc.demand.ramp_vph, sc.comc.variant)  # type: ignore[arg-type]
+        (feasible if plan.feasible else infeasible).append(cell)
+    return feasible, infeasible
+
+
+def map_batches(spec: MapSpec, cells: list[Path]) -> list[BatchSpec]:
+    """The map's runs: feasible cells x profiles x {base, comc} x seeds; infeasible cells base only.
+
+    Where the plan is infeasible the CoMC controller does nothing, so its run is the base run of the
+    same seed (SUMO is deterministic and chunked stepping equals one-shot stepping); one such CoMC
+    run is made anyway, as a check (:func:`fallback_check`).
+    """
+    feasible, infeasible = split_cells(cells)
+    batches = []
+    if feasible:
+        batches.append(
+            BatchSpec(tuple(str(p) for p in feasible), ("base", "comc"), spec.seeds, spec.duration_s,
+                      behaviours=spec.behaviours)
+        )  # fmt: skip
+    if infeasible:
+        batches.append(
+            BatchSpec(tuple(str(p) for p in infeasible), ("base",), spec.seeds, spec.duration_s,
+                      behaviours=spec.behaviours)
+        )  # fmt: skip
+        batches.append(
+            BatchSpec((str(infeasible[0]),), ("comc",), spec.seeds[:1], spec.duration_s,
+                      behaviours=spec.behaviours[:1])
+        )  # fmt: skip
+    return batches
+
+
+def with_fallback_runs(runs: pd.DataFrame) -> pd.DataFrame:
+    """Add a CoMC row (= the base run, ``comc_active`` False) for every base run of an infeasible cell.
+
+    A cell is infeasible when its CoMC check run says so or it has base runs only; a real CoMC run
+    of a cell and seed is never replaced.
+    """
+    key = ["behaviour", "main_vph", "ramp_vph", "seed"]
+    comc = runs[runs["controller"] == "comc"]
+    have = set(map(tuple, comc[key].itertuples(index=False)))
+    cells_with_comc = set(map(tuple, comc[key[:3]].itertuples(index=False)))
+    inactive = comc[~comc["comc_active"].astype(bool)]
+    inactive_cells = set(map(tuple, inactive[["main_vph", "ramp_vph"]].itertuples(index=False)))
+    base = runs[runs["controller"] == "base"]
+    rows = []
+    for _, r in base.iterrows():
+        cell = (r["behaviour"], r["main_vph"], r["ramp_vph"])
+        if tuple(r[key]) in have:
+            continue
+        if cell in cells_with_comc and (r["main_vph"], r["ramp_vph"]) not in inactive_cells:
+            continue
+        rows.append(
+            {**r.to_dict(), "controller": "comc", "comc_active": False, "run": f"{r['run']} (as base)"}
+        )
+    return pd.concat([runs, pd.DataFrame(rows)], ignore_index=True) if rows else runs
+
+
+def fallback_check(runs: pd.DataFrame) -> str:
+    """The CoMC check run of an infeasible cell against the base run of the same seed."""
+    comc = runs[(runs["controller"] == "comc") & ~runs["comc_active"].astype(bool)]
+    if comc.empty:
+        return "no infeasible cell"
+    r = comc.iloc[0]
+    base = runs[
+        (runs["controller"] == "base")
+        & (runs["behaviour"] == r["behaviour"])
+        & (runs["main_vph"] == r["main_vph"])
+        & (runs["ramp_vph"] == r["ramp_vph"])
+        & (runs["seed"] == r["seed"])
+    ]
+    if base.empty:
+        return "no base run to compare the check run with"
+    b = base.iloc[0]
+    same = all(r[c] == b[c] for c in ("overall_delay_s", "throughput_vph", "vehicles_completed"))
+    return (
+        f"check: CoMC in infeasible cell {r['scenario']} ({r['behaviour']}, seed {r['seed']}): overall delay "
+        f"{r['overall_delay_s']:.6f} s against base {b['overall_delay_s']:.6f} s "
+        f"({'identical' if same else 'DIFFERENT'})"
     )
 
 
@@ -196,16 +278,30 @@ def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True) -> l
     from comc_sim.run_scenario import load_scenario
 
     cells = write_cell_scenarios(spec, out)
-    result = run_batch(map_batch(spec, cells), out, jobs=jobs, progress=progress)
-    if not result.ok:
-        raise RuntimeError(f"{len(result.failed)} map runs failed: {sorted(result.failed)[:5]}")
+    unfit: list[str] = []
+    for batch in map_batches(spec, cells):
+        result = run_batch(batch, out, jobs=jobs, progress=progress)
+        # A plan the corridor cannot hold (S beyond the ramp, d beyond the upstream) stops the CoMC
+        # controller at its start with a ConfigError: that cell, too, runs CoMC as the base case.
+        unfit += [k for k, e in result.failed.items() if "-comc-" in k and e.startswith("ConfigError")]
+        other = sorted(set(result.failed) - set(unfit))
+        if other:
+            raise RuntimeError(f"{len(other)} map runs failed: {other[:5]}")
     runs = load_runs(out)
+    runs = runs[runs["scenario"].isin([c.stem for c in cells]) & runs["behaviour"].isin(spec.behaviours)]
+    check = fallback_check(runs)
     planner = load_scenario(cells[0]).planner
-    table = aggregate_map(runs, planner.v_o_kmh, planner.v_crit_kmh)
+    table = aggregate_map(with_fallback_runs(runs), planner.v_o_kmh, planner.v_crit_kmh)
     table.to_csv(out / MAP_CSV, index=False)
     curve = feasibility_curve(spec.mains)
     figure = plot_benefit_map(table, curve, out / MAP_FIGURE, v_crit_kmh=planner.v_crit_kmh)
-    (out / "map.md").write_text(map_markdown(spec, table))
+    note = (
+        f"{len(unfit)} CoMC runs could not start because the plan does not fit the corridor "
+        f"(marked as infeasible): {', '.join(sorted(unfit))}"
+        if unfit
+        else "every feasible plan fits the corridor"
+    )
+    (out / "map.md").write_text(map_markdown(spec, table) + "\n" + check + "\n\n" + note + "\n")
     return [out / MAP_CSV, out / "map.md", figure]
 
 
@@ -216,7 +312,7 @@ def map_markdown(spec: MapSpec, table: pd.DataFrame) -> str:
         "",
         f"Seeds {list(spec.seeds)}, {spec.duration_s:g} s each, base and CoMC on the same seeds; delay = "
         "section + insertion wait. Marks: `b` base breaks down (mean mainline section speed < v_crit), "
-        "`i` no feasible plan (CoMC runs as base).",
+        "`i` no feasible plan, or one the corridor cannot hold (CoMC runs as base).",
     ]
     for behaviour, frame in table.groupby("behaviour", sort=True):
         ramps = sorted(frame["ramp_vph"].unique(), reverse=True)

@@ -75,7 +75,7 @@ def plot_benefit_map(
         fig.text(
             0.01, -0.02,
             f"hatched: base breaks down (mean mainline speed < {v_crit_kmh:g} km/h); "
-            "x: no feasible plan (CoMC runs as base)",
+            "x: no feasible plan, or one the corridor cannot hold (CoMC runs as base)",
             fontsize=6,
         )  # fmt: skip
         fig.savefig(out)
