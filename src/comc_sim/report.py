@@ -45,6 +45,7 @@ def load_runs(batch_dir: Path) -> pd.DataFrame:
                 "scenario": Path(task.get("scenario", summary.get("scenario", "?"))).stem,
                 "controller": task.get("controller", summary.get("controller", "?")),
                 "seed": task.get("seed", summary.get("seed")),
+                "behaviour": summary.get("behaviour", "sumo-default"),
                 **{k: v for k, v in summary.items() if not isinstance(v, dict | list)},
             }
         )
@@ -141,6 +142,16 @@ def change_table(agg: pd.DataFrame, paper: PaperResults) -> pd.DataFrame:
                     }
                 )
     return pd.DataFrame(rows)
+
+
+def sign_agreement(changes: pd.DataFrame, streams: tuple[str, ...] = ("ramp", "overall")) -> tuple[int, int]:
+    """How many delay-change signs (CoMC against base) agree with the paper's: (agreeing, compared)."""
+    if changes.empty:
+        return 0, 0
+    cells = changes[(changes["measure"] == "delay") & changes["stream"].isin(streams)]
+    cells = cells.dropna(subset=["change_pct", "paper_change_pct"])
+    agree = int((np.sign(cells["change_pct"]) == np.sign(cells["paper_change_pct"])).sum())
+    return agree, len(cells)
 
 
 METRIC_COLUMNS = [
@@ -270,7 +281,9 @@ def write_report(batch_dir: Path, figures: bool = True) -> Path:
         f"SUMO {', '.join(sorted(set(map(str, runs.get('sumo_version', ['?'])))))}.",
         "Ours: mean over seeds ± half-width of the 95 % confidence interval (Student t); the paper's "
         "VISSIM values in brackets. Travel time and delay over the measured section (the trip "
-        "without its first and last 100 m), delay = travel time - ideal time at the design speeds.",
+        "without its first and last 100 m) plus the wait to enter the network (SUMO's insertion delay), "
+        "delay = travel time - ideal time at the design speeds. Driver behaviour: "
+        f"{', '.join(sorted(set(map(str, runs.get('behaviour', ['?'])))))}.",
         "",
         "## Table V: travel time",
         "",
@@ -283,6 +296,9 @@ def write_report(batch_dir: Path, figures: bool = True) -> Path:
         "## Fig. 8: change with CoMC against base",
         "",
         markdown_changes(changes),
+        "",
+        "Signs of the ramp and overall delay changes that agree with the paper's: "
+        "{} of {}.".format(*sign_agreement(changes)),
         "",
         "## Throughput (veh/h leaving the merge area)",
         "",

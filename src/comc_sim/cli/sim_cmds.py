@@ -29,13 +29,17 @@ def run_cmd(
     verbose: Annotated[
         bool, typer.Option("--verbose", help="Show SUMO's own warnings live (also in the run's sumo.log).")
     ] = False,
+    behaviour: Annotated[
+        str | None,
+        typer.Option(help="Driver-behaviour profile: built-in name or TOML path (default: the scenario's)."),
+    ] = None,
 ) -> None:
     """Run one simulation and write its configuration, tables and summary.json."""
     from comc_sim.controllers import CONTROLLERS
     from comc_sim.run_scenario import load_scenario
 
     try:
-        sc = load_scenario(scenario)
+        sc = load_scenario(scenario, behaviour)
     except ConfigError as err:
         raise fail(str(err)) from None
     if duration is not None:

@@ -135,7 +135,8 @@ def test_annotated_plots_of_a_comc_run(
     assert marks.facilitators == set(cycles["facilitator"])
     released = cycles[cycles["platoon_size"] > 0]
     assert [len(p) for p in marks.platoons] == list(released["platoon_size"])
-    assert run_title(out) == "2C CoMC seed 3"
+    summary = json.loads((out / "summary.json").read_text())
+    assert run_title(out) == f"2C CoMC {summary['behaviour']} seed 3"  # the profile is in the title
     for cmd in (
         ["plot", "trajectories", str(out), "--window", "300", "600", "-o", str(tmp_path / "t.png")],
         ["plot", "trajectories", str(out), "--colour-by", "speed", "-o", str(tmp_path / "s.png")],
