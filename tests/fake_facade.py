@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from comc_sim.controllers.base import LaneChanges
+from comc_sim.controllers.base import LaneChanges, Signal
 from comc_sim.network import CorridorGeometry
 
 SPACING_M = 6.0
@@ -40,6 +40,10 @@ class FakeFacade:
         self.fleet: dict[str, FakeVehicle] = {}
         self.log: list[tuple[float, str, str]] = []
         self._departed: list[str] = []
+        self.signals: list[tuple[float, Signal]] = []
+        """Every change of the ramp meter's signal: (time, what it shows)."""
+        self.occupancy_pct: dict[str, float] = {}
+        """What each controller loop reads (set by the test)."""
 
     # ---- test set-up -------------------------------------------------------------------------
     def add(self, veh: str, stream: str, x_m: float, speed_mps: float | None = None) -> None:
@@ -173,3 +177,9 @@ class FakeFacade:
 
     def geometry(self) -> CorridorGeometry:
         return self.geo
+
+    def set_ramp_signal(self, signal: Signal) -> None:
+        self.signals.append((self.now_s, signal))
+
+    def loop_occupancy_pct(self, loop_id: str) -> float:
+        return self.occupancy_pct.get(loop_id, 0.0)

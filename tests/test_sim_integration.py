@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 from comc_sim.cli import app
 from comc_sim.controllers import BaseController
-from comc_sim.controllers.base import Facade
+from comc_sim.controllers.base import NO_NEEDS, Facade
 from comc_sim.demand import Arrival
 from comc_sim.planner_inputs import builtin_scenario_dir
 from comc_sim.run_scenario import load_scenario
@@ -95,6 +95,7 @@ class HoldProbe:
     """Holds the first ramp vehicle at 100 m before MP for 20 s, then releases it."""
 
     decision_period_s = 0.1
+    needs = NO_NEEDS
 
     def __init__(self) -> None:
         self.held: str | None = None

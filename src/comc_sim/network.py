@@ -23,7 +23,11 @@ from comc_sim.planner_inputs import kmh_to_mps
 MAIN_UP = "main_up"
 """Mainline edge upstream of MP."""
 RAMP = "ramp"
-"""On-ramp edge ending at MP."""
+"""On-ramp edge ending at MP (at the ramp meter's stop line when the corridor has one)."""
+RAMP_END = "ramp_end"
+"""On-ramp edge from a ramp meter's stop line to MP (only in a corridor with a meter)."""
+METER_NODE = "n_meter"
+"""The ramp meter's node: a traffic light with the one connection ``ramp`` -> ``ramp_end``."""
 ACC = "acc"
 """Two-lane edge of the acceleration lane (lane 0: dead-end acceleration lane, lane 1: through lane)."""
 MAIN_DOWN = "main_down"
@@ -33,6 +37,8 @@ MAIN_ROUTE = (MAIN_UP, ACC, MAIN_DOWN)
 """Edges of a mainline trip."""
 RAMP_ROUTE = (RAMP, ACC, MAIN_DOWN)
 """Edges of a ramp trip."""
+METERED_RAMP_ROUTE = (RAMP, RAMP_END, ACC, MAIN_DOWN)
+"""Edges of a ramp trip through a ramp meter."""
 
 NET_STEM = "corridor"
 """File stem of the built network (``corridor.net.xml`` and its plain XML sources)."""
@@ -70,6 +76,13 @@ class CorridorGeometry:
         default=60.0, metadata={"range": (0.0, 200.0), "open": "lo", "unit": "km/h"}
     )
     """Design speed of the on-ramp."""
+    ramp_meter_m: float = field(default=0.0, metadata={"range": (0.0, 5000.0), "unit": "m"})
+    """Stop line of a ramp meter (a traffic light) this far upstream of MP; 0: no meter."""
+
+    @property
+    def metered(self) -> bool:
+        """Whether the ramp has a meter."""
+        return self.ramp_meter_m > 0
 
     @property
     def main_speed_mps(self) -> float:
@@ -83,34 +96,47 @@ class CorridorGeometry:
 
     def edge_lengths_m(self) -> dict[str, float]:
         """Length of each edge (m)."""
-        return {
+        lengths = {
             MAIN_UP: self.upstream_m,
-            RAMP: self.ramp_m,
+            RAMP: self.ramp_m - self.ramp_meter_m,
             ACC: self.acc_lane_m,
             MAIN_DOWN: self.downstream_m,
         }
+        if self.metered:
+            lengths[RAMP_END] = self.ramp_meter_m
+        return lengths
 
     def edge_speeds_mps(self) -> dict[str, float]:
         """Design speed of each edge (m/s)."""
         return {
             MAIN_UP: self.main_speed_mps,
             RAMP: self.ramp_speed_mps,
+            RAMP_END: self.ramp_speed_mps,
             ACC: self.main_speed_mps,
             MAIN_DOWN: self.main_speed_mps,
         }
 
     def route(self, stream: str) -> tuple[str, ...]:
         """Edges of a trip of ``stream`` ("main" or "ramp")."""
-        return MAIN_ROUTE if stream == "main" else RAMP_ROUTE
+        if stream == "main":
+            return MAIN_ROUTE
+        return METERED_RAMP_ROUTE if self.metered else RAMP_ROUTE
 
     def edge_start_x_m(self, edge: str) -> float:
         """Signed position of an edge's upstream end relative to MP (m)."""
         return {
             MAIN_UP: -self.upstream_m,
             RAMP: -self.ramp_m,
+            RAMP_END: -self.ramp_meter_m,
             ACC: 0.0,
             MAIN_DOWN: self.acc_lane_m,
         }[edge]
+
+    def ramp_place(self, x_m: float) -> tuple[str, float]:
+        """(edge, lane position) of a point on the ramp ``x_m`` from MP (-ramp_m < x_m < 0)."""
+        if self.metered and x_m >= -self.ramp_meter_m:
+            return RAMP_END, self.ramp_meter_m + x_m
+        return RAMP, self.ramp_m + x_m
 
     def x_m(self, edge: str, pos_m: float) -> float:
         """Signed distance to MP of lane position ``pos_m`` on ``edge`` (negative upstream)."""
@@ -135,10 +161,14 @@ class CorridorGeometry:
         return total
 
     def validate(self) -> None:
-        """Cross-field checks: none beyond the ranges yet (kept for :func:`config.from_mapping`)."""
+        """Cross-field checks: the ramp is not faster than the mainline; a meter lies on the ramp."""
         if self.ramp_speed_kmh > self.main_speed_kmh:
             raise ConfigError(
                 f"ramp_speed_kmh = {self.ramp_speed_kmh} exceeds main_speed_kmh = {self.main_speed_kmh}"
+            )
+        if self.ramp_meter_m >= self.ramp_m:
+            raise ConfigError(
+                f"ramp_meter_m = {self.ramp_meter_m:g} m; allowed [0, {self.ramp_m:g}) m (on the ramp)"
             )
 
 
@@ -153,17 +183,24 @@ def plain_xml(geometry: CorridorGeometry) -> dict[str, str]:
         ("n_acc_end", g.acc_lane_m, 0.0),
         ("n_main_end", g.acc_lane_m + g.downstream_m, 0.0),
     ]
+    if g.metered:  # on the straight line from the ramp's start to MP
+        share = g.ramp_meter_m / g.ramp_m
+        nodes.append((METER_NODE, -ramp_dx * share, -RAMP_OFFSET_M * share))
+    kinds = {"n_mp": "priority", "n_acc_end": "priority", METER_NODE: "traffic_light"}
     nod = ["<nodes>"]
     for node_id, x, y in nodes:
-        kind = "priority" if node_id in ("n_mp", "n_acc_end") else "dead_end"
+        kind = kinds.get(node_id, "dead_end")
         nod.append(f'    <node id="{node_id}" x="{x:.3f}" y="{y:.3f}" type="{kind}" radius="0"/>')
     nod.append("</nodes>")
+    ramp_to = METER_NODE if g.metered else "n_mp"
     edges = [
         (MAIN_UP, "n_main_start", "n_mp", 1, g.main_speed_mps, g.upstream_m, 3),
-        (RAMP, "n_ramp_start", "n_mp", 1, g.ramp_speed_mps, g.ramp_m, 2),
+        (RAMP, "n_ramp_start", ramp_to, 1, g.ramp_speed_mps, g.ramp_m - g.ramp_meter_m, 2),
         (ACC, "n_mp", "n_acc_end", 2, g.main_speed_mps, g.acc_lane_m, 3),
         (MAIN_DOWN, "n_acc_end", "n_main_end", 1, g.main_speed_mps, g.downstream_m, 3),
     ]
+    if g.metered:
+        edges.append((RAMP_END, METER_NODE, "n_mp", 1, g.ramp_speed_mps, g.ramp_meter_m, 2))
     edg = ["<edges>"]
     for edge_id, frm, to, lanes, speed, length, prio in edges:
         edg.append(
@@ -171,13 +208,16 @@ def plain_xml(geometry: CorridorGeometry) -> dict[str, str]:
             f' speed="{speed:.6f}" length="{length:.3f}" priority="{prio}"/>'
         )
     edg.append("</edges>")
+    ramp_in = RAMP_END if g.metered else RAMP
     con = [
         "<connections>",
         f'    <connection from="{MAIN_UP}" to="{ACC}" fromLane="0" toLane="1"/>',
-        f'    <connection from="{RAMP}" to="{ACC}" fromLane="0" toLane="0"/>',
+        f'    <connection from="{ramp_in}" to="{ACC}" fromLane="0" toLane="0"/>',
         f'    <connection from="{ACC}" to="{MAIN_DOWN}" fromLane="1" toLane="0"/>',
-        "</connections>",
     ]
+    if g.metered:
+        con.append(f'    <connection from="{RAMP}" to="{RAMP_END}" fromLane="0" toLane="0"/>')
+    con.append("</connections>")
     return {
         "nod.xml": "\n".join(nod) + "\n",
         "edg.xml": "\n".join(edg) + "\n",

@@ -14,7 +14,7 @@ from typing import cast
 from xml.sax.saxutils import quoteattr
 
 from comc_sim import metrics, records
-from comc_sim.controllers.base import Controller
+from comc_sim.controllers.base import Controller, ControlLoop
 from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry
 from comc_sim.run_scenario import RunScenario
 
@@ -24,6 +24,8 @@ ROUTES_FILE = records.ROUTES
 """Route (demand) file name inside a run directory."""
 DETECTORS_FILE = "detectors.add.xml"
 """Detector definitions inside a run directory."""
+CONTROL_LOOPS_FILE = "sumo_control_loops.xml"
+"""Interval output of the loops a controller reads (ALINEA's occupancy)."""
 CONFIG_FILE = "sumo.sumocfg"
 """The replayable SUMO configuration of a run."""
 
@@ -50,8 +52,10 @@ def cross_section_distances_m(scenario: RunScenario) -> list[float]:
     return [run.cross_section_from_m + i * run.cross_section_spacing_m for i in range(count + 1)]
 
 
-def detectors_xml(scenario: RunScenario, geometry: CorridorGeometry) -> str:
-    """Instant loops at the measured-section ends and E1 loops at the mainline cross-sections."""
+def detectors_xml(
+    scenario: RunScenario, geometry: CorridorGeometry, loops: tuple[ControlLoop, ...] = ()
+) -> str:
+    """Instant loops at the measured-section ends, E1 loops at the cross-sections and a controller's."""
     border = scenario.run.border_m
     lines = ["<additional>"]
     instant = [
@@ -70,6 +74,12 @@ def detectors_xml(scenario: RunScenario, geometry: CorridorGeometry) -> str:
         lines.append(
             f'    <inductionLoop id="xs_{dist:.0f}" lane="{lane}" pos="{pos:.3f}" period="{period:g}" '
             f'file="{records.CROSS_SECTIONS}"/>'
+        )
+    for loop in loops:
+        lane, pos = mainline_position(geometry, geometry.upstream_m + loop.x_m)
+        lines.append(
+            f'    <inductionLoop id="{loop.loop_id}" lane="{lane}" pos="{pos:.3f}" '
+            f'period="{loop.period_s:g}" file="{CONTROL_LOOPS_FILE}"/>'
         )
     lines.append("</additional>")
     return "\n".join(lines) + "\n"
@@ -112,10 +122,15 @@ def sumocfg_xml(options: dict[str, str]) -> str:
 
 
 def write_sumo_inputs(
-    out_dir: Path, scenario: RunScenario, seed: int, sumo_version: str, controller_name: str
+    out_dir: Path,
+    scenario: RunScenario,
+    seed: int,
+    sumo_version: str,
+    controller_name: str,
+    loops: tuple[ControlLoop, ...] = (),
 ) -> Path:
     """Write detectors, ``sumo.sumocfg`` and ``config.json`` next to the net and routes; return the cfg."""
-    (out_dir / DETECTORS_FILE).write_text(detectors_xml(scenario, scenario.network))
+    (out_dir / DETECTORS_FILE).write_text(detectors_xml(scenario, scenario.network, loops))
     cfg = out_dir / CONFIG_FILE
     cfg.write_text(sumocfg_xml(sumo_options(scenario, seed)))
     config = {

@@ -11,6 +11,7 @@ controller that needs every step it advances SUMO in chunks of the controller's 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import math
 import shutil
@@ -26,9 +27,9 @@ with contextlib.redirect_stdout(io.StringIO()):
     import libsumo
 
 from comc_sim import metrics, records, run_folder
-from comc_sim.controllers.base import Controller, LaneChanges
+from comc_sim.controllers.base import Controller, LaneChanges, Signal
 from comc_sim.demand import Arrival, routes_xml, stream_of, write_routes
-from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry, network_for, sumo_tool
+from comc_sim.network import ACC, MAIN_DOWN, METER_NODE, CorridorGeometry, network_for, sumo_tool
 from comc_sim.run_scenario import RunScenario
 
 HOLD_DURATION_S = 1e5
@@ -46,6 +47,8 @@ SPEED_MODE_SAFE = 31
 SPEED_MODE_UNCAPPED = 30
 """SUMO speed mode without the safe speed (bit 0): acceleration and deceleration limits and right of
 way only. A controlled vehicle then holds its commanded speed or acceleration exactly."""
+SIGNAL_STATES = {Signal.GREEN: "G", Signal.AMBER: "y", Signal.RED: "r"}
+"""SUMO's state letters of a one-link traffic light."""
 LANE_CHANGE_MODES = {LaneChanges.NONE: 0, LaneChanges.COMMANDED: 256, LaneChanges.DEFAULT: 1621}
 """SUMO lane-change modes: 0 none; 256 follow TraCI requests avoiding immediate collisions (bits 8-9
 = 1) with no strategic, cooperative, speed-gain or keep-right changes; 1621 SUMO's default."""
@@ -73,7 +76,12 @@ class Simulation:
         arrivals: list[Arrival] | None = None,
     ) -> None:
         """``arrivals`` replaces the Poisson demand by an explicit list (probes, tests of lone vehicles)."""
+        needs = controller.needs
+        if needs.ramp_meter_m and scenario.network.ramp_meter_m != needs.ramp_meter_m:
+            network = dataclasses.replace(scenario.network, ramp_meter_m=needs.ramp_meter_m)
+            scenario = dataclasses.replace(scenario, network=network)
         self.scenario = scenario
+        """The scenario as run (with the controller's ramp meter, if it needs one)."""
         self._arrivals = arrivals
         self.controller = controller
         self.seed = seed
@@ -84,8 +92,11 @@ class Simulation:
         self._started = False
         self._wall_start_s = 0.0
         self._dt_s = scenario.run.step_length_s
-        self._edge_start = {e: self._geometry.edge_start_x_m(e) for e in (MAIN_UP, RAMP, ACC, MAIN_DOWN)}
-        self._edges_down_first = {"main": (MAIN_DOWN, ACC, MAIN_UP), "ramp": (MAIN_DOWN, ACC, RAMP)}
+        self._edge_start = {e: self._geometry.edge_start_x_m(e) for e in self._geometry.edge_lengths_m()}
+        self._edges_down_first = {  # the route's first edges, then the acceleration lane and downstream
+            stream: (MAIN_DOWN, ACC, *reversed(self._geometry.route(stream)[:-2]))
+            for stream in ("main", "ramp")
+        }
 
     # --- set-up and tear-down -------------------------------------------------------------------
     def prepare(self) -> Path:
@@ -102,7 +113,12 @@ class Simulation:
         else:
             routes.write_text(routes_xml(self.scenario, self._geometry, self._arrivals))
         return run_folder.write_sumo_inputs(
-            self.out_dir, self.scenario, self.seed, sumo_version(), type(self.controller).__name__
+            self.out_dir,
+            self.scenario,
+            self.seed,
+            sumo_version(),
+            type(self.controller).__name__,
+            self.controller.needs.loops,
         )
 
     def __enter__(self) -> Simulation:
@@ -238,7 +254,7 @@ class Simulation:
         """(edge, lane position) of a hold at ``x_m``: on the ramp (< 0) or the acceleration lane (> 0)."""
         geo = self._geometry
         if -geo.ramp_m < x_m < 0:
-            return RAMP, geo.ramp_m + x_m
+            return geo.ramp_place(x_m)
         if 0 < x_m < geo.acc_lane_m:
             return ACC, x_m
         raise ValueError(
@@ -313,6 +329,14 @@ class Simulation:
     def geometry(self) -> CorridorGeometry:
         """The corridor's lengths and design speeds."""
         return self._geometry
+
+    def set_ramp_signal(self, signal: Signal) -> None:
+        """The ramp meter's one signal (:data:`SIGNAL_STATES`)."""
+        libsumo.trafficlight.setRedYellowGreenState(METER_NODE, SIGNAL_STATES[signal])
+
+    def loop_occupancy_pct(self, loop_id: str) -> float:
+        """Occupancy (%) of a controller loop over its last completed interval."""
+        return float(libsumo.inductionloop.getLastIntervalOccupancy(loop_id))
 
 
 def simulate(

@@ -27,7 +27,14 @@ def _comc(scenario: RunScenario, seed: int) -> Controller:
     return CoMCController(plan, params, seed, scenario.comc)
 
 
-CONTROLLERS: dict[str, ControllerFactory] = {"base": _base, "comc": _comc}
+def _alinea(scenario: RunScenario, seed: int) -> Controller:
+    """ALINEA local ramp metering with the scenario's ``[alinea]`` settings."""
+    from comc_sim.controllers.alinea import AlineaController
+
+    return AlineaController(scenario.alinea)
+
+
+CONTROLLERS: dict[str, ControllerFactory] = {"base": _base, "comc": _comc, "alinea": _alinea}
 """Registered controllers by name."""
 
 __all__ = ["CONTROLLERS", "BaseController", "Controller", "ControllerFactory", "Facade", "LaneChanges"]

@@ -6,6 +6,7 @@ tests can implement it with a fake.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from enum import Enum
 from typing import Protocol
 
@@ -24,6 +25,37 @@ class LaneChanges(Enum):
     the vehicle's own (strategic, cooperative, speed-gain, keep-right)."""
     DEFAULT = "default"
     """The lane-change model's own behaviour (SUMO's default mode)."""
+
+
+@dataclass(frozen=True)
+class ControlLoop:
+    """An induction loop a controller reads: on the through lane, ``x_m`` from MP, ``period_s`` intervals."""
+
+    loop_id: str
+    x_m: float
+    period_s: float
+
+
+@dataclass(frozen=True)
+class SumoNeeds:
+    """What a controller needs in the network besides the corridor: a ramp meter, loops to read."""
+
+    ramp_meter_m: float = 0.0
+    """Stop line of a ramp meter this far upstream of MP (0: none)."""
+    loops: tuple[ControlLoop, ...] = ()
+
+
+class Signal(Enum):
+    """What a ramp meter shows."""
+
+    GREEN = "green"
+    AMBER = "amber"
+    """Stop if you can stop safely (between green and red)."""
+    RED = "red"
+
+
+NO_NEEDS = SumoNeeds()
+"""The corridor as it is."""
 
 
 class Facade(Protocol):
@@ -122,11 +154,21 @@ class Facade(Protocol):
         """The corridor's lengths and design speeds."""
         ...
 
+    def set_ramp_signal(self, signal: Signal) -> None:
+        """What the ramp meter shows (a controller whose needs include one)."""
+        ...
+
+    def loop_occupancy_pct(self, loop_id: str) -> float:
+        """Occupancy (%) of one of the controller's loops over its last completed interval."""
+        ...
+
 
 class Controller(Protocol):
     """An upper-level controller, called every ``decision_period_s`` of simulation time."""
 
     decision_period_s: float
+    needs: SumoNeeds
+    """A ramp meter and loops the run must provide (:data:`NO_NEEDS` for none)."""
 
     def start(self, sim: Facade) -> None:
         """Called once, after SUMO has started and before the first step."""
@@ -149,6 +191,7 @@ class BaseController:
     """The base case: no upper-level control; the runner lets SUMO run in 1 s chunks."""
 
     decision_period_s: float = 1.0
+    needs: SumoNeeds = NO_NEEDS
 
     def start(self, sim: Facade) -> None:
         """Nothing to set up."""

@@ -35,7 +35,7 @@ import math
 import pandas as pd
 
 from comc_sim.config import ConfigError
-from comc_sim.controllers.base import Facade
+from comc_sim.controllers.base import NO_NEEDS, Facade
 from comc_sim.controllers.comc import results
 from comc_sim.controllers.comc.facilitator import Facilitation, through_lane_in_jam_area
 from comc_sim.controllers.comc.merge import Merging
@@ -73,6 +73,7 @@ class CoMCController:
         self.params = params
         self.settings = settings or CoMCSpec()
         self.decision_period_s = decision_period_s
+        self.needs = NO_NEEDS
         self.active = plan.feasible
         self.inactive_reason = "" if plan.feasible else f"plan infeasible: {plan.reason}"
         self.cycles: list[Cycle] = []
