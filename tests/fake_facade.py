@@ -40,6 +40,8 @@ class FakeFacade:
         self.fleet: dict[str, FakeVehicle] = {}
         self.log: list[tuple[float, str, str]] = []
         self._departed: list[str] = []
+        self.hdvs: set[str] = set()
+        """Human-driven vehicles (the test says which)."""
         self.signals: list[tuple[float, Signal]] = []
         """Every change of the ramp meter's signal: (time, what it shows)."""
         self.occupancy_pct: dict[str, float] = {}
@@ -102,6 +104,9 @@ class FakeFacade:
 
     def stream(self, veh: str) -> str:
         return self.fleet[veh].stream
+
+    def is_cav(self, veh: str) -> bool:
+        return veh not in self.hdvs
 
     def x_m(self, veh: str) -> float:
         return self.fleet[veh].x_m

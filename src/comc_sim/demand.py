@@ -23,13 +23,23 @@ DEPART_DECIMALS = 2
 """Depart times are written to 0.01 s."""
 
 
+HDV_SUFFIX = "_hdv"
+"""vType id of a stream's human-driven vehicles: the stream's id plus this."""
+
+
 @dataclass(frozen=True)
 class Arrival:
-    """One demanded vehicle: id, stream and desired depart time (s)."""
+    """One demanded vehicle: id, stream, desired depart time (s), and whether it is a CAV."""
 
     veh_id: str
     stream: str
     depart_s: float
+    cav: bool = True
+
+    @property
+    def vtype(self) -> str:
+        """Its vType id: the stream's (a CAV) or the stream's human one."""
+        return self.stream if self.cav else self.stream + HDV_SUFFIX
 
 
 def stream_of(veh_id: str) -> str:
@@ -54,15 +64,22 @@ def poisson_times_s(flow_vph: float, duration_s: float, rng: np.random.Generator
 
 def arrivals(scenario: RunScenario, seed: int) -> list[Arrival]:
     """All demanded vehicles of a run, sorted by depart time (ties: mainline first)."""
-    main_ss, ramp_ss = np.random.SeedSequence(seed).spawn(2)
+    # The first two children drive the arrival times (as before mixed traffic existed); the next
+    # two, who is a CAV, so the same seed gives the same arrivals at every CAV share.
+    main_ss, ramp_ss, main_kind_ss, ramp_kind_ss = np.random.SeedSequence(seed).spawn(4)
     duration_s = scenario.run.duration_s
+    share = scenario.demand.cav_share
     out: list[Arrival] = []
-    for stream, ss, flow in (
-        ("main", main_ss, scenario.demand.main_vph),
-        ("ramp", ramp_ss, scenario.demand.ramp_vph),
+    for stream, ss, kind_ss, flow in (
+        ("main", main_ss, main_kind_ss, scenario.demand.main_vph),
+        ("ramp", ramp_ss, ramp_kind_ss, scenario.demand.ramp_vph),
     ):
         times = poisson_times_s(flow, duration_s, np.random.default_rng(ss))
-        out.extend(Arrival(f"{stream}.{i}", stream, float(t)) for i, t in enumerate(times))
+        cav = np.random.default_rng(kind_ss).random(len(times)) < share
+        out.extend(
+            Arrival(f"{stream}.{i}", stream, float(t), bool(c))
+            for i, (t, c) in enumerate(zip(times, cav, strict=True))
+        )
     out.sort(key=lambda a: (a.depart_s, a.stream != "main", int(a.veh_id.split(".")[1])))
     return out
 
@@ -101,16 +118,53 @@ def vtype_xml(scenario: RunScenario, stream: str) -> str:
     return f"    <vType {body}/>"
 
 
+def hdv_vtype_xml(scenario: RunScenario, stream: str) -> str:
+    """The human-driven vType of ``stream``: W99 with ``[hdv]``'s parameters, the scenario's lane changing."""
+    h, lc = scenario.hdv, scenario.lane_change
+    attrs = {
+        "id": stream + HDV_SUFFIX,
+        "vClass": "passenger",
+        "carFollowModel": "W99",
+        "length": scenario.vehicle.length_m,
+        "minGap": h.cc0_m,
+        "cc1": h.cc1_s,
+        "cc2": h.cc2_m,
+        "cc3": h.cc3_s,
+        "cc4": h.cc4_mps,
+        "cc5": h.cc5_mps,
+        "cc6": h.cc6,
+        "cc7": h.cc7_mps2,
+        "cc8": h.cc8_mps2,
+        "cc9": h.cc9_mps2,
+        "accel": h.cc8_mps2,
+        "decel": h.decel_mps2,
+        "emergencyDecel": h.emergency_decel_mps2,
+        "speedFactor": h.speed_factor,
+        "speedDev": h.speed_dev,
+        "laneChangeModel": "LC2013",
+        "lcStrategic": lc.lc_strategic,
+        "lcCooperative": lc.lc_cooperative,
+        "lcSpeedGain": lc.lc_speed_gain,
+        "lcKeepRight": lc.lc_keep_right,
+        "lcAssertive": lc.lc_assertive,
+        "color": "0.6,0.6,0.6",
+    }
+    body = " ".join(f'{k}="{val}"' for k, val in attrs.items())
+    return f"    <vType {body}/>"
+
+
 def routes_xml(scenario: RunScenario, geometry: CorridorGeometry, demand: list[Arrival]) -> str:
-    """The SUMO route file: two vTypes, two routes, one vehicle per arrival."""
+    """The SUMO route file: the vTypes, two routes, one vehicle per arrival."""
     lines = ["<routes>"]
     lines.extend(vtype_xml(scenario, s) for s in STREAMS)
+    if not all(a.cav for a in demand):
+        lines.extend(hdv_vtype_xml(scenario, s) for s in STREAMS)
     for stream in STREAMS:
         lines.append(f'    <route id="{stream}" edges="{" ".join(geometry.route(stream))}"/>')
     speed = scenario.demand.depart_speed
     for a in demand:
         lines.append(
-            f'    <vehicle id="{a.veh_id}" type="{a.stream}" route="{a.stream}" '
+            f'    <vehicle id="{a.veh_id}" type="{a.vtype}" route="{a.stream}" '
             f'depart="{a.depart_s:.{DEPART_DECIMALS}f}" departLane="0" departPos="base" '
             f'departSpeed="{speed}"/>'
         )

@@ -50,6 +50,8 @@ COMC_METRICS = (
     "chain_interventions",
     "holds_refused",
     "ramp_queue_at_end",
+    "humans_released",
+    "self_driving_members",
 )
 """The numeric figures the CoMC controller adds to ``summary.json`` (reported per scenario)."""
 
@@ -90,6 +92,8 @@ class RunSummary(TypedDict, total=False):
     seed_sumo: int
     sumo_version: str
     wall_s: float
+    cav_share: float
+    realised_cav_share: float
     controller: str
     comc_active: bool
     comc_inactive_reason: str
@@ -104,6 +108,14 @@ class RunSummary(TypedDict, total=False):
     chain_interventions: int
     holds_refused: int
     ramp_queue_at_end: int
+    humans_released: int
+    self_driving_members: int
+    meter_cycles: int
+    mean_occupancy_pct: float
+    target_occupancy_pct: float
+    mean_rate_vph: float
+    override_cycles: int
+    longest_queue_m: float
 
 
 def section_ideal_s(geometry: CorridorGeometry, stream: str, border_m: float) -> float:

@@ -151,11 +151,15 @@ def _json_safe(value: object) -> object:
 
 
 def write_outputs(
-    rec: records.RunRecords, controller: Controller, wall_start_s: float
+    rec: records.RunRecords,
+    controller: Controller,
+    wall_start_s: float,
+    extra: dict[str, object] | None = None,
 ) -> metrics.RunSummary:
     """Derive the tables and ``summary.json`` of a finished run into its directory; return the summary.
 
-    ``wall_s`` in the summary is the wall time from ``wall_start_s`` (a ``time.perf_counter()``)
+    ``extra`` adds run facts the records do not hold (the CAV share). ``wall_s`` in the summary is
+    the wall time from ``wall_start_s`` (a ``time.perf_counter()``)
     to the summary, the derived tables included.
     """
     out = rec.out_dir
@@ -167,6 +171,7 @@ def write_outputs(
     for name, table in controller.tables().items():
         table.to_parquet(out / f"{name}.parquet", index=False)
     result: dict[str, object] = dict(metrics.summary(rec, vehicles))
+    result.update(extra or {})
     result.update(controller.summary())
     result["wall_s"] = round(time.perf_counter() - wall_start_s, 3)
     (out / "summary.json").write_text(

@@ -17,8 +17,8 @@ from comc_sim.network import CorridorGeometry
 from comc_sim.planner_inputs import PlannerParams, PlannerSpec, VehicleSpec, builtin_scenario_dir, mps_to_kmh
 
 TABLES = (
-    "planner", "vehicle", "w99", "lane_change", "network", "control", "comc", "alinea", "demand", "run",
-    "sumo",
+    "planner", "vehicle", "w99", "hdv", "lane_change", "network", "control", "comc", "alinea", "demand",
+    "run", "sumo",
 )  # fmt: skip
 """Tables a scenario file may hold (besides the top-level ``extends`` and ``name``)."""
 
@@ -48,6 +48,28 @@ class W99Spec:
             raise ConfigError(
                 f"emergency_decel_mps2 = {self.emergency_decel_mps2} is below decel_mps2 = {self.decel_mps2}"
             )
+
+
+@dataclass(frozen=True)
+class HdvSpec:
+    """Human-driven vehicles in mixed traffic: SUMO's own W99 driver (its defaults) with a speed spread."""
+
+    cc0_m: float = field(default=1.5, metadata={"range": (0.0, 10.0), "unit": "m"})
+    cc1_s: float = field(default=1.3, metadata={"range": (0.0, 5.0), "open": "lo", "unit": "s"})
+    cc2_m: float = field(default=8.0, metadata={"range": (0.0, 50.0), "unit": "m"})
+    cc3_s: float = field(default=-12.0, metadata={"range": (-100.0, 0.0), "unit": "s"})
+    cc4_mps: float = field(default=-0.25, metadata={"range": (-10.0, 0.0), "unit": "m/s"})
+    cc5_mps: float = field(default=0.35, metadata={"range": (0.0, 10.0), "unit": "m/s"})
+    cc6: float = field(default=6.0, metadata={"range": (0.0, 100.0), "unit": "1e-4 rad/s"})
+    cc7_mps2: float = field(default=0.25, metadata={"range": (0.0, 10.0), "unit": "m/s^2"})
+    cc8_mps2: float = field(default=2.0, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"})
+    cc9_mps2: float = field(default=1.5, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"})
+    decel_mps2: float = field(default=4.5, metadata={"range": (0.0, 20.0), "open": "lo", "unit": "m/s^2"})
+    emergency_decel_mps2: float = field(
+        default=9.0, metadata={"range": (0.0, 20.0), "open": "lo", "unit": "m/s^2"}
+    )
+    speed_factor: float = field(default=1.0, metadata={"range": (0.1, 3.0), "unit": ""})
+    speed_dev: float = field(default=0.1, metadata={"range": (0.0, 1.0), "unit": ""})
 
 
 @dataclass(frozen=True)
@@ -146,6 +168,8 @@ class DemandSpec:
     ramp_vph: float = field(metadata={"range": (0.0, 5000.0), "unit": "veh/h"})
     depart_speed: str = "desired"
     """SUMO departSpeed: "desired" inserts at the design speed only when that is safe (else it waits)."""
+    cav_share: float = field(default=1.0, metadata={"range": (0.0, 1.0), "unit": ""})
+    """Share of CAVs in both streams; the others are human-driven (``[hdv]``), drawn per vehicle."""
 
     def validate(self) -> None:
         """Known departSpeed keywords only."""
@@ -208,6 +232,7 @@ class RunScenario:
     planner: PlannerSpec
     vehicle: VehicleSpec
     w99: W99Spec
+    hdv: HdvSpec
     lane_change: LaneChangeSpec
     network: CorridorGeometry
     control: ControlSpec
@@ -224,6 +249,10 @@ class RunScenario:
     def with_duration(self, duration_s: float) -> RunScenario:
         """A copy with another horizon."""
         return dataclasses.replace(self, run=dataclasses.replace(self.run, duration_s=duration_s))
+
+    def with_cav_share(self, share: float) -> RunScenario:
+        """A copy with another CAV share (both streams)."""
+        return dataclasses.replace(self, demand=dataclasses.replace(self.demand, cav_share=share))
 
     def with_demand(self, main_vph: float, ramp_vph: float) -> RunScenario:
         """A copy with other flows."""
@@ -345,6 +374,7 @@ def load_scenario(name_or_path: str | Path) -> RunScenario:
         planner=planner,
         vehicle=from_mapping(VehicleSpec, data.get("vehicle", {}), f"{where} [vehicle]"),
         w99=from_mapping(W99Spec, data.get("w99", {}), f"{where} [w99]"),
+        hdv=from_mapping(HdvSpec, data.get("hdv", {}), f"{where} [hdv]"),
         lane_change=from_mapping(LaneChangeSpec, data.get("lane_change", {}), f"{where} [lane_change]"),
         network=network,
         control=control,

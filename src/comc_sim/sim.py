@@ -90,6 +90,9 @@ class Simulation:
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
         self._geometry = scenario.network
         self._started = False
+        self._hdvs: set[str] = set()
+        self.realised_cav_share = 1.0
+        """Share of CAVs among the run's demanded vehicles."""
         self._wall_start_s = 0.0
         self._dt_s = scenario.run.step_length_s
         self._edge_start = {e: self._geometry.edge_start_x_m(e) for e in self._geometry.edge_lengths_m()}
@@ -109,9 +112,12 @@ class Simulation:
         shutil.copyfile(net, self.out_dir / run_folder.NET_FILE)
         routes = self.out_dir / run_folder.ROUTES_FILE
         if self._arrivals is None:
-            write_routes(self.scenario, self._geometry, self.seed, routes)
+            demand = write_routes(self.scenario, self._geometry, self.seed, routes)
         else:
-            routes.write_text(routes_xml(self.scenario, self._geometry, self._arrivals))
+            demand = self._arrivals
+            routes.write_text(routes_xml(self.scenario, self._geometry, demand))
+        self._hdvs = {a.veh_id for a in demand if not a.cav}
+        self.realised_cav_share = 1.0 - len(self._hdvs) / len(demand) if demand else 1.0
         return run_folder.write_sumo_inputs(
             self.out_dir,
             self.scenario,
@@ -201,6 +207,10 @@ class Simulation:
     def stream(self, veh: str) -> str:
         """Stream of the vehicle, main or ramp (from its id)."""
         return stream_of(veh)
+
+    def is_cav(self, veh: str) -> bool:
+        """Whether the vehicle is a CAV (from the run's demand)."""
+        return veh not in self._hdvs
 
     def x_m(self, veh: str) -> float:
         """Front bumper's signed distance along its path to MP (negative upstream).
@@ -351,4 +361,8 @@ def simulate(
     wall_start_s = time.perf_counter()
     with Simulation(scenario, controller, seed, out_dir, arrivals) as sim:
         rec = sim.run(progress=progress)
-    return run_folder.write_outputs(rec, controller, wall_start_s)
+    mix: dict[str, object] = {
+        "cav_share": scenario.demand.cav_share,
+        "realised_cav_share": sim.realised_cav_share,
+    }
+    return run_folder.write_outputs(rec, controller, wall_start_s, mix)

@@ -22,6 +22,9 @@ def run_cmd(
         Path | None, typer.Option(help="Run directory (default runs/NAME-CONTROLLER-sSEED).")
     ] = None,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+    cav_share: Annotated[
+        float | None, typer.Option(help="Share of CAVs, 0-1 (default: the scenario's [demand] cav_share).")
+    ] = None,
 ) -> None:
     """Run one simulation and write its configuration, tables and summary.json."""
     from comc_sim.controllers import CONTROLLERS
@@ -37,6 +40,10 @@ def run_cmd(
         sc = sc.with_duration(duration)
     if seed < 0:
         raise fail(f"--seed {seed}: must be a whole number >= 0")
+    if cav_share is not None:
+        if not 0.0 <= cav_share <= 1.0:  # NaN fails too
+            raise fail(f"--cav-share {cav_share}: allowed [0, 1]")
+        sc = sc.with_cav_share(cav_share)
     if controller not in CONTROLLERS:
         raise fail(f"--controller {controller!r}: unknown; registered: {', '.join(sorted(CONTROLLERS))}")
     out_dir = out or Path("runs") / f"{sc.name}-{controller}-s{seed}"

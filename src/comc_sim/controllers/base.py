@@ -77,6 +77,10 @@ class Facade(Protocol):
         """Stream of the vehicle: main or ramp."""
         ...
 
+    def is_cav(self, veh: str) -> bool:
+        """Whether the vehicle is a CAV (it takes commands); False for a human-driven one."""
+        ...
+
     def x_m(self, veh: str) -> float:
         """Front bumper's signed distance along its own path to MP (negative upstream)."""
         ...

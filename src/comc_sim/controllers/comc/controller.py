@@ -133,6 +133,8 @@ class CoMCController:
             frozen = bool(self.cycles) and self.cycles[-1].phase in BEFORE_SC
             self.queue.tidy(sim, self._front_limit(), frozen)
             if not frozen:
+                if self.queue.release_human_head(sim) is not None:
+                    self.counters.humans_released += 1
                 self._maybe_appoint(sim, now)
         for cycle in self._open:
             self._drive(sim, now, cycle, slow)
@@ -180,6 +182,9 @@ class CoMCController:
             return
         cycle.phase = CyclePhase.RELEASED
         cycle.members = members
+        humans = [j for j, m in enumerate(members) if not sim.is_cav(m.veh)]
+        for m in members[humans[0] :] if humans else []:
+            m.self_driving = True  # from the first human-driven member on, the platoon drives itself
         self.queue.pop_front(len(members))  # the queue moves up from the next queue period on
         self.facilitation.chain(sim, cycle)
 

@@ -73,7 +73,7 @@ class Facilitation:
             sc_eta_s = now + (self.sc_x_m - x) / max(sim.speed_mps(veh), MIN_SPEED_MPS)
             if x >= self.decel_x_m or sc_eta_s < earliest_sc_s:
                 break
-            if veh not in self._appointed_ever:
+            if veh not in self._appointed_ever and sim.is_cav(veh):  # only a CAV can facilitate
                 candidates.append(veh)
         declined: list[str] = []
         needed_s = needed_headway_s(self.plan, self.params)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from comc_sim.controllers.base import Facade
+from comc_sim.controllers.base import Facade, LaneChanges
 from comc_sim.controllers.comc.facilitator import MP_WINDOW_S
 from comc_sim.controllers.comc.guards import chain_gap_ok, classify_ahead, may_wait, ramp_gap_ok
 from comc_sim.controllers.comc.merge import Merging, to_safe_speed
@@ -51,6 +51,11 @@ class PlatoonDriver:
             if m.phase is MemberPhase.WAITING:
                 if now + 0.5 * dt < m.start_s:
                     ahead_x = m.x0_m
+                    continue
+                if m.self_driving:  # a human-driven member, or one behind it: let go, not steered
+                    sim.release(m.veh)
+                    sim.set_lane_changes(m.veh, LaneChanges.DEFAULT)
+                    m.phase = MemberPhase.DONE
                     continue
                 self._launch(sim, now, dt, m)
             if m.phase in MOVING:

@@ -92,21 +92,38 @@ class RampQueue:
         """Step 2: how many vehicles from the front of the queue stand waiting.
 
         None until the head stands at WP (its place 0), where the plan's acceleration (eq. 16)
-        starts; then the vehicles standing at their stops behind it (one whose stop SUMO refused
-        and that only stands in the queue by car-following may start to creep at any time). They
-        may stand a little off their places; each member's trajectory starts from where it stands.
+        starts, or when the head is human-driven; then the vehicles standing at their stops behind it
+        (one whose stop SUMO refused and that only stands in the queue by car-following may start to
+        creep at any time). They may stand a little off their places; each member's trajectory
+        starts from where it stands.
         """
-        if not self.vehicles:
+        if not self.vehicles or not self._head_at_wp(sim):
             return 0
-        head = self.vehicles[0]
-        if self._target.get(head) != self.place_x_m(0) or not sim.is_stopped(head):
-            return 0
+        if not sim.is_cav(self.vehicles[0]):
+            return 0  # a platoon needs a CAV leader (a human-driven head is let go alone)
         count = 1
         for veh in self.vehicles[1:]:
             if not sim.is_stopped(veh):
                 break
             count += 1
         return count
+
+    def release_human_head(self, sim: Facade) -> str | None:
+        """A human-driven vehicle standing at WP at the queue's head: let it go (a green for it).
+
+        It drives itself from there (the lane-change model's own merging); the queue moves up.
+        """
+        if not self.vehicles or sim.is_cav(self.vehicles[0]) or not self._head_at_wp(sim):
+            return None
+        (veh,) = self.pop_front(1)
+        sim.release(veh)
+        sim.set_lane_changes(veh, LaneChanges.DEFAULT)
+        return veh
+
+    def _head_at_wp(self, sim: Facade) -> bool:
+        """Whether the queue's head stands at its stop at WP (place 0)."""
+        head = self.vehicles[0]
+        return self._target.get(head) == self.place_x_m(0) and sim.is_stopped(head)
 
     def pop_front(self, count: int) -> list[str]:
         """Take the first ``count`` vehicles out of the queue (a released platoon)."""

@@ -25,7 +25,7 @@ def cycles_table(plan: Plan, cycles: list[Cycle]) -> pd.DataFrame:
     """One row per merging cycle: the plan, F, the platoon, and how it arrived and merged."""
     rows = []
     for c in cycles:
-        members = c.members
+        members = [m for m in c.members if not m.self_driving]  # the steered ones
         mp_times = [m.mp_time_s for m in members]
         headways = np.diff(mp_times) if len(mp_times) > 1 else np.array([])
         lead = members[0] if members else None
@@ -36,12 +36,13 @@ def cycles_table(plan: Plan, cycles: list[Cycle]) -> pd.DataFrame:
                 "planned_n": plan.n,
                 "planned_v_c_kmh": mps_to_kmh(plan.v_c_mps),
                 "planned_d_m": plan.d_m,
-                "platoon_size": len(members),
+                "platoon_size": len(c.members),
+                "self_driving_members": len(c.members) - len(members),
                 "waiting_at_appointment": c.waiting_at_appointment,
                 "appointed_s": c.appointed_s,
                 "facilitator": c.facilitator,
                 "declined": ",".join(c.declined),
-                "members": ",".join(m.veh for m in members),
+                "members": ",".join(m.veh for m in c.members),
                 "release_s": c.sc_time_s,
                 "facilitator_speed_at_sc_kmh": mps_to_kmh(c.sc_speed_mps),
                 "facilitator_mp_planned_s": c.f_mp_planned_s,
@@ -81,7 +82,7 @@ def summary(
     released = [c for c in cycles if c.members]
     leaders = [c.members[0] for c in released if math.isfinite(c.members[0].mp_time_s)]
     sizes = [len(c.members) for c in released]
-    members = [m for c in released for m in c.members]
+    members = [m for c in released for m in c.members if not m.self_driving]
     return {
         "controller": "comc",
         "comc_active": active,
@@ -97,4 +98,6 @@ def summary(
         "chain_interventions": counters.chain_interventions,
         "holds_refused": counters.holds_refused,
         "ramp_queue_at_end": queue_length,
+        "humans_released": counters.humans_released,
+        "self_driving_members": sum(m.self_driving for c in released for m in c.members),
     }

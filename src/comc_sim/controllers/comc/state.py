@@ -97,6 +97,8 @@ class Member:
     merge_x_m: float = math.nan
     accel_end_s: float = math.nan
     """End of the commanded acceleration (a simulation step at or just after MP)."""
+    self_driving: bool = False
+    """Human-driven, or behind a human-driven member: let go at its start, it drives itself."""
     missed_gap: bool = False
     """Did not merge into the created gap (merged late, or was lost to a teleport)."""
     guarded: bool = False
@@ -159,6 +161,8 @@ class Counters:
     """Chain vehicles (members past MP, F from SC) handed back by the chain guard."""
     holds_refused: int = 0
     """Stops SUMO refused (too close to brake for); retried by the queue."""
+    humans_released: int = 0
+    """Human-driven ramp vehicles let go from WP one by one (mixed traffic)."""
 
 
 def crossing_time(t_s: float, dt_s: float, x_prev: float, x_now: float, at: float) -> float | None:

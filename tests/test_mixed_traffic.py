@@ -1,0 +1,88 @@
+"""Mixed CAV/HDV traffic: who is human-driven, their vType, and what CoMC does with them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from comc_sim.controllers import CONTROLLERS
+from comc_sim.controllers.base import LaneChanges
+from comc_sim.controllers.comc import CoMCController
+from comc_sim.demand import arrivals, routes_xml
+from comc_sim.planner import plan_for
+from comc_sim.planner_inputs import default_params
+from comc_sim.run_scenario import load_scenario
+from comc_sim.sim import simulate
+from fake_facade import FakeFacade
+
+PARAMS = default_params()
+PLAN = plan_for(PARAMS, 1600, 300)  # 1A: n = 4
+
+
+def test_the_cav_share_leaves_the_arrivals_unchanged() -> None:
+    sc = load_scenario("2C").with_duration(3600.0)
+    full = arrivals(sc, 5)
+    half = arrivals(sc.with_cav_share(0.5), 5)
+    assert [(a.veh_id, a.depart_s) for a in full] == [(a.veh_id, a.depart_s) for a in half]
+    assert all(a.cav for a in full)
+    cavs = sum(a.cav for a in half)
+    sd = (len(half) * 0.25) ** 0.5
+    assert abs(cavs - 0.5 * len(half)) < 4 * sd  # binomial, within 4 sigma
+
+
+def test_humans_get_their_own_vtype_only_when_there_are_any() -> None:
+    sc = load_scenario("2C").with_duration(600.0)
+    geometry = sc.network
+    assert "_hdv" not in routes_xml(sc, geometry, arrivals(sc, 1))
+    mixed = sc.with_cav_share(0.3)
+    xml = routes_xml(mixed, geometry, arrivals(mixed, 1))
+    hdv = next(line for line in xml.splitlines() if 'id="main_hdv"' in line)
+    assert 'cc1="1.3"' in hdv and 'speedDev="0.1"' in hdv
+    assert f'lcCooperative="{mixed.lane_change.lc_cooperative}"' in hdv  # the scenario's lane changing
+    assert 'type="ramp_hdv"' in xml and 'type="main"' in xml
+
+
+def test_a_human_at_the_queue_head_is_let_go_alone_and_only_cavs_facilitate() -> None:
+    sim, ctl = FakeFacade(), CoMCController(PLAN, PARAMS, 7)
+    for i in range(6):
+        sim.add(f"ramp.{i}", "ramp", -PLAN.wait_position_m - 60.0 - 150.0 * i)
+    sim.hdvs |= {"ramp.0", "ramp.3", "main.0", "main.1"}
+    for i in range(30):
+        sim.add(f"main.{i}", "main", -1500.0 - 80.0 * i)
+    ctl.start(sim)
+    sim.advance(ctl, 200.0)
+    assert ctl.summary()["humans_released"] == 1
+    assert sim.fleet.get("ramp.0") is None or sim.fleet["ramp.0"].lane_changes is LaneChanges.DEFAULT
+    released = [c for c in ctl.cycles if c.members]
+    assert released, "the CAVs behind the human formed a platoon"
+    members = [m for c in released for m in c.members]
+    assert "ramp.0" not in {m.veh for m in members}
+    assert members[0].veh == "ramp.1" and not members[0].self_driving  # a CAV leads
+    assert all(c.facilitator not in sim.hdvs for c in ctl.cycles)
+    # from the human-driven ramp.3 on, the platoon drives itself
+    first = released[0].members
+    assert [m.self_driving for m in first] == [m.index >= 2 for m in first]
+
+
+@pytest.mark.integration
+def test_comc_at_half_penetration_on_the_real_sumo(tmp_path: Path) -> None:
+    """2C, 900 s, half the vehicles human-driven: CAV leaders and F; no collision among the CAVs."""
+    sc = load_scenario("2C").with_duration(900.0).with_cav_share(0.5)
+    summary = simulate(sc, CONTROLLERS["comc"](sc, 2), 2, tmp_path)
+    demand = arrivals(sc, 2)
+    humans = {a.veh_id for a in demand if not a.cav}
+    assert summary["realised_cav_share"] == pytest.approx(1 - len(humans) / len(demand))
+    cycles = pd.read_parquet(tmp_path / "cycles.parquet")
+    assert len(cycles) >= 3 and int(summary["humans_released"]) > 0
+    assert not set(cycles["facilitator"]) & humans
+    members = {m for row in cycles["members"] if row for m in row.split(",")}
+    leaders = {row.split(",")[0] for row in cycles["members"] if row}
+    assert leaders and not leaders & humans  # every platoon has a CAV leader
+    assert int(summary["self_driving_members"]) >= len(members & humans) > 0
+    collisions = pd.read_csv(tmp_path / "collisions.csv")
+    controlled = (members - humans) | set(cycles["facilitator"])
+    both = collisions[collisions["collider"].isin(controlled) & collisions["victim"].isin(controlled)]
+    assert len(both) == 0
+    assert summary["teleports"] == 0
