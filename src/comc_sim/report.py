@@ -113,30 +113,43 @@ def results_table(agg: pd.DataFrame, paper: PaperResults, measure: str) -> pd.Da
     return pd.DataFrame(rows)
 
 
+COMPARED = ("comc", "alinea")
+"""Controllers compared with base in Fig. 8 (the paper has CoMC only: its changes are NaN for others)."""
+
+CASE_NAMES = {"base": "base", "comc": "CoMC", "alinea": "ALINEA"}
+"""How the report names the controllers."""
+
+
 def change_table(agg: pd.DataFrame, paper: PaperResults) -> pd.DataFrame:
-    """Change of CoMC against base in % (ours and the paper's), per scenario, measure and stream."""
+    """Change of each controller against base in % (ours and the paper's), per scenario, measure, stream.
+
+    One row per scenario, controller (``COMPARED``), measure and stream; ``value`` is the
+    controller's figure, ``base`` base's.
+    """
     rows = []
     for scenario, group in agg.groupby("scenario", sort=True):
         by = {str(r["controller"]): r for _, r in group.iterrows()}
-        if "base" not in by or "comc" not in by:
+        if "base" not in by:
             continue
-        for measure in MEASURES:
-            for stream in STREAMS:
-                col = f"{stream}_{measure}_s"
-                base, comc = float(by["base"][col]), float(by["comc"][col])
-                p_base = paper.get(measure, "base", str(scenario), stream)
-                p_comc = paper.get(measure, "comc", str(scenario), stream)
-                rows.append(
-                    {
-                        "scenario": scenario,
-                        "measure": measure,
-                        "stream": stream,
-                        "base": base,
-                        "comc": comc,
-                        "change_pct": 100 * (comc - base) / base if base else math.nan,
-                        "paper_change_pct": 100 * (p_comc - p_base) / p_base if p_base else math.nan,
-                    }
-                )
+        for controller in (c for c in COMPARED if c in by):
+            for measure in MEASURES:
+                for stream in STREAMS:
+                    col = f"{stream}_{measure}_s"
+                    base, value = float(by["base"][col]), float(by[controller][col])
+                    p_base = paper.get(measure, "base", str(scenario), stream)
+                    p_value = paper.get(measure, controller, str(scenario), stream)
+                    rows.append(
+                        {
+                            "scenario": scenario,
+                            "controller": controller,
+                            "measure": measure,
+                            "stream": stream,
+                            "base": base,
+                            "value": value,
+                            "change_pct": 100 * (value - base) / base if base else math.nan,
+                            "paper_change_pct": 100 * (p_value - p_base) / p_base if p_base else math.nan,
+                        }
+                    )
     return pd.DataFrame(rows)
 
 
@@ -173,26 +186,30 @@ def markdown_results(table: pd.DataFrame, measure: str) -> str:
         for stream in STREAMS:
             col = f"{stream}_{measure}_s"
             cells.append(f"{fmt(r[col], r[f'{col}_ci95'])} [{fmt(r[f'paper_{col}'])}]")
-        case = "CoMC" if r["controller"] == "comc" else str(r["controller"])
+        case = CASE_NAMES.get(str(r["controller"]), str(r["controller"]))
         lines.append(f"| {r['scenario']} | {case} | {r['seeds']} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
 def markdown_changes(changes: pd.DataFrame) -> str:
-    """Fig. 8 as a table: change of CoMC against base, ours and the paper's."""
+    """Fig. 8 as a table: change of each controller against base, ours and the paper's."""
     if changes.empty:
-        return "No scenario of this batch has both a base and a CoMC run: nothing to compare."
+        return "No scenario of this batch has both a base run and a controlled one: nothing to compare."
     lines = [
-        "| scenario | measure | mainline % [paper] | ramp % [paper] | overall % [paper] |",
-        "|---|---|---|---|---|",
+        "| scenario | case | measure | mainline % [paper] | ramp % [paper] | overall % [paper] |",
+        "|---|---|---|---|---|---|",
     ]
-    for (scenario, measure), group in changes.groupby(["scenario", "measure"], sort=True):
+    keys = ["scenario", "controller", "measure"]
+    for (scenario, controller, measure), group in changes.groupby(keys, sort=True):
         by = {r["stream"]: r for _, r in group.iterrows()}
         cells = [
             f"{fmt(by[s]['change_pct'], digits=1)} [{fmt(by[s]['paper_change_pct'], digits=1)}]"
             for s in STREAMS
         ]
-        lines.append(f"| {scenario} | {MEASURES[str(measure)].lower()} | " + " | ".join(cells) + " |")
+        case = CASE_NAMES.get(str(controller), str(controller))
+        lines.append(
+            f"| {scenario} | {case} | {MEASURES[str(measure)].lower()} | " + " | ".join(cells) + " |"
+        )
     return "\n".join(lines)
 
 
@@ -228,6 +245,50 @@ def comc_table(runs: pd.DataFrame) -> pd.DataFrame:
     if comc.empty or not present:
         return pd.DataFrame(columns=["scenario", *present])
     return comc.groupby("scenario", sort=True)[present].mean(numeric_only=True).reset_index()
+
+
+ALINEA_COLUMNS = [
+    "meter_cycles",
+    "mean_occupancy_pct",
+    "target_occupancy_pct",
+    "mean_rate_vph",
+    "override_cycles",
+    "longest_queue_m",
+]
+"""ALINEA's execution figures, averaged over its runs."""
+
+
+def alinea_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """ALINEA's execution figures (occupancy against its target, rate, overrides, queue) per scenario."""
+    alinea = runs[runs["controller"] == "alinea"]
+    present = [c for c in ALINEA_COLUMNS if c in alinea]
+    if alinea.empty or not present:
+        return pd.DataFrame()
+    return alinea.groupby("scenario", as_index=False)[present].mean()
+
+
+def penetration_section(batch_dir: Path, runs: pd.DataFrame, figures: bool) -> list[str]:
+    """The penetration sweep of a batch with several CAV shares: table, break-even shares, figure."""
+    from comc_sim.penetration import break_even, penetration_table
+
+    table = penetration_table(runs)
+    table.to_csv(batch_dir / "penetration.csv", index=False)
+    even = break_even(table)
+    lines = ["## Mixed traffic: delay against the CAV share", "", markdown_frame(table, digits=2), ""]
+    for demand, share in even.items():
+        said = (
+            "never (not even at the highest share)"
+            if math.isnan(share)
+            else f"from {100 * share:.0f} % CAVs on"
+        )
+        lines.append(f"- {demand}: CoMC beats base on overall delay {said}.")
+    lines.append("")
+    if figures:
+        from comc_sim.plots.penetration import plot_penetration
+
+        plot_penetration(table, batch_dir / "fig_penetration.png")
+        lines += ["![fig_penetration](fig_penetration.png)", ""]
+    return lines
 
 
 def write_report(batch_dir: Path, figures: bool = True) -> Path:
@@ -275,7 +336,7 @@ def write_report(batch_dir: Path, figures: bool = True) -> Path:
         "",
         markdown_results(table6, "delay"),
         "",
-        "## Fig. 8: change with CoMC against base",
+        "## Fig. 8: change against base (CoMC, and ALINEA where the batch has it)",
         "",
         markdown_changes(changes),
         "",
@@ -292,6 +353,12 @@ def write_report(batch_dir: Path, figures: bool = True) -> Path:
         markdown_frame(execution, digits=3),
         "",
     ]
+    metering = alinea_table(runs)
+    if not metering.empty:
+        metering.to_csv(batch_dir / "alinea.csv", index=False)
+        parts += ["## ALINEA execution (means over seeds)", "", markdown_frame(metering, digits=1), ""]
+    if "cav_share" in runs and runs["cav_share"].nunique() > 1:
+        parts += penetration_section(batch_dir, runs, figures)
     if not failures.empty:
         parts += ["## Failed runs", "", markdown_frame(failures), ""]
     for title, files in images.items():

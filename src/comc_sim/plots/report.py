@@ -11,6 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.axes import Axes
 
 from comc_sim.planner_inputs import load_paper
 from comc_sim.plots.planner import PAPER_RC, plot_capacity, plot_vc_curve
@@ -70,32 +71,45 @@ def plot_trajectory_pair(batch_dir: Path, scenario: str, seed: int, duration_s: 
     return out
 
 
-def plot_delay_change(changes: pd.DataFrame, out: Path) -> Path:
-    """Fig. 8: change of travel time and delay with CoMC against base, per scenario and stream.
-
-    Bars are ours; black ticks mark the paper's changes.
-    """
-    scenarios = sorted(changes["scenario"].unique())
+def _change_bars(ax: Axes, part: pd.DataFrame, scenarios: list[str], controllers: list[str]) -> None:
+    """One panel of Fig. 8: a bar per stream and controller (ALINEA hatched), the paper's ticks."""
     streams = ("mainline", "ramp", "overall")
     x = np.arange(len(scenarios))
-    width = 0.26
+    width = 0.78 / (len(streams) * len(controllers))
+    for i, stream in enumerate(streams):
+        for k, controller in enumerate(controllers):
+            mine = part[(part["stream"] == stream) & (part["controller"] == controller)]
+            rows = mine.set_index("scenario").reindex(scenarios)
+            pos = x - 0.39 + width * (i * len(controllers) + k + 0.5)
+            hatched = controller == "alinea"
+            ax.bar(
+                pos, rows["change_pct"], width, color=STREAM_STYLE[stream], hatch="////" if hatched else None,
+                alpha=0.55 if hatched else 1.0, label=f"{stream} (ALINEA)" if hatched else stream,
+            )  # fmt: skip
+            if controller == "comc":
+                ax.scatter(pos, rows["paper_change_pct"], marker="_", s=90, color="k", zorder=3, lw=1.5)
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_xticks(x, scenarios)
+
+
+def plot_delay_change(changes: pd.DataFrame, out: Path) -> Path:
+    """Fig. 8: change of travel time and delay against base, per scenario and stream.
+
+    Bars are ours (CoMC solid, ALINEA hatched where the batch has it); black ticks mark the
+    paper's changes with CoMC.
+    """
+    scenarios = sorted(changes["scenario"].unique())
+    controllers = [c for c in ("comc", "alinea") if c in set(changes["controller"])]
     with plt.rc_context(PAPER_RC):
         fig, axes = plt.subplots(1, 2, figsize=(7.2, 2.8), sharey=False)
         for ax, measure, title in zip(axes, ("travel_time", "delay"), ("travel time", "delay"), strict=True):
-            part = changes[changes["measure"] == measure]
-            for i, stream in enumerate(streams):
-                rows = part[part["stream"] == stream].set_index("scenario").reindex(scenarios)
-                pos = x + (i - 1) * width
-                ax.bar(pos, rows["change_pct"], width, color=STREAM_STYLE[stream], label=stream)
-                ax.scatter(pos, rows["paper_change_pct"], marker="_", s=90, color="k", zorder=3, lw=1.5)
-            ax.axhline(0, color="k", lw=0.6)
-            ax.set_xticks(x, scenarios)
+            _change_bars(ax, changes[changes["measure"] == measure], scenarios, controllers)
             ax.set_title(f"change in {title} (%)")
         handles, labels = axes[0].get_legend_handles_labels()
         paper = axes[0].scatter([], [], marker="_", s=90, color="k", lw=1.5)
-        fig.tight_layout(rect=(0, 0, 1, 0.9))
+        fig.tight_layout(rect=(0, 0, 1, 0.88))
         fig.legend(
-            [*handles, paper], [*labels, "paper"], loc="upper center", ncol=4, frameon=False,
+            [*handles, paper], [*labels, "paper (CoMC)"], loc="upper center", ncol=4, frameon=False,
             bbox_to_anchor=(0.5, 1.0),
         )  # fmt: skip
         fig.savefig(out)
