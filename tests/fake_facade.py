@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from comc_sim.controllers.base import LaneChanges, Role
+from comc_sim.controllers.base import LaneChanges, Role, Signal
 from comc_sim.network import CorridorGeometry
 
 SPACING_M = 6.0
@@ -41,6 +41,12 @@ class FakeFacade:
         self.log: list[tuple[float, str, str]] = []
         self._departed: list[str] = []
         self.roles: dict[str, Role] = {}
+        self.hdvs: set[str] = set()
+        """Human-driven vehicles (the test says which)."""
+        self.signals: list[tuple[float, Signal]] = []
+        """Every change of the ramp meter's signal: (time, what it shows)."""
+        self.occupancy_pct: dict[str, float] = {}
+        """What each controller loop reads (set by the test)."""
 
     # ---- test set-up -------------------------------------------------------------------------
     def add(self, veh: str, stream: str, x_m: float, speed_mps: float | None = None) -> None:
@@ -99,6 +105,9 @@ class FakeFacade:
 
     def stream(self, veh: str) -> str:
         return self.fleet[veh].stream
+
+    def is_cav(self, veh: str) -> bool:
+        return veh not in self.hdvs
 
     def x_m(self, veh: str) -> float:
         return self.fleet[veh].x_m
@@ -177,3 +186,9 @@ class FakeFacade:
 
     def mark(self, veh: str, role: Role) -> None:
         self.roles[veh] = role
+
+    def set_ramp_signal(self, signal: Signal) -> None:
+        self.signals.append((self.now_s, signal))
+
+    def loop_occupancy_pct(self, loop_id: str) -> float:
+        return self.occupancy_pct.get(loop_id, 0.0)

@@ -17,7 +17,10 @@ from comc_sim.config import ConfigError, from_mapping, read_toml
 from comc_sim.network import CorridorGeometry
 from comc_sim.planner_inputs import PlannerParams, PlannerSpec, VehicleSpec, builtin_scenario_dir, mps_to_kmh
 
-TABLES = ("planner", "vehicle", "w99", "lane_change", "network", "control", "comc", "demand", "run", "sumo")
+TABLES = (
+    "planner", "vehicle", "w99", "hdv", "lane_change", "network", "control", "comc", "alinea", "demand",
+    "run", "sumo",
+)  # fmt: skip
 """Tables a scenario file may hold (besides the top-level ``extends`` and ``name``)."""
 
 
@@ -46,6 +49,28 @@ class W99Spec:
             raise ConfigError(
                 f"emergency_decel_mps2 = {self.emergency_decel_mps2} is below decel_mps2 = {self.decel_mps2}"
             )
+
+
+@dataclass(frozen=True)
+class HdvSpec:
+    """Human-driven vehicles in mixed traffic: SUMO's own W99 driver (its defaults) with a speed spread."""
+
+    cc0_m: float = field(default=1.5, metadata={"range": (0.0, 10.0), "unit": "m"})
+    cc1_s: float = field(default=1.3, metadata={"range": (0.0, 5.0), "open": "lo", "unit": "s"})
+    cc2_m: float = field(default=8.0, metadata={"range": (0.0, 50.0), "unit": "m"})
+    cc3_s: float = field(default=-12.0, metadata={"range": (-100.0, 0.0), "unit": "s"})
+    cc4_mps: float = field(default=-0.25, metadata={"range": (-10.0, 0.0), "unit": "m/s"})
+    cc5_mps: float = field(default=0.35, metadata={"range": (0.0, 10.0), "unit": "m/s"})
+    cc6: float = field(default=6.0, metadata={"range": (0.0, 100.0), "unit": "1e-4 rad/s"})
+    cc7_mps2: float = field(default=0.25, metadata={"range": (0.0, 10.0), "unit": "m/s^2"})
+    cc8_mps2: float = field(default=2.0, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"})
+    cc9_mps2: float = field(default=1.5, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"})
+    decel_mps2: float = field(default=4.5, metadata={"range": (0.0, 20.0), "open": "lo", "unit": "m/s^2"})
+    emergency_decel_mps2: float = field(
+        default=9.0, metadata={"range": (0.0, 20.0), "open": "lo", "unit": "m/s^2"}
+    )
+    speed_factor: float = field(default=1.0, metadata={"range": (0.1, 3.0), "unit": ""})
+    speed_dev: float = field(default=0.1, metadata={"range": (0.0, 1.0), "unit": ""})
 
 
 @dataclass(frozen=True)
@@ -104,6 +129,48 @@ class CoMCSpec:
 
 
 @dataclass(frozen=True)
+class AlineaSpec:
+    """ALINEA local ramp metering (Papageorgiou et al. 1991): its meter, loop and regulator."""
+
+    stop_line_m: float = field(default=150.0, metadata={"range": (0.0, 5000.0), "open": "lo", "unit": "m"})
+    """The meter's stop line, upstream of MP (a released vehicle reaches the ramp speed before MP)."""
+    detector_x_m: float = field(default=200.0, metadata={"range": (0.0, 5000.0), "unit": "m"})
+    """The occupancy loop on the through lane, downstream of MP, where the merge's congestion forms."""
+    target_occupancy_pct: float = field(
+        default=10.0, metadata={"range": (0.0, 100.0), "open": "lo", "unit": "%"}
+    )
+    """o*: about the critical occupancy of the measured fundamental diagram at the loop."""
+    gain_vph_per_pct: float = field(
+        default=70.0, metadata={"range": (0.0, 1000.0), "open": "lo", "unit": "veh/h/%"}
+    )
+    """K_R of r(k) = r(k-1) + K_R (o* - o(k))."""
+    cycle_s: float = field(default=60.0, metadata={"range": (5.0, 600.0), "unit": "s"})
+    """Regulator and signal cycle; the loop's occupancy is averaged over one cycle."""
+    min_rate_vph: float = field(default=240.0, metadata={"range": (0.0, 5000.0), "unit": "veh/h"})
+    max_rate_vph: float = field(
+        default=1800.0, metadata={"range": (0.0, 5000.0), "open": "lo", "unit": "veh/h"}
+    )
+    saturation_vph: float = field(
+        default=1800.0, metadata={"range": (0.0, 5000.0), "open": "lo", "unit": "veh/h"}
+    )
+    """Discharge rate of the stop line at green: green time = cycle * rate / saturation."""
+    amber_s: float = field(default=4.0, metadata={"range": (0.0, 60.0), "unit": "s"})
+    """Amber after each green: 1 s to react plus v_r / 2b (3 s at 60 km/h, 2.75 m/s^2)."""
+    min_green_s: float = field(default=2.0, metadata={"range": (0.0, 60.0), "unit": "s"})
+    """Shortest green (one vehicle)."""
+    queue_override_m: float = field(default=150.0, metadata={"range": (0.0, 5000.0), "unit": "m"})
+    """The queue override: a queue reaching within this of the ramp entry flushes the ramp (rate = max)."""
+
+    def validate(self) -> None:
+        """Rate bounds in order, and within the stop line's discharge."""
+        if not self.min_rate_vph <= self.max_rate_vph <= self.saturation_vph:
+            raise ConfigError(
+                f"min_rate_vph = {self.min_rate_vph:g} <= max_rate_vph = {self.max_rate_vph:g} <= "
+                f"saturation_vph = {self.saturation_vph:g} must hold"
+            )
+
+
+@dataclass(frozen=True)
 class DemandSpec:
     """Poisson demand (exponential headways) of the two streams."""
 
@@ -111,6 +178,8 @@ class DemandSpec:
     ramp_vph: float = field(metadata={"range": (0.0, 5000.0), "unit": "veh/h"})
     depart_speed: str = "desired"
     """SUMO departSpeed: "desired" inserts at the design speed only when that is safe (else it waits)."""
+    cav_share: float = field(default=1.0, metadata={"range": (0.0, 1.0), "unit": ""})
+    """Share of CAVs in both streams; the others are human-driven (``[hdv]``), drawn per vehicle."""
 
     def validate(self) -> None:
         """Known departSpeed keywords only."""
@@ -173,10 +242,12 @@ class RunScenario:
     planner: PlannerSpec
     vehicle: VehicleSpec
     w99: W99Spec
+    hdv: HdvSpec
     lane_change: LaneChangeSpec
     network: CorridorGeometry
     control: ControlSpec
     comc: CoMCSpec
+    alinea: AlineaSpec
     demand: DemandSpec
     run: RunSpec
     sumo: SumoSpec
@@ -190,6 +261,10 @@ class RunScenario:
     def with_duration(self, duration_s: float) -> RunScenario:
         """A copy with another horizon."""
         return dataclasses.replace(self, run=dataclasses.replace(self.run, duration_s=duration_s))
+
+    def with_cav_share(self, share: float) -> RunScenario:
+        """A copy with another CAV share (both streams)."""
+        return dataclasses.replace(self, demand=dataclasses.replace(self.demand, cav_share=share))
 
     def with_demand(self, main_vph: float, ramp_vph: float) -> RunScenario:
         """A copy with other flows."""
@@ -332,10 +407,12 @@ def load_scenario(name_or_path: str | Path, behaviour: str | None = None) -> Run
         planner=planner,
         vehicle=from_mapping(VehicleSpec, data.get("vehicle", {}), f"{where} [vehicle]"),
         w99=from_mapping(W99Spec, data.get("w99", {}), f"{where} [w99]"),
+        hdv=from_mapping(HdvSpec, data.get("hdv", {}), f"{where} [hdv]"),
         lane_change=from_mapping(LaneChangeSpec, data.get("lane_change", {}), f"{where} [lane_change]"),
         network=network,
         control=control,
         comc=from_mapping(CoMCSpec, data.get("comc", {}), f"{where} [comc]"),
+        alinea=from_mapping(AlineaSpec, data.get("alinea", {}), f"{where} [alinea]"),
         demand=from_mapping(DemandSpec, data["demand"], f"{where} [demand]"),
         run=run,
         sumo=from_mapping(SumoSpec, data.get("sumo", {}), f"{where} [sumo]"),

@@ -13,6 +13,7 @@ controller that needs every step it advances SUMO in chunks of the controller's 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import math
 import os
@@ -33,9 +34,9 @@ with contextlib.redirect_stdout(io.StringIO()):
     import libsumo
 
 from comc_sim import metrics, records, run_folder
-from comc_sim.controllers.base import Controller, LaneChanges, Role
+from comc_sim.controllers.base import Controller, LaneChanges, Role, Signal
 from comc_sim.demand import Arrival, routes_xml, stream_of, write_routes
-from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry, network_for, sumo_tool
+from comc_sim.network import ACC, MAIN_DOWN, METER_NODE, CorridorGeometry, network_for, sumo_tool
 from comc_sim.run_scenario import RunScenario
 
 HOLD_DURATION_S = 1e5
@@ -53,6 +54,8 @@ SPEED_MODE_SAFE = 31
 SPEED_MODE_UNCAPPED = 30
 """SUMO speed mode without the safe speed (bit 0): acceleration and deceleration limits and right of
 way only. A controlled vehicle then holds its commanded speed or acceleration exactly."""
+SIGNAL_STATES = {Signal.GREEN: "G", Signal.AMBER: "y", Signal.RED: "r"}
+"""SUMO's state letters of a one-link traffic light."""
 LANE_CHANGE_MODES = {LaneChanges.NONE: 0, LaneChanges.COMMANDED: 256, LaneChanges.DEFAULT: 1621}
 """SUMO lane-change modes: 0 none; 256 follow TraCI requests avoiding immediate collisions (bits 8-9
 = 1) with no strategic, cooperative, speed-gain or keep-right changes; 1621 SUMO's default."""
@@ -139,7 +142,12 @@ class Simulation:
 
         ``verbose`` shows SUMO's own warnings live on the console (they are in ``sumo.log`` always).
         """
+        needs = controller.needs
+        if needs.ramp_meter_m and scenario.network.ramp_meter_m != needs.ramp_meter_m:
+            network = dataclasses.replace(scenario.network, ramp_meter_m=needs.ramp_meter_m)
+            scenario = dataclasses.replace(scenario, network=network)
         self.scenario = scenario
+        """The scenario as run (with the controller's ramp meter, if it needs one)."""
         self.backend = backend
         self._sumo: ModuleType = libsumo
         self._verbose = verbose
@@ -152,10 +160,16 @@ class Simulation:
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
         self._geometry = scenario.network
         self._started = False
+        self._hdvs: set[str] = set()
+        self.realised_cav_share = 1.0
+        """Share of CAVs among the run's demanded vehicles."""
         self._wall_start_s = 0.0
         self._dt_s = scenario.run.step_length_s
-        self._edge_start = {e: self._geometry.edge_start_x_m(e) for e in (MAIN_UP, RAMP, ACC, MAIN_DOWN)}
-        self._edges_down_first = {"main": (MAIN_DOWN, ACC, MAIN_UP), "ramp": (MAIN_DOWN, ACC, RAMP)}
+        self._edge_start = {e: self._geometry.edge_start_x_m(e) for e in self._geometry.edge_lengths_m()}
+        self._edges_down_first = {  # the route's first edges, then the acceleration lane and downstream
+            stream: (MAIN_DOWN, ACC, *reversed(self._geometry.route(stream)[:-2]))
+            for stream in ("main", "ramp")
+        }
 
     # --- set-up and tear-down -------------------------------------------------------------------
     def prepare(self) -> Path:
@@ -168,11 +182,19 @@ class Simulation:
         shutil.copyfile(net, self.out_dir / run_folder.NET_FILE)
         routes = self.out_dir / run_folder.ROUTES_FILE
         if self._arrivals is None:
-            write_routes(self.scenario, self._geometry, self.seed, routes)
+            demand = write_routes(self.scenario, self._geometry, self.seed, routes)
         else:
-            routes.write_text(routes_xml(self.scenario, self._geometry, self._arrivals))
+            demand = self._arrivals
+            routes.write_text(routes_xml(self.scenario, self._geometry, demand))
+        self._hdvs = {a.veh_id for a in demand if not a.cav}
+        self.realised_cav_share = 1.0 - len(self._hdvs) / len(demand) if demand else 1.0
         return run_folder.write_sumo_inputs(
-            self.out_dir, self.scenario, self.seed, sumo_version(), type(self.controller).__name__
+            self.out_dir,
+            self.scenario,
+            self.seed,
+            sumo_version(),
+            type(self.controller).__name__,
+            self.controller.needs.loops,
         )
 
     def __enter__(self) -> Simulation:
@@ -284,6 +306,10 @@ class Simulation:
         """Stream of the vehicle, main or ramp (from its id)."""
         return stream_of(veh)
 
+    def is_cav(self, veh: str) -> bool:
+        """Whether the vehicle is a CAV (from the run's demand)."""
+        return veh not in self._hdvs
+
     def x_m(self, veh: str) -> float:
         """Front bumper's signed distance along its path to MP (negative upstream).
 
@@ -336,7 +362,7 @@ class Simulation:
         """(edge, lane position) of a hold at ``x_m``: on the ramp (< 0) or the acceleration lane (> 0)."""
         geo = self._geometry
         if -geo.ramp_m < x_m < 0:
-            return RAMP, geo.ramp_m + x_m
+            return geo.ramp_place(x_m)
         if 0 < x_m < geo.acc_lane_m:
             return ACC, x_m
         raise ValueError(
@@ -417,6 +443,14 @@ class Simulation:
         if self.backend is Backend.GUI:
             self._sumo.vehicle.setColor(veh, ROLE_COLOURS[role])
 
+    def set_ramp_signal(self, signal: Signal) -> None:
+        """The ramp meter's one signal (:data:`SIGNAL_STATES`)."""
+        self._sumo.trafficlight.setRedYellowGreenState(METER_NODE, SIGNAL_STATES[signal])
+
+    def loop_occupancy_pct(self, loop_id: str) -> float:
+        """Occupancy (%) of a controller loop over its last completed interval."""
+        return float(self._sumo.inductionloop.getLastIntervalOccupancy(loop_id))
+
 
 def simulate(
     scenario: RunScenario,
@@ -432,4 +466,8 @@ def simulate(
     wall_start_s = time.perf_counter()
     with Simulation(scenario, controller, seed, out_dir, arrivals, backend, verbose) as sim:
         rec = sim.run(progress=progress)
-    return run_folder.write_outputs(rec, controller, wall_start_s)
+    mix: dict[str, object] = {
+        "cav_share": scenario.demand.cav_share,
+        "realised_cav_share": sim.realised_cav_share,
+    }
+    return run_folder.write_outputs(rec, controller, wall_start_s, mix)

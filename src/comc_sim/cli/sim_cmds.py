@@ -33,6 +33,9 @@ def run_cmd(
         str | None,
         typer.Option(help="Driver-behaviour profile: built-in name or TOML path (default: the scenario's)."),
     ] = None,
+    cav_share: Annotated[
+        float | None, typer.Option(help="Share of CAVs, 0-1 (default: the scenario's [demand] cav_share).")
+    ] = None,
 ) -> None:
     """Run one simulation and write its configuration, tables and summary.json."""
     from comc_sim.controllers import CONTROLLERS
@@ -46,6 +49,10 @@ def run_cmd(
         check_duration(duration, sc)
         sc = sc.with_duration(duration)
     check_seed(seed)
+    if cav_share is not None:
+        if not 0.0 <= cav_share <= 1.0:  # NaN fails too
+            raise fail(f"--cav-share {cav_share}: allowed [0, 1]")
+        sc = sc.with_cav_share(cav_share)
     if controller not in CONTROLLERS:
         raise fail(f"--controller {controller!r}: unknown; registered: {', '.join(sorted(CONTROLLERS))}")
     out_dir = out or Path("runs") / f"{sc.name}-{controller}-s{seed}"

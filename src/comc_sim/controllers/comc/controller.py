@@ -35,7 +35,7 @@ import math
 import pandas as pd
 
 from comc_sim.config import ConfigError
-from comc_sim.controllers.base import Facade, Role
+from comc_sim.controllers.base import NO_NEEDS, Facade, Role
 from comc_sim.controllers.comc import results
 from comc_sim.controllers.comc.facilitator import Facilitation, through_lane_in_jam_area
 from comc_sim.controllers.comc.merge import Merging
@@ -73,6 +73,7 @@ class CoMCController:
         self.params = params
         self.settings = settings or CoMCSpec()
         self.decision_period_s = decision_period_s
+        self.needs = NO_NEEDS
         self.active = plan.feasible
         self.inactive_reason = "" if plan.feasible else f"plan infeasible: {plan.reason}"
         self.cycles: list[Cycle] = []
@@ -133,6 +134,8 @@ class CoMCController:
             frozen = bool(self.cycles) and self.cycles[-1].phase in BEFORE_SC
             self.queue.tidy(sim, self._front_limit(), frozen)
             if not frozen:
+                if self.queue.release_human_head(sim) is not None:
+                    self.counters.humans_released += 1
                 self._maybe_appoint(sim, now)
         for cycle in self._open:
             self._drive(sim, now, cycle, slow)
@@ -183,6 +186,9 @@ class CoMCController:
         cycle.members = members
         for member in members:
             sim.mark(member.veh, Role.MEMBER)
+        humans = [j for j, m in enumerate(members) if not sim.is_cav(m.veh)]
+        for m in members[humans[0] :] if humans else []:
+            m.self_driving = True  # from the first human-driven member on, the platoon drives itself
         self.queue.pop_front(len(members))  # the queue moves up from the next queue period on
         self.facilitation.chain(sim, cycle)
 
