@@ -60,6 +60,7 @@ TEXT_FILES = {
     "specs/no_scenarios.toml": 'controllers = ["base"]\n',
     "specs/bad_scenario_file.toml": 'scenarios = ["../inputs/nan_w99.toml"]\n',
     "specs/keep_raw_text.toml": 'scenarios = ["1A"]\nkeep_raw = "yes"\n',
+    "specs/huge_seed.toml": 'scenarios = ["1A"]\nseeds = [1, 4294967296]\n',
     "taken.txt": "a regular file where a folder is expected\n",
 }
 """Text fixtures: path relative to the working folder -> content."""
@@ -220,6 +221,14 @@ CATALOGUE: dict[str, Bad] = {
         "tcp://127.0.0.1:9",
         names=("tcp://127.0.0.1:9", "within 5 s"),
     ),
+    "batch-scheduler-not-an-address": bad(
+        "batch",
+        "specs/ok.toml",
+        "--scheduler",
+        "localhost",
+        names=("--scheduler localhost", "tcp://HOST:PORT"),
+    ),
+    "batch-seed-too-large": bad("batch", "specs/huge_seed.toml", names=("huge_seed.toml", "4294967296")),
     # ---- comc reproduce
     "reproduce-jobs-zero": bad("reproduce", "--quick", "--jobs", "0", names="--jobs 0"),
     "reproduce-jobs-negative": bad("reproduce", "--jobs", "-1", names="--jobs -1"),

@@ -34,6 +34,9 @@ RUNS_DIR = "runs"
 FAILED_DIR = "failed"
 """Sub-folder of a batch with one JSON record per failed run."""
 
+SEED_MAX = 2**31 - 1
+"""Largest seed SUMO accepts (a 32-bit signed integer)."""
+
 DASK_CONNECT_TIMEOUT_S = 5.0
 """How long (s) a batch waits for a Dask scheduler to answer before it gives up."""
 
@@ -92,6 +95,8 @@ def load_spec(path: Path) -> BatchSpec:
         data["seeds"] = list(range(1, seeds + 1))
     elif not (isinstance(seeds, list) and seeds and all(isinstance(s, int) and s >= 0 for s in seeds)):
         raise ConfigError(f"{where}: seeds must be a count >= 1 or a non-empty list of whole numbers >= 0")
+    if max(data["seeds"]) > SEED_MAX:
+        raise ConfigError(f"{where}: seeds: {max(data['seeds'])} is above SUMO's largest seed {SEED_MAX}")
     if len(set(data["seeds"])) != len(data["seeds"]):
         raise ConfigError(f"{where}: seeds repeat a seed: {data['seeds']}")
     for key in ("scenarios", "controllers"):
@@ -138,7 +143,11 @@ def check_scheduler(address: str) -> None:
     try:
         with Client(address, timeout=DASK_CONNECT_TIMEOUT_S):  # type: ignore[no-untyped-call]
             pass
-    except (OSError, TimeoutError, ValueError, TypeError) as err:
+    except (ValueError, TypeError) as err:
+        raise ConfigError(
+            f"--scheduler {address}: not a scheduler address ({err}); give tcp://HOST:PORT"
+        ) from err
+    except (OSError, TimeoutError) as err:
         raise ConfigError(
             f"--scheduler {address}: no Dask scheduler answered within {DASK_CONNECT_TIMEOUT_S:g} s "
             f"({type(err).__name__}: {str(err).splitlines()[0] if str(err) else 'no reply'})"

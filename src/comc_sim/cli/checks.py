@@ -15,6 +15,7 @@ from pathlib import Path
 
 import typer
 
+from comc_sim.batch import SEED_MAX
 from comc_sim.cli.app import fail
 from comc_sim.config import ConfigError, check_range
 from comc_sim.run_scenario import RunScenario, RunSpec
@@ -22,8 +23,6 @@ from comc_sim.run_scenario import RunScenario, RunSpec
 IMAGE_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg", "tif", "tiff", "webp", "eps", "ps")
 """Image formats the plot commands write (matplotlib's Agg, PDF, SVG and PS backends)."""
 
-SEED_MAX = 2**31 - 1
-"""Largest seed SUMO accepts (a 32-bit signed integer)."""
 
 
 def _duration_field() -> dataclasses.Field[float]:
