@@ -19,7 +19,10 @@ STOP_WITHIN_S = 5.0
 
 
 def _complete(out: Path) -> list[str]:
-    return sorted(p.parent.name for p in (out / "runs").glob("*/summary.json"))
+    """Completed runs (a partial run's hidden folder may hold its summary before the rename)."""
+    return sorted(
+        p.parent.name for p in (out / "runs").glob("*/summary.json") if not p.parent.name.startswith(".")
+    )
 
 
 def _group_alive(pgid: int) -> bool:
