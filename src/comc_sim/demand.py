@@ -14,7 +14,7 @@ import numpy.typing as npt
 
 from comc_sim.network import CorridorGeometry
 from comc_sim.planner_inputs import SECONDS_PER_HOUR
-from comc_sim.run_scenario import RunScenario
+from comc_sim.run_scenario import RunScenario, W99Spec
 
 STREAMS = ("main", "ramp")
 """The two traffic streams; also the vType and route ids."""
@@ -84,16 +84,16 @@ def arrivals(scenario: RunScenario, seed: int) -> list[Arrival]:
     return out
 
 
-def vtype_xml(scenario: RunScenario, stream: str) -> str:
-    """The W99 vType of ``stream`` (both streams share every parameter; the id tells them apart)."""
-    v, w, lc = scenario.vehicle, scenario.w99, scenario.lane_change
-    attrs = {
-        "id": stream,
+def _vtype(vtype_id: str, cc0_m: float, cc1_s: float, scenario: RunScenario, w: W99Spec) -> str:
+    """A W99 vType with LC2013 lane changing: ``w``'s car following, the scenario's lane changing."""
+    lc = scenario.lane_change
+    attrs: dict[str, object] = {
+        "id": vtype_id,
         "vClass": "passenger",
         "carFollowModel": "W99",
-        "length": v.length_m,
-        "minGap": v.cc0_m,
-        "cc1": v.cc1_s,
+        "length": scenario.vehicle.length_m,
+        "minGap": cc0_m,
+        "cc1": cc1_s,
         "cc2": w.cc2_m,
         "cc3": w.cc3_s,
         "cc4": w.cc4_mps,
@@ -124,45 +124,16 @@ def vtype_xml(scenario: RunScenario, stream: str) -> str:
     return f"    <vType {body}/>"
 
 
+def vtype_xml(scenario: RunScenario, stream: str) -> str:
+    """The CAVs' W99 vType of ``stream`` (both streams share every parameter; the id tells them apart)."""
+    v = scenario.vehicle
+    return _vtype(stream, v.cc0_m, v.cc1_s, scenario, scenario.w99)
+
+
 def hdv_vtype_xml(scenario: RunScenario, stream: str) -> str:
     """The human-driven vType of ``stream``: W99 with ``[hdv]``'s parameters, the scenario's lane changing."""
-    h, lc = scenario.hdv, scenario.lane_change
-    attrs = {
-        "id": stream + HDV_SUFFIX,
-        "vClass": "passenger",
-        "carFollowModel": "W99",
-        "length": scenario.vehicle.length_m,
-        "minGap": h.cc0_m,
-        "cc1": h.cc1_s,
-        "cc2": h.cc2_m,
-        "cc3": h.cc3_s,
-        "cc4": h.cc4_mps,
-        "cc5": h.cc5_mps,
-        "cc6": h.cc6,
-        "cc7": h.cc7_mps2,
-        "cc8": h.cc8_mps2,
-        "cc9": h.cc9_mps2,
-        "accel": h.cc8_mps2,
-        "decel": h.decel_mps2,
-        "emergencyDecel": h.emergency_decel_mps2,
-        "speedFactor": h.speed_factor,
-        "speedDev": h.speed_dev,
-        "laneChangeModel": "LC2013",
-        "lcStrategic": lc.lc_strategic,
-        "lcCooperative": lc.lc_cooperative,
-        "lcSpeedGain": lc.lc_speed_gain,
-        "lcKeepRight": lc.lc_keep_right,
-        "lcAssertive": lc.lc_assertive,
-        "color": "0.6,0.6,0.6",
-    }
-    optional = {
-        "lcCooperativeSpeed": lc.lc_cooperative_speed,
-        "lcCooperativeHelpTime": lc.lc_cooperative_help_time_s,
-        "lcSigma": lc.lc_sigma,
-    }  # the profile's, as for the CAVs
-    attrs.update({k: value for k, value in optional.items() if value is not None})
-    body = " ".join(f'{k}="{val}"' for k, val in attrs.items())
-    return f"    <vType {body}/>"
+    h = scenario.hdv
+    return _vtype(stream + HDV_SUFFIX, h.cc0_m, h.cc1_s, scenario, h)
 
 
 def routes_xml(scenario: RunScenario, geometry: CorridorGeometry, demand: list[Arrival]) -> str:

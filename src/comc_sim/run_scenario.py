@@ -52,25 +52,16 @@ class W99Spec:
 
 
 @dataclass(frozen=True)
-class HdvSpec:
-    """Human-driven vehicles in mixed traffic: SUMO's own W99 driver (its defaults) with a speed spread."""
+class HdvSpec(W99Spec):
+    """Human-driven vehicles in mixed traffic: SUMO's own W99 driver (its defaults) with a speed spread.
 
+    The W99 keys of :class:`W99Spec` with SUMO's defaults, plus the two Table III gives the CAVs.
+    """
+
+    cc8_mps2: float = field(default=2.0, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"})
+    speed_dev: float = field(default=0.1, metadata={"range": (0.0, 1.0), "unit": ""})
     cc0_m: float = field(default=1.5, metadata={"range": (0.0, 10.0), "unit": "m"})
     cc1_s: float = field(default=1.3, metadata={"range": (0.0, 5.0), "open": "lo", "unit": "s"})
-    cc2_m: float = field(default=8.0, metadata={"range": (0.0, 50.0), "unit": "m"})
-    cc3_s: float = field(default=-12.0, metadata={"range": (-100.0, 0.0), "unit": "s"})
-    cc4_mps: float = field(default=-0.25, metadata={"range": (-10.0, 0.0), "unit": "m/s"})
-    cc5_mps: float = field(default=0.35, metadata={"range": (0.0, 10.0), "unit": "m/s"})
-    cc6: float = field(default=6.0, metadata={"range": (0.0, 100.0), "unit": "1e-4 rad/s"})
-    cc7_mps2: float = field(default=0.25, metadata={"range": (0.0, 10.0), "unit": "m/s^2"})
-    cc8_mps2: float = field(default=2.0, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"})
-    cc9_mps2: float = field(default=1.5, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"})
-    decel_mps2: float = field(default=4.5, metadata={"range": (0.0, 20.0), "open": "lo", "unit": "m/s^2"})
-    emergency_decel_mps2: float = field(
-        default=9.0, metadata={"range": (0.0, 20.0), "open": "lo", "unit": "m/s^2"}
-    )
-    speed_factor: float = field(default=1.0, metadata={"range": (0.1, 3.0), "unit": ""})
-    speed_dev: float = field(default=0.1, metadata={"range": (0.0, 1.0), "unit": ""})
 
 
 @dataclass(frozen=True)
