@@ -66,6 +66,10 @@ class ControlSpec:
     """Largest distance upstream of MP at which a ramp vehicle may be held (the planner's S)."""
 
 
+SHOCKWAVE_GAP_POLICIES = ("strict", "paper", "off")
+"""Run-time readings of constraint b (``[comc] shockwave_gap``), docs/controller.md."""
+
+
 @dataclass(frozen=True)
 class CoMCSpec:
     """How the CoMC controller executes its plan: the choices the paper leaves open."""
@@ -78,8 +82,15 @@ class CoMCSpec:
         default=1.0, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"}
     )
     """Deceleration of F to v_C, ending at SC (the model treats the speed change as a step)."""
-    enforce_shockwave_gap: bool = True
-    """Constraint b at run time: a cooperation begins at least T_sw after the previous one."""
+    shockwave_gap: str = "strict"
+    """Constraint b at run time (:data:`SHOCKWAVE_GAP_POLICIES`): "strict", every cooperation begins
+    at least T_sw after the previous one; "paper", cycles are T_sw apart on average (the plan's
+    I = n / lambda >= T_sw), a short one allowed after a long one; "off", the count alone triggers."""
+    enforce_shockwave_gap: bool | None = None
+    """Old name: true is ``shockwave_gap = "strict"``, false is "off" (may not contradict it)."""
+    anticipate: bool = True
+    """Appoint F ahead of the platoon's completion, from the predicted standing times of the ramp
+    vehicles and the predicted SC passages of the mainline vehicles (docs/controller.md)."""
     queue_period_s: float = field(default=0.5, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "s"})
     """Period of the queue tasks (retrying refused holds, counting, appointing)."""
     extra_members: int = field(default=10, metadata={"range": (0, 60), "unit": "veh"})
@@ -88,9 +99,28 @@ class CoMCSpec:
     cycle serves the queue at most at its arrival rate (docs/controller.md)."""
 
     def validate(self) -> None:
-        """Known variants only."""
+        """Known variants and policies only; the old key may only repeat the new one."""
         if self.variant not in ("tabulated", "printed"):
             raise ConfigError(f"variant = {self.variant!r}; allowed tabulated, printed")
+        if self.shockwave_gap not in SHOCKWAVE_GAP_POLICIES:
+            raise ConfigError(
+                f"shockwave_gap = {self.shockwave_gap!r}; allowed {', '.join(SHOCKWAVE_GAP_POLICIES)}"
+            )
+        if self.enforce_shockwave_gap is not None:
+            implied = "strict" if self.enforce_shockwave_gap else "off"
+            if self.shockwave_gap not in (implied, "strict"):
+                raise ConfigError(
+                    f"enforce_shockwave_gap = {str(self.enforce_shockwave_gap).lower()} contradicts "
+                    f"shockwave_gap = {self.shockwave_gap!r}; give shockwave_gap only "
+                    f"(allowed {', '.join(SHOCKWAVE_GAP_POLICIES)})"
+                )
+
+    @property
+    def shockwave_policy(self) -> str:
+        """The constraint-b policy in force (the old boolean key, if given, mapped onto it)."""
+        if self.enforce_shockwave_gap is None:
+            return self.shockwave_gap
+        return "strict" if self.enforce_shockwave_gap else "off"
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ def _comc(scenario: RunScenario, seed: int) -> Controller:
     params = scenario.planner_params()
     variant: Variant = "printed" if scenario.comc.variant == "printed" else "tabulated"
     plan = plan_for(params, scenario.demand.main_vph, scenario.demand.ramp_vph, variant)
-    return CoMCController(plan, params, seed, scenario.comc)
+    return CoMCController(plan, params, seed, scenario.comc, border_m=scenario.run.border_m)
 
 
 CONTROLLERS: dict[str, ControllerFactory] = {"base": _base, "comc": _comc}

@@ -37,6 +37,7 @@ import pandas as pd
 from comc_sim.config import ConfigError
 from comc_sim.controllers.base import Facade
 from comc_sim.controllers.comc import results
+from comc_sim.controllers.comc.delays import model_parts
 from comc_sim.controllers.comc.facilitator import Facilitation, through_lane_in_jam_area
 from comc_sim.controllers.comc.merge import Merging
 from comc_sim.controllers.comc.platoon import PlatoonDriver
@@ -52,6 +53,7 @@ from comc_sim.controllers.comc.state import (
     Member,
     MemberPhase,
 )
+from comc_sim.controllers.comc.trips import TripLog
 from comc_sim.planner import Plan
 from comc_sim.planner_inputs import PlannerParams
 from comc_sim.run_scenario import CoMCSpec
@@ -67,8 +69,12 @@ class CoMCController:
         seed: int,
         settings: CoMCSpec | None = None,
         decision_period_s: float = 0.1,
+        border_m: float = 100.0,
     ) -> None:
-        """``plan`` from :func:`comc_sim.planner.plan_for`; an infeasible plan makes this the base case."""
+        """``plan`` from :func:`comc_sim.planner.plan_for`; an infeasible plan makes this the base case.
+
+        ``border_m``: trip length left out of the measured section at each end (for ``ramp_delays``).
+        """
         self.plan = plan
         self.params = params
         self.settings = settings or CoMCSpec()
@@ -79,7 +85,8 @@ class CoMCController:
         self.counters = Counters()
         spacing_m = place_spacing_m(params.length, params.cc0)
         wait_x_m = -plan.wait_position_m if plan.feasible else math.nan
-        self.queue = RampQueue(wait_x_m, spacing_m, self.counters)
+        self.trips = TripLog(border_m)
+        self.queue = RampQueue(wait_x_m, spacing_m, self.counters, self.trips.stood)
         self.facilitation = Facilitation(plan, params, self.settings, seed)
         self._dt_s = decision_period_s
         """The decision step: the longer of SUMO's step and the decision period (set at start)."""
@@ -96,6 +103,7 @@ class CoMCController:
         if not self.active:
             return
         geo = sim.geometry()
+        self.trips.start(geo)
         p = self.plan
         room_m = geo.ramp_m - p.braking_distance_m
         if p.wait_position_m > room_m:
@@ -127,12 +135,17 @@ class CoMCController:
         self._calls += 1
         for veh in sim.departed():
             if sim.stream(veh) == "ramp":
+                self.trips.register(veh, now)
                 self.queue.register(sim, veh, self._front_limit())
         if slow:
             frozen = bool(self.cycles) and self.cycles[-1].phase in BEFORE_SC
             self.queue.tidy(sim, self._front_limit(), frozen)
+            waiting = self.queue.waiting(sim)
+            if waiting >= self.plan.n:
+                self.trips.formed(self.queue.vehicles[:waiting], now)
             if not frozen:
-                self._maybe_appoint(sim, now)
+                self._maybe_appoint(sim, now, waiting)
+            self.trips.watch(sim, now)
         for cycle in self._open:
             self._drive(sim, now, cycle, slow)
         self._open = [c for c in self._open if c.phase in OPEN_PHASES]
@@ -148,12 +161,23 @@ class CoMCController:
                 return last.x0_m if last.phase is MemberPhase.WAITING else math.inf
         return math.inf
 
-    def _maybe_appoint(self, sim: Facade, now: float) -> None:
-        """Steps 2-3: with n waiting, appoint F (:meth:`Facilitation.try_appoint`)."""
-        waiting = self.queue.waiting(sim)
-        if waiting < self.plan.n:
-            return
-        cycle = self.facilitation.try_appoint(sim, now, waiting, len(self.cycles))
+    def _maybe_appoint(self, sim: Facade, now: float, waiting: int) -> None:
+        """Steps 2-3: appoint F, ahead of the platoon's completion if it can be predicted.
+
+        With ``anticipate``, :meth:`Facilitation.try_anticipate`; with the completion unpredictable
+        (counted), or without anticipation, once n are waiting (:meth:`Facilitation.try_appoint`).
+        """
+        cycle: Cycle | None = None
+        p = self.params
+        times: list[float] = []
+        if self.settings.anticipate:
+            times = self.queue.stand_times(sim, now, p.v_r, p.a_max, p.b)
+        if len(times) >= self.plan.n:
+            cycle = self.facilitation.try_anticipate(sim, now, times, waiting, len(self.cycles))
+        elif waiting >= self.plan.n:
+            cycle = self.facilitation.try_appoint(sim, now, waiting, len(self.cycles))
+            if cycle is not None and self.settings.anticipate:
+                self.counters.anticipation_fallbacks += 1
         if cycle is not None:
             self.cycles.append(cycle)
             self._open.append(cycle)
@@ -172,17 +196,21 @@ class CoMCController:
 
     def _at_sc(self, sim: Facade, now: float, cycle: Cycle) -> None:
         """Step 4: F passes SC: release the platoon that fits, or call the cycle off."""
+        cycle.standing_at_sc = waiting = self.queue.waiting(sim)
+        if cycle.anticipated and waiting < self.plan.n:
+            self.counters.anticipation_short += 1
         jammed = merge_area_jammed(through_lane_in_jam_area(sim), self.plan.v_c_mps)
-        members = [] if jammed else self._platoon_that_fits(sim, now, cycle)
+        members = [] if jammed else self._platoon_that_fits(sim, now, cycle, waiting)
         if not members:  # no room ahead of F: the cooperation is called off, nobody is released
             self.facilitation.call_off(sim, cycle)
             return
         cycle.phase = CyclePhase.RELEASED
         cycle.members = members
         self.queue.pop_front(len(members))  # the queue moves up from the next queue period on
+        self.trips.released(members, cycle.index, cycle.sc_time_s)
         self.facilitation.chain(sim, cycle)
 
-    def _platoon_that_fits(self, sim: Facade, now: float, cycle: Cycle) -> list[Member]:
+    def _platoon_that_fits(self, sim: Facade, now: float, cycle: Cycle, waiting: int) -> list[Member]:
         """The waiting vehicles that fit into the gap F's leader will leave at MP, planned.
 
         :func:`release.platoon_size` says how many; a platoon of more than n is made smaller
@@ -192,7 +220,7 @@ class CoMCController:
         size = platoon_size(
             self.plan,
             self.settings.extra_members,
-            self.queue.waiting(sim),
+            waiting,
             None if cycle.facilitator_leader is None else cycle.predicted_gap_s,
             cycle.leader_speed_mps,
         )
@@ -210,8 +238,9 @@ class CoMCController:
 
     # ---- results -----------------------------------------------------------------------------
     def tables(self) -> dict[str, pd.DataFrame]:
-        """The ``cycles`` table: plan against execution for every merging cycle."""
-        return {"cycles": results.cycles_table(self.plan, self.cycles)}
+        """The ``cycles`` table (plan against execution for every merging cycle) and ``ramp_delays``."""
+        delays = results.ramp_delays_table(self.trips)
+        return {"cycles": results.cycles_table(self.plan, self.cycles, delays), "ramp_delays": delays}
 
     def summary(self) -> dict[str, object]:
         """CoMC figures for ``summary.json``."""
@@ -222,4 +251,7 @@ class CoMCController:
             len(self.queue.vehicles),
             self.active,
             self.inactive_reason,
+            results.ramp_delays_table(self.trips),
+            model_parts(self.plan, self.params),
+            self.settings.shockwave_policy,
         )

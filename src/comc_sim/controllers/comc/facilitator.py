@@ -8,7 +8,19 @@ from collections.abc import Iterator
 import numpy as np
 
 from comc_sim.controllers.base import Facade
+from comc_sim.controllers.comc.anticipation import (
+    APPOINT_LEAD_S,
+    CHOICE_WINDOW_S,
+    READY_MARGIN_S,
+    Candidate,
+    choose,
+    formation_time_s,
+    gap_admits,
+    sc_passage_s,
+    standing_by,
+)
 from comc_sim.controllers.comc.release import JAM_AREA_M
+from comc_sim.controllers.comc.spacing import ShockwaveSpacing
 from comc_sim.controllers.comc.state import Cycle, CyclePhase, FacilitatorState, crossing_time
 from comc_sim.planner import Plan
 from comc_sim.planner_inputs import PlannerParams
@@ -40,8 +52,8 @@ class Facilitation:
         self.settings = settings
         self._rng = np.random.default_rng(np.random.SeedSequence([seed, 0xC03C]))
         self._appointed_ever: set[str] = set()
-        self.last_release_s = -math.inf
-        """F's passage of SC in the latest released or called-off cycle."""
+        self.spacing = ShockwaveSpacing(settings.shockwave_policy, plan.t_sw_s if plan.feasible else 0.0)
+        """Constraint b at run time (:mod:`.spacing`)."""
         self.sc_x_m = -plan.d_m if plan.feasible else math.nan
         self.decel_x_m = math.nan
         """Where F must begin to brake at the latest (set by :meth:`fit`)."""
@@ -57,12 +69,11 @@ class Facilitation:
         """Steps 2-3: appoint F for a platoon of ``waiting``; a refusal passes the request on.
 
         Candidates are the mainline vehicles still upstream of the point where F must begin to
-        brake, whose passage of SC keeps constraint b (at run time, ``enforce_shockwave_gap``);
+        brake, whose passage of SC keeps constraint b (at run time, ``shockwave_gap``, :mod:`.spacing`);
         they are offered the request in the order they will reach SC, passing over one whose
         headway ahead is too short for the whole platoon (:func:`needed_headway_s`).
         """
-        gap_s = self.plan.t_sw_s if self.settings.enforce_shockwave_gap else 0.0
-        earliest_sc_s = self.last_release_s + gap_s
+        earliest_sc_s = self.spacing.earliest_s()
         geo = sim.geometry()
         if now + (self.sc_x_m + geo.upstream_m) / geo.main_speed_mps < earliest_sc_s:
             return None  # every vehicle now on the mainline would pass SC too soon after the last release
@@ -83,8 +94,7 @@ class Facilitation:
                 headway_s = (ahead[1] + self.params.length) / max(sim.speed_mps(veh), MIN_SPEED_MPS)
                 if headway_s < needed_s:
                     continue
-            self._appointed_ever.add(veh)
-            if self._rng.random() < self.settings.acceptance_probability:
+            if self._accepts(veh):
                 return Cycle(
                     index=index,
                     appointed_s=now,
@@ -94,6 +104,88 @@ class Facilitation:
                 )
             declined.append(veh)
         return None
+
+    def _accepts(self, veh: str) -> bool:
+        """Ask ``veh`` (once in a run): it accepts with ``acceptance_probability``."""
+        self._appointed_ever.add(veh)
+        return bool(self._rng.random() < self.settings.acceptance_probability)
+
+    def try_anticipate(
+        self, sim: Facade, now: float, stand_times: list[float], waiting: int, index: int
+    ) -> Cycle | None:
+        """Steps 2-3 anticipated: appoint the F that will pass SC as the platoon completes.
+
+        ``stand_times`` are the queue's predicted standing times, front first (at least n). The
+        platoon is ready at the latest of the first n (plus ``READY_MARGIN_S`` while still ahead),
+        and not before constraint b allows; upcoming mainline vehicles are ranked by
+        :func:`anticipation.choose` on their predicted passage of SC and the gap ahead of them. The
+        first in that order is appointed once it is ``APPOINT_LEAD_S`` from its braking point;
+        until then the choice is revised on every queue call.
+        """
+        p = self.plan
+        formed_s = formation_time_s(stand_times, p.n)
+        if formed_s is None:
+            return None
+        ready_s = max(formed_s + READY_MARGIN_S if formed_s > now else now, self.spacing.earliest_s())
+        most = p.n + self.settings.extra_members
+        candidates = [
+            Candidate(veh, sc_s, admits, min(most, max(p.n, standing_by(stand_times, sc_s))))
+            for veh, sc_s, admits in self._upcoming(sim, now, ready_s)
+        ]
+        order = choose(candidates, ready_s, p.n)
+        if not order or self._to_braking_s(sim, order[0].veh) > APPOINT_LEAD_S:
+            return None
+        declined: list[str] = []
+        for c in order:
+            if self._accepts(c.veh):
+                return Cycle(
+                    index=index,
+                    appointed_s=now,
+                    facilitator=c.veh,
+                    declined=declined,
+                    waiting_at_appointment=waiting,
+                    anticipated=True,
+                    predicted_formed_s=formed_s,
+                    predicted_sc_s=c.sc_s,
+                    expected_size=c.expected,
+                )
+            declined.append(c.veh)
+        return None
+
+    def _upcoming(self, sim: Facade, now: float, ready_s: float) -> list[tuple[str, float, int]]:
+        """(id, predicted SC passage, members its gap admits) of the upcoming mainline vehicles.
+
+        Those that can still brake for SC and pass it from ``ready_s`` to ``CHOICE_WINDOW_S`` plus a
+        minute later, never appointed before.
+        """
+        p, a_f = self.plan, self.settings.facilitator_decel_mps2
+        spare_s = p.g_require_s - p.n * p.h_c_s
+        horizon_s = ready_s + CHOICE_WINDOW_S + 60.0
+        out: list[tuple[str, float, int]] = []
+        for veh in reversed(sim.vehicles("main")):  # upstream first: passages of SC ever sooner
+            x, v = sim.x_m(veh), sim.speed_mps(veh)
+            if self._to_braking_s(sim, veh, x, v) < 0:
+                break  # this one, and every one further downstream, is too late to brake for SC
+            sc_s = sc_passage_s(now, x, v, self.sc_x_m, p.v_c_mps, a_f)
+            if sc_s < ready_s:
+                break
+            if sc_s > horizon_s or veh in self._appointed_ever:
+                continue
+            ahead = sim.leader(veh)
+            if ahead is None:
+                admits = p.n + self.settings.extra_members
+            else:
+                headway_s = (ahead[1] + self.params.length) / max(v, MIN_SPEED_MPS)
+                admits = gap_admits(headway_s, p.d_m, p.v_c_mps, self.params.v_o, spare_s, p.h_c_s)
+            out.append((veh, sc_s, admits))
+        return out
+
+    def _to_braking_s(self, sim: Facade, veh: str, x: float | None = None, v: float | None = None) -> float:
+        """Time (s) until ``veh`` must begin to brake at ``facilitator_decel_mps2`` to reach v_C at SC."""
+        x = sim.x_m(veh) if x is None else x
+        v = max(sim.speed_mps(veh) if v is None else v, MIN_SPEED_MPS)
+        braking_m = max(0.0, (v * v - self.plan.v_c_mps**2) / (2 * self.settings.facilitator_decel_mps2))
+        return (self.sc_x_m - x - braking_m) / v
 
     def approach_sc(self, sim: Facade, now: float, dt: float, cycle: Cycle) -> bool:
         """Step 3: F brakes at ``facilitator_decel_mps2`` to reach v_C exactly at SC.
@@ -121,7 +213,7 @@ class Facilitation:
         cycle.sc_time_s = t_sc
         cycle.f_mp_planned_s = t_sc + p.d_m / p.v_c_mps
         cycle.f_em_s = t_sc + (p.d_m + self.params.d_prime) / p.v_c_mps
-        self.last_release_s = t_sc
+        self.spacing.released(t_sc)
         leader = sim.leader(f)
         if leader is not None:
             cycle.facilitator_leader = leader[0]

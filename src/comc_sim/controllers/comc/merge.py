@@ -60,7 +60,7 @@ class Merging:
             sim.set_lane_changes(m.veh, LaneChanges.COMMANDED)
         if not sim.on_acceleration_lane(m.veh):
             if m.merge_requested:  # the change has happened
-                m.merge_x_m = m.x_est_m
+                m.merge_x_m, m.merge_s = m.x_est_m, sim.time_s()
                 m.phase = MemberPhase.MERGED
                 sim.set_lane_changes(m.veh, LaneChanges.DEFAULT)
             return  # still on the ramp
@@ -89,7 +89,7 @@ class Merging:
         """A member that missed the gap: safe car-following, its stop at the lane's end, a free gap."""
         if not sim.on_acceleration_lane(m.veh):
             if m.x_est_m >= 0 and m.merge_requested:
-                m.merge_x_m = m.x_est_m
+                m.merge_x_m, m.merge_s = m.x_est_m, sim.time_s()
                 sim.set_lane_changes(m.veh, LaneChanges.DEFAULT)
                 sim.set_speed(m.veh, None)
                 m.phase = MemberPhase.DONE

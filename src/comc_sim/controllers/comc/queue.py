@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from comc_sim.controllers.base import Facade, LaneChanges
+from comc_sim.controllers.comc.anticipation import stand_time_s
 from comc_sim.controllers.comc.state import Counters
 
 STOPPED_MPS = 0.1
@@ -17,6 +20,10 @@ MOVE_UP_M = 0.3
 """A standing vehicle's stop is moved forward only by more than this (m), or onto its own place."""
 
 
+PLACE_TOLERANCE_M = 0.01
+"""A stop this close to a queue place is at that place (m)."""
+
+
 def place_spacing_m(length_m: float, cc0_m: float) -> float:
     """Front-to-front distance of neighbouring queue places (m)."""
     return length_m + cc0_m + QUEUE_MARGIN_M
@@ -29,9 +36,17 @@ class RampQueue:
     vehicle has a SUMO stop of its own, which SUMO brakes to at the vehicle's ``decel`` (= b).
     """
 
-    def __init__(self, wait_x_m: float, spacing_m: float, counters: Counters) -> None:
-        """``wait_x_m``: WP relative to MP (negative)."""
+    def __init__(
+        self,
+        wait_x_m: float,
+        spacing_m: float,
+        counters: Counters,
+        on_stand: Callable[[str, float, float], None] | None = None,
+    ) -> None:
+        """``wait_x_m``: WP relative to MP (negative); ``on_stand(veh, t, x)`` hears of a first standstill."""
         self.vehicles: list[str] = []
+        self._on_stand = on_stand
+        self._stood: set[str] = set()
         self.spacing_m = spacing_m
         self._wait_x_m = wait_x_m
         self._counters = counters
@@ -74,6 +89,10 @@ class RampQueue:
             if current == place and veh in self._settled:
                 limit = current  # stands at its final place: nothing to read or move
                 continue
+            if current is not None and veh not in self._stood and sim.is_stopped(veh):
+                self._stood.add(veh)
+                if self._on_stand is not None:
+                    self._on_stand(veh, sim.time_s(), current)
             target = min(place, limit - self.spacing_m)
             if current is None:
                 self._stop_at(sim, veh, target)
@@ -108,12 +127,35 @@ class RampQueue:
             count += 1
         return count
 
+    def stand_times(
+        self, sim: Facade, now_s: float, v_max_mps: float, accel_mps2: float, decel_mps2: float
+    ) -> list[float]:
+        """Predicted standing time of each queue vehicle, from the front, as far as predictable.
+
+        A vehicle standing counts as standing now; one driving to the stop of its own place, from
+        its position and speed (:func:`anticipation.stand_time_s`). The list ends before the first
+        vehicle without such a stop: one whose stop SUMO refused, or one still to move up (the
+        queue is frozen from the appointment on, so it could not).
+        """
+        out: list[float] = []
+        for k, veh in enumerate(self.vehicles):
+            target = self._target.get(veh)
+            if target is None or abs(target - self.place_x_m(k)) > PLACE_TOLERANCE_M:
+                break
+            if veh in self._settled or sim.is_stopped(veh):
+                out.append(now_s)
+                continue
+            x, v = sim.x_m(veh), sim.speed_mps(veh)
+            out.append(stand_time_s(now_s, x, v, target, v_max_mps, accel_mps2, decel_mps2))
+        return out
+
     def pop_front(self, count: int) -> list[str]:
         """Take the first ``count`` vehicles out of the queue (a released platoon)."""
         released, self.vehicles = self.vehicles[:count], self.vehicles[count:]
         for veh in released:
             self._target.pop(veh, None)
             self._settled.discard(veh)
+            self._stood.discard(veh)
         return released
 
     def _rear_limit(self, sim: Facade, veh: str) -> float:

@@ -47,9 +47,10 @@ def platoon_size(
     earlier), the gap at MP is T_F - T_leader, predicted from the leader's present speed
     (``predicted_gap_s``; None without a leader), and only as many members as the gap constraint a
     allows are released; none if the leader is slower than v_C (it would close the gap). A gap with
-    room for more than n takes up to ``extra_members`` more of the waiting.
+    room for more than n takes up to ``extra_members`` more of the waiting. Only vehicles standing
+    at their stops are released: an anticipated F may find fewer than n (``waiting``) at SC.
     """
-    most = min(plan.n + extra_members, max(plan.n, waiting))
+    most = min(plan.n + extra_members, waiting)
     if predicted_gap_s is None or not math.isfinite(predicted_gap_s):
         fits = most
     elif leader_speed_mps < plan.v_c_mps:

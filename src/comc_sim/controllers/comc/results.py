@@ -10,7 +10,9 @@ import math
 import numpy as np
 import pandas as pd
 
+from comc_sim.controllers.comc.delays import PARTS, parts_s
 from comc_sim.controllers.comc.state import Counters, Cycle, CyclePhase
+from comc_sim.controllers.comc.trips import TripLog
 from comc_sim.planner import Plan
 from comc_sim.planner_inputs import mps_to_kmh
 
@@ -21,8 +23,36 @@ def mean_or_nan(values: list[float]) -> float:
     return float(np.mean(finite)) if finite else math.nan
 
 
-def cycles_table(plan: Plan, cycles: list[Cycle]) -> pd.DataFrame:
-    """One row per merging cycle: the plan, F, the platoon, and how it arrived and merged."""
+TRIP_COLUMNS = (
+    "registered_s", "entry_s", "stood_s", "stood_x_m", "formed_s", "cycle", "release_s", "x0_m",
+    "mp_s", "merge_s", "merge_x_m", "late", "exit_s",
+)  # fmt: skip
+"""Timestamps and places of the ``ramp_delays`` table (:class:`delays.RampTrip`)."""
+
+
+def ramp_delays_table(trips: TripLog) -> pd.DataFrame:
+    """One row per ramp vehicle: its timestamps, the six parts of its delay and their sum (s)."""
+    rows = []
+    for trip in trips.trips.values():
+        parts = parts_s(trip, trips.ideal_s, trips.entry_x_m, trips.exit_x_m)
+        row: dict[str, object] = {"veh": trip.veh, **{c: getattr(trip, c) for c in TRIP_COLUMNS}}
+        row.update({f"{name}_delay_s": parts[name] for name in PARTS})
+        row["delay_s"] = sum(parts.values())  # NaN unless the vehicle has left the section
+        rows.append(row)
+    columns = ["veh", *TRIP_COLUMNS, *(f"{name}_delay_s" for name in PARTS), "delay_s"]
+    return pd.DataFrame(rows, columns=columns)
+
+
+def cycles_table(plan: Plan, cycles: list[Cycle], delays: pd.DataFrame | None = None) -> pd.DataFrame:
+    """One row per merging cycle: the plan, F, the platoon, how it arrived and merged.
+
+    With ``delays`` (the ``ramp_delays`` table), also the mean parts of its members' delays.
+    """
+    by_cycle = (
+        delays[delays["cycle"] >= 0].groupby("cycle")[[f"{name}_delay_s" for name in PARTS]].mean()
+        if delays is not None and not delays.empty
+        else pd.DataFrame()
+    )
     rows = []
     for c in cycles:
         members = c.members
@@ -63,9 +93,22 @@ def cycles_table(plan: Plan, cycles: list[Cycle]) -> pd.DataFrame:
                 "merge_failures": sum(m.missed_gap for m in members),
                 "failed_members": ",".join(m.veh for m in members if m.missed_gap),
                 "guarded_members": ",".join(m.veh for m in members if m.guarded),
+                "anticipated": c.anticipated,
+                "predicted_formed_s": c.predicted_formed_s,
+                "predicted_sc_s": c.predicted_sc_s,
+                "expected_size": c.expected_size,
+                "standing_at_sc": c.standing_at_sc,
+                **{f"mean_{p}_delay_s": _cycle_mean(by_cycle, f"{p}_delay_s", c.index) for p in PARTS},
             }
         )
     return pd.DataFrame(rows)
+
+
+def _cycle_mean(by_cycle: pd.DataFrame, column: str, cycle: int) -> float:
+    """A cycle's mean of ``column`` from the per-cycle means, NaN if it released nobody."""
+    if by_cycle.empty or cycle not in by_cycle.index:
+        return math.nan
+    return float(by_cycle[column].loc[cycle])
 
 
 def summary(
@@ -75,8 +118,15 @@ def summary(
     queue_length: int,
     active: bool,
     inactive_reason: str,
+    delays: pd.DataFrame,
+    model: dict[str, float],
+    shockwave_gap: str,
 ) -> dict[str, object]:
-    """CoMC's keys of ``summary.json`` (:data:`comc_sim.metrics.COMC_KEYS`)."""
+    """CoMC's keys of ``summary.json`` (:data:`comc_sim.metrics.COMC_KEYS`).
+
+    ``ramp_delay_<part>_s``: mean parts over the ramp vehicles that left the measured section
+    (``ramp_delays``); ``model_ramp_delay_<part>_s``: the model's (:func:`delays.model_parts`).
+    """
     released = [c for c in cycles if c.members]
     leaders = [c.members[0] for c in released if math.isfinite(c.members[0].mp_time_s)]
     sizes = [len(c.members) for c in released]
@@ -96,4 +146,23 @@ def summary(
         "chain_interventions": counters.chain_interventions,
         "holds_refused": counters.holds_refused,
         "ramp_queue_at_end": queue_length,
+        "shockwave_gap": shockwave_gap,
+        "anticipated_cycles": sum(c.anticipated for c in cycles),
+        "anticipation_fallbacks": counters.anticipation_fallbacks,
+        "anticipation_short": counters.anticipation_short,
+        "max_merge_x_m": max((m.merge_x_m for m in members if math.isfinite(m.merge_x_m)), default=math.nan),
+        **split_summary(delays, model),
     }
+
+
+def split_summary(delays: pd.DataFrame, model: dict[str, float]) -> dict[str, float | int]:
+    """Mean parts of the measured ramp delay beside the model's (s)."""
+    done = delays[delays["delay_s"].notna()] if not delays.empty else delays
+    out: dict[str, float | int] = {"ramp_delay_split_vehicles": len(done)}
+    for name in PARTS:
+        out[f"ramp_delay_{name}_s"] = float(done[f"{name}_delay_s"].mean()) if len(done) else math.nan
+    out["ramp_delay_parts_sum_s"] = float(done["delay_s"].mean()) if len(done) else math.nan
+    for name in PARTS:
+        out[f"model_ramp_delay_{name}_s"] = model[name]
+    out["model_ramp_delay_s"] = float(sum(model.values()))
+    return out

@@ -95,6 +95,8 @@ class Member:
     mp_time_s: float = math.nan
     mp_speed_mps: float = math.nan
     merge_x_m: float = math.nan
+    merge_s: float = math.nan
+    """When the change to the through lane was seen (a simulation step)."""
     accel_end_s: float = math.nan
     """End of the commanded acceleration (a simulation step at or just after MP)."""
     missed_gap: bool = False
@@ -127,6 +129,16 @@ class Cycle:
     declined: list[str]
     waiting_at_appointment: int
     phase: CyclePhase = CyclePhase.APPOINTED
+    anticipated: bool = False
+    """Appointed from predictions (:mod:`.anticipation`), not after n stood."""
+    predicted_formed_s: float = math.nan
+    """When the first n were predicted to stand, at the appointment."""
+    predicted_sc_s: float = math.nan
+    """F's passage of SC, predicted at the appointment."""
+    expected_size: int = 0
+    """Members predicted to stand by then (anticipated appointments)."""
+    standing_at_sc: int = 0
+    """Vehicles standing at their stops when F passed SC."""
     facilitator_state: FacilitatorState = FacilitatorState.APPROACHING
     facilitator_leader: str | None = None
     sc_time_s: float = math.nan
@@ -159,6 +171,11 @@ class Counters:
     """Chain vehicles (members past MP, F from SC) handed back by the chain guard."""
     holds_refused: int = 0
     """Stops SUMO refused (too close to brake for); retried by the queue."""
+    anticipation_fallbacks: int = 0
+    """Appointments by the count rule (n standing) because the platoon's completion could not be
+    predicted (a stop refused, the queue still moving up)."""
+    anticipation_short: int = 0
+    """Anticipated cycles in which fewer than n stood at F's passage of SC (fewer released, or called off)."""
 
 
 def crossing_time(t_s: float, dt_s: float, x_prev: float, x_now: float, at: float) -> float | None:
