@@ -231,6 +231,48 @@ def comc_table(runs: pd.DataFrame) -> pd.DataFrame:
     return comc.groupby("scenario", sort=True)[present].mean(numeric_only=True).reset_index()
 
 
+SPLIT_PARTS = ("approach", "formation", "wait_f", "release", "merge", "downstream")
+"""Parts of a ramp vehicle's delay in ``summary.json`` (``ramp_delay_<part>_s``, the controller's
+``delays.PARTS``; the model's as ``model_ramp_delay_<part>_s``)."""
+
+
+def ramp_split_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per CoMC scenario: the measured ramp delay, the mean of each part, the model's parts, ratios."""
+    comc = runs[runs["controller"] == "comc"]
+    needed = [f"ramp_delay_{p}_s" for p in SPLIT_PARTS] + [f"model_ramp_delay_{p}_s" for p in SPLIT_PARTS]
+    if comc.empty or not all(c in comc for c in needed):
+        return pd.DataFrame()
+    rows = []
+    for scenario, group in comc.groupby("scenario", sort=True):
+        row: dict[str, Any] = {"scenario": scenario, "seeds": len(group)}
+        row["ramp_delay_s"] = float(group["ramp_delay_s"].astype(float).mean())
+        row["model_ramp_delay_s"] = float(group["model_ramp_delay_s"].astype(float).mean())
+        row["ratio"] = row["ramp_delay_s"] / row["model_ramp_delay_s"]
+        for part in SPLIT_PARTS:
+            row[part] = float(group[f"ramp_delay_{part}_s"].astype(float).mean())
+            row[f"model_{part}"] = float(group[f"model_ramp_delay_{part}_s"].astype(float).mean())
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def markdown_ramp_split(split: pd.DataFrame) -> str:
+    """The ramp-delay split as Markdown: measured part [model's part], per scenario."""
+    if split.empty:
+        return "No CoMC run of this batch records the ramp-delay split."
+    head = " | ".join(f"{p} [model]" for p in SPLIT_PARTS)
+    lines = [
+        f"| scenario | seeds | ramp delay [model] | ratio | {head} |",
+        "|---|---|---|---|" + "---|" * len(SPLIT_PARTS),
+    ]
+    for _, r in split.iterrows():
+        cells = [f"{fmt(r[p], digits=1)} [{fmt(r[f'model_{p}'], digits=1)}]" for p in SPLIT_PARTS]
+        lines.append(
+            f"| {r['scenario']} | {r['seeds']} | {fmt(r['ramp_delay_s'], digits=1)} "
+            f"[{fmt(r['model_ramp_delay_s'], digits=1)}] | {fmt(r['ratio'])} | " + " | ".join(cells) + " |"
+        )
+    return "\n".join(lines)
+
+
 def write_report(batch_dir: Path, figures: bool = True) -> Path:
     """Aggregate a batch into CSV and Markdown tables, figures and ``report.md``; return its path."""
     runs = load_runs(batch_dir)
@@ -244,8 +286,10 @@ def write_report(batch_dir: Path, figures: bool = True) -> Path:
     throughput = throughput_table(agg, paper)
     safety = safety_table(runs)
     execution = comc_table(runs)
+    split = ramp_split_table(runs)
     failures = load_failures(batch_dir)
     runs.to_csv(batch_dir / "runs.csv", index=False)
+    split.to_csv(batch_dir / "ramp_delay_split.csv", index=False)
     table5.to_csv(batch_dir / "table5_travel_time.csv", index=False)
     table6.to_csv(batch_dir / "table6_delay.csv", index=False)
     changes.to_csv(batch_dir / "changes.csv", index=False)
@@ -255,7 +299,7 @@ def write_report(batch_dir: Path, figures: bool = True) -> Path:
     if figures:
         from comc_sim.plots.report import report_figures
 
-        images = report_figures(batch_dir, runs, changes)
+        images = report_figures(batch_dir, runs, changes, split)
     seeds = sorted({int(s) for s in runs["seed"]})
     horizons = sorted({float(d) for d in runs.get("duration_s", pd.Series([np.nan])).dropna()})
     parts = [
@@ -291,6 +335,16 @@ def write_report(batch_dir: Path, figures: bool = True) -> Path:
         "## CoMC execution (means over seeds)",
         "",
         markdown_frame(execution, digits=3),
+        "",
+        "## Where ramp vehicles lose time: the ramp delay split into parts (s), the model's in brackets",
+        "",
+        "Means over the ramp vehicles that left the measured section, then over seeds (the `ramp_delays` "
+        "table of each run). approach: driving and braking to the queue place; formation: waiting for "
+        "the platoon to form (n standing); wait_f: waiting for F after formation; release: F at SC to "
+        "MP; merge: MP to the lane change; downstream: the lane change to the section's exit. The "
+        "model's parts are eqs. (12)-(20) (`docs/controller.md`).",
+        "",
+        markdown_ramp_split(split),
         "",
     ]
     if not failures.empty:

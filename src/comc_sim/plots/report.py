@@ -134,9 +134,53 @@ def plot_contour_grid(batch_dir: Path, scenarios: list[str], seed: int, out: Pat
     return out
 
 
-def report_figures(batch_dir: Path, runs: pd.DataFrame, changes: pd.DataFrame) -> dict[str, list[str]]:
+SPLIT_COLOURS = {
+    "approach": "0.55",
+    "formation": "C0",
+    "wait_f": "C3",
+    "release": "C2",
+    "merge": "C4",
+    "downstream": "C1",
+}
+"""Colour of each part of the ramp delay in the stacked bars."""
+
+
+def plot_ramp_split(split: pd.DataFrame, out: Path) -> Path:
+    """Stacked bars per scenario: the measured ramp delay's parts (left) beside the model's (right)."""
+    scenarios = list(split["scenario"])
+    x = np.arange(len(scenarios))
+    width = 0.38
+    with plt.rc_context(PAPER_RC):
+        fig, ax = plt.subplots(figsize=(7.2, 3.2))
+        for offset, prefix, hatch in ((-width / 2, "", None), (width / 2, "model_", "//")):
+            bottom = np.zeros(len(scenarios))
+            for part, colour in SPLIT_COLOURS.items():
+                values = split[f"{prefix}{part}"].to_numpy(dtype=float)
+                ax.bar(
+                    x + offset, values, width, bottom=bottom, color=colour, hatch=hatch,
+                    edgecolor="white", lw=0.4, label=part if not prefix else None,
+                )  # fmt: skip
+                bottom = bottom + values
+        ax.axhline(0, color="k", lw=0.6)
+        ax.set_xticks(x, [f"{s}\nSUMO | model" for s in scenarios])
+        ax.set_ylabel("ramp delay per vehicle (s)")
+        ax.legend(ncol=3, frameon=False, loc="upper left")
+        fig.tight_layout()
+        fig.savefig(out)
+        plt.close(fig)
+    return out
+
+
+def report_figures(
+    batch_dir: Path, runs: pd.DataFrame, changes: pd.DataFrame, split: pd.DataFrame | None = None
+) -> dict[str, list[str]]:
     """Draw every report figure into ``batch_dir``; return {section title: [file names]}."""
     images: dict[str, list[str]] = {}
+    if split is not None and not split.empty:
+        plot_ramp_split(split, batch_dir / "ramp_delay_split.png")
+        images["Ramp delay split: measured (left) and the model's (right, hatched), per scenario"] = [
+            "ramp_delay_split.png"
+        ]
     pairs = sorted(
         (str(scenario), int(str(seed)))
         for (scenario, seed), group in runs.groupby(["scenario", "seed"])

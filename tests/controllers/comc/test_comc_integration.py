@@ -5,12 +5,15 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
 from comc_sim.cli import app
 from comc_sim.controllers import CONTROLLERS
+from comc_sim.controllers.comc.delays import PARTS
+from comc_sim.controllers.comc.spacing import BANK_CYCLES
 from comc_sim.run_scenario import load_scenario
 from comc_sim.sim import simulate
 
@@ -71,21 +74,68 @@ def test_comc_2c_platoon_and_f_hold_v_c_past_mp(run_2c: tuple[dict[str, object],
     assert float((error_kmh < 1.0).mean()) > 0.95
 
 
-def test_comc_2c_cycles_respect_the_shockwave_time(
+def test_comc_2c_cycles_respect_the_shockwave_policy(
     run_2c: tuple[dict[str, object], pd.DataFrame, Path],
 ) -> None:
     summary, cycles, _ = run_2c
     plan = summary["plan"]
     assert isinstance(plan, dict)
-    releases = cycles["release_s"].dropna().to_numpy()
-    assert (releases[1:] - releases[:-1] >= plan["t_sw_s"] - 1e-6).all()
+    releases = cycles["release_s"].dropna().to_numpy()  # F's passages of SC, released or called off
+    t_sw = float(plan["t_sw_s"])
+    policy = summary["shockwave_gap"]
+    if policy == "strict":
+        assert (releases[1:] - releases[:-1] >= t_sw - 1e-6).all()
+    elif policy == "paper":  # T_sw apart on average: never more than one cycle ahead of that
+        k = np.arange(len(releases))
+        assert (releases - releases[0] >= (k - BANK_CYCLES) * t_sw - 1e-6).all()
+    else:
+        assert policy == "off"
+
+
+DELAY_TOLERANCE_S = 0.25
+"""The split is the controller's: it finds the section's ends by reading positions twice a second and
+interpolating (under 0.01 s off at these speeds); SUMO's loops report whole 0.1 s steps (entry times
+differ by up to 0.12 s). Two ends, so at most about 0.2 s apart; measured 0.02 s (2C, seed 3)."""
+
+
+def test_comc_2c_ramp_delay_parts_add_up_to_the_measured_delay(
+    run_2c: tuple[dict[str, object], pd.DataFrame, Path],
+) -> None:
+    summary, _, out = run_2c
+    split = pd.read_parquet(out / "ramp_delays.parquet")
+    vehicles = pd.read_parquet(out / "vehicles.parquet")
+    both = split.merge(vehicles[["veh", "delay_s"]], on="veh", suffixes=("", "_measured"))
+    both = both[both["delay_s_measured"].notna()]
+    assert len(both) == summary["vehicles_completed_ramp"] > 50  # every ramp vehicle that left is split
+    parts = both[[f"{p}_delay_s" for p in PARTS]]
+    assert parts.notna().all().all()
+    assert ((parts.sum(axis=1) - both["delay_s_measured"]).abs() < DELAY_TOLERANCE_S).all()
+    assert float(summary["ramp_delay_parts_sum_s"]) == pytest.approx(  # type: ignore[arg-type]
+        float(summary["ramp_delay_s"]), abs=DELAY_TOLERANCE_S  # type: ignore[arg-type]
+    )
+    assert (both["formation_delay_s"] >= 0).all()
+    assert summary["model_ramp_delay_s"] == pytest.approx(
+        summary["plan"]["sum_ramp_delay_veh_s"] / summary["plan"]["n"]  # type: ignore[index]
+    )
+
+
+def test_comc_2c_releases_only_vehicles_standing_at_sc(
+    run_2c: tuple[dict[str, object], pd.DataFrame, Path],
+) -> None:
+    summary, cycles, _ = run_2c
+    released = cycles[cycles["platoon_size"] > 0]
+    assert (released["platoon_size"] <= released["standing_at_sc"]).all()
+    assert int(summary["anticipated_cycles"]) >= 1  # type: ignore[call-overload]
 
 
 def test_comc_run_writes_base_outputs_plus_cycles(
     run_2c: tuple[dict[str, object], pd.DataFrame, Path],
 ) -> None:
     summary, _, out = run_2c
-    for name in ("vehicles.parquet", "trajectories.parquet", "cross_sections.parquet", "cycles.parquet"):
+    for name in (
+        "vehicles.parquet", "trajectories.parquet", "cross_sections.parquet", "cycles.parquet",
+        "ramp_delays.parquet",
+    ):  # fmt: skip
         assert (out / name).exists()
     on_disk = json.loads((out / "summary.json").read_text())
     for key in ("cycles", "mean_platoon_size", "arrival_error_s", "merge_failures", "comc_active"):

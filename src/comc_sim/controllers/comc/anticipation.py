@@ -15,6 +15,13 @@ from dataclasses import dataclass
 MIN_SPEED_MPS = 1.0
 """Speeds below this count as this when predicting a passage (m/s)."""
 
+STOP_APPROACH_DECEL_MPS2 = 0.8
+"""Deceleration with which a ramp vehicle is predicted to approach its stop (m/s^2). SUMO's W99
+does not brake at b for a stop: it slows at about 0.85-0.95 m/s^2 from some 150 m before it
+(1A, FCD), so a vehicle stands about 10 s after it would braking at b; predicted at b, one in five
+anticipated platoons missed its n-th member at F's passage of SC (1A, 3 seeds x 3600 s). The
+prediction errs on the late side: an F a second late costs less than a member left behind."""
+
 READY_MARGIN_S = 1.0
 """F is chosen to pass SC at least this long after the platoon's predicted completion (s): the
 standing time of a vehicle braking onto its stop is predicted to about half a second (SUMO's stop

@@ -37,6 +37,7 @@ import pandas as pd
 from comc_sim.config import ConfigError
 from comc_sim.controllers.base import Facade
 from comc_sim.controllers.comc import results
+from comc_sim.controllers.comc.anticipation import STOP_APPROACH_DECEL_MPS2
 from comc_sim.controllers.comc.delays import model_parts
 from comc_sim.controllers.comc.facilitator import Facilitation, through_lane_in_jam_area
 from comc_sim.controllers.comc.merge import Merging
@@ -171,7 +172,7 @@ class CoMCController:
         p = self.params
         times: list[float] = []
         if self.settings.anticipate:
-            times = self.queue.stand_times(sim, now, p.v_r, p.a_max, p.b)
+            times = self.queue.stand_times(sim, now, p.v_r, p.a_max, STOP_APPROACH_DECEL_MPS2)
         if len(times) >= self.plan.n:
             cycle = self.facilitation.try_anticipate(sim, now, times, waiting, len(self.cycles))
         elif waiting >= self.plan.n:

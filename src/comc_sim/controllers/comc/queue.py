@@ -132,10 +132,12 @@ class RampQueue:
     ) -> list[float]:
         """Predicted standing time of each queue vehicle, from the front, as far as predictable.
 
-        A vehicle standing counts as standing now; one driving to the stop of its own place, from
+        A vehicle standing counts as standing now; one arriving at the stop of its own place, from
         its position and speed (:func:`anticipation.stand_time_s`). The list ends before the first
-        vehicle without such a stop: one whose stop SUMO refused, or one still to move up (the
-        queue is frozen from the appointment on, so it could not).
+        vehicle that is neither: one whose stop SUMO refused, one still to move up (the queue is
+        frozen from the appointment on, so it could not), or one moving up now (W99 starts a queue
+        moving up one vehicle after the other, seconds later than a prediction from standstill:
+        predicted, one anticipated platoon in ten missed a member at F's passage of SC, 1A).
         """
         out: list[float] = []
         for k, veh in enumerate(self.vehicles):
@@ -145,6 +147,8 @@ class RampQueue:
             if veh in self._settled or sim.is_stopped(veh):
                 out.append(now_s)
                 continue
+            if veh in self._stood:  # moving up
+                break
             x, v = sim.x_m(veh), sim.speed_mps(veh)
             out.append(stand_time_s(now_s, x, v, target, v_max_mps, accel_mps2, decel_mps2))
         return out

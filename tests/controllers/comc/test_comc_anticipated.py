@@ -1,0 +1,146 @@
+"""Anticipated appointment against the fake facade: predicted standing, the choice of F, the fallback."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from comc_sim.controllers.comc import CoMCController
+from comc_sim.controllers.comc.anticipation import (
+    READY_MARGIN_S,
+    STOP_APPROACH_DECEL_MPS2,
+    stand_time_s,
+)
+from comc_sim.controllers.comc.queue import RampQueue, place_spacing_m
+from comc_sim.controllers.comc.state import Counters, CyclePhase
+from comc_sim.planner import plan_for
+from comc_sim.planner_inputs import default_params
+from comc_sim.run_scenario import CoMCSpec
+from fake_facade import FakeFacade
+
+PARAMS = default_params()
+PLAN = plan_for(PARAMS, 1600, 300)  # 1A: n = 4, S = 256 m
+SPACING_M = place_spacing_m(PARAMS.length, PARAMS.cc0)
+
+
+def controller(extra: int = 10, anticipate: bool = True) -> CoMCController:
+    return CoMCController(PLAN, PARAMS, 7, CoMCSpec(extra_members=extra, anticipate=anticipate))
+
+
+def test_the_queue_predicts_each_standing_time_until_the_first_without_its_place() -> None:
+    sim = FakeFacade()
+    queue = RampQueue(-PLAN.wait_position_m, SPACING_M, Counters())
+    sim.add("ramp.0", "ramp", -PLAN.wait_position_m)  # at WP already
+    sim.add("ramp.1", "ramp", -500.0)
+    sim.add("ramp.2", "ramp", -650.0)
+    for veh in ("ramp.0", "ramp.1", "ramp.2"):
+        queue.register(sim, veh, math.inf)
+    sim.fleet["ramp.0"].speed_mps = 0.0
+    v_r = PARAMS.v_r
+    times = queue.stand_times(sim, 10.0, v_r, PARAMS.a_max, STOP_APPROACH_DECEL_MPS2)
+    expected = [
+        10.0,
+        stand_time_s(10.0, -500.0, v_r, queue.place_x_m(1), v_r, PARAMS.a_max, STOP_APPROACH_DECEL_MPS2),
+        stand_time_s(10.0, -650.0, v_r, queue.place_x_m(2), v_r, PARAMS.a_max, STOP_APPROACH_DECEL_MPS2),
+    ]
+    assert times == pytest.approx(expected)
+    # the n-th (here the third) stands at the latest of them: the platoon is complete then
+    assert max(times) == pytest.approx(expected[2])
+    queue._target.pop("ramp.1")  # as after a refused stop: nothing behind it is predictable
+    assert queue.stand_times(sim, 10.0, v_r, PARAMS.a_max, STOP_APPROACH_DECEL_MPS2) == [10.0]
+
+
+def test_f_is_appointed_before_the_nth_stands_and_reaches_sc_after_it() -> None:
+    sim, ctl = FakeFacade(), controller()
+    for i in range(3):  # three standing soon, the fourth 500 m behind
+        sim.add(f"ramp.{i}", "ramp", -PLAN.wait_position_m - 20.0 - 10.0 * i)
+    sim.add("ramp.3", "ramp", -650.0)
+    for i in range(40):
+        sim.add(f"main.{i}", "main", -700.0 - 80.0 * i)
+    ctl.start(sim)
+    fourth_stood = math.nan
+    while sim.now_s < 120.0 and not ctl.cycles:
+        sim.advance(ctl, 0.1)
+    assert ctl.cycles, "an F was appointed"
+    cycle = ctl.cycles[0]
+    assert cycle.anticipated and cycle.waiting_at_appointment < PLAN.n  # before the n-th stood
+    while sim.now_s < 200.0 and cycle.phase is not CyclePhase.RELEASED:
+        sim.advance(ctl, 0.1)
+        if math.isnan(fourth_stood) and sim.is_stopped("ramp.3"):
+            fourth_stood = sim.now_s
+    assert cycle.phase is CyclePhase.RELEASED
+    assert cycle.predicted_sc_s >= cycle.predicted_formed_s + READY_MARGIN_S - 1e-9
+    # the fake takes v_C at once instead of braking linearly: F is a little later than predicted
+    assert cycle.predicted_sc_s - 0.2 <= cycle.sc_time_s <= cycle.predicted_sc_s + 2.0
+    assert fourth_stood <= cycle.sc_time_s  # the fake drives to its stop quicker than predicted
+    assert [m.veh for m in cycle.members] == [f"ramp.{i}" for i in range(4)]
+    assert ctl.summary()["anticipation_short"] == 0
+    assert ctl.summary()["anticipated_cycles"] == 1
+
+
+def test_among_candidates_the_gap_that_admits_the_whole_platoon_is_preferred() -> None:
+    # Six stand (n = 4 plus two a wide gap may take). "early" follows main.lead by 2.5 s: its gap
+    # admits n but not six; "wide" has 4.65 s ahead of it and admits all six (eq. 23 with 4.65 s
+    # instead of h_O). Passing SC within CHOICE_WINDOW_S after "early", "wide" is preferred; 7 s
+    # after (outside the window), "early" is taken.
+    for name, gap_ahead_m, expected in (("outside", 233.0, "early"), ("inside", 155.0, "wide")):
+        sim, ctl = FakeFacade(), controller()
+        for i in range(6):
+            sim.add(f"ramp.{i}", "ramp", -PLAN.wait_position_m - 10.0 - 10.0 * i)
+        ctl.start(sim)
+        sim.advance(ctl, 25.0)
+        assert ctl.queue.waiting(sim) == 6
+        sim.add("main.lead", "main", -800.0)  # past its braking point: not a candidate
+        sim.add("early", "main", -800.0 - 83.3)  # 2.5 s behind main.lead
+        sim.add("wide", "main", -800.0 - 83.3 - gap_ahead_m)
+        sim.add("tail", "main", -800.0 - 83.3 - gap_ahead_m - 300.0)
+        sim.advance(ctl, 40.0)
+        assert ctl.cycles, name
+        assert ctl.cycles[0].facilitator == expected, name
+        assert ctl.cycles[0].anticipated
+
+
+class RefusingMoveUp(FakeFacade):
+    """A facade whose queue cannot move up behind the head (every move of a non-head stop refused)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.head = ""
+
+    def move_hold(self, veh: str, x_m: float) -> bool:
+        if veh != self.head:
+            return False
+        return super().move_hold(veh, x_m)
+
+
+def test_an_unpredictable_queue_falls_back_to_the_count_rule_and_is_counted() -> None:
+    sim, ctl = RefusingMoveUp(), controller(extra=0)
+    for i in range(9):
+        sim.add(f"ramp.{i}", "ramp", -PLAN.wait_position_m - 10.0 - 10.0 * i)
+    for i in range(120):
+        sim.add(f"main.{i}", "main", -400.0 - 80.0 * i)
+    sim.head = "ramp.4"  # the head after the first platoon of four
+    ctl.start(sim)
+    sim.advance(ctl, 200.0)
+    assert len(ctl.cycles) >= 2
+    first, second = ctl.cycles[0], ctl.cycles[1]
+    assert first.anticipated
+    # ramp.5.. stand at their old stops, not at their places: their standing cannot be predicted,
+    # but five stand: F is appointed by today's rule, and that is counted
+    assert not second.anticipated and second.waiting_at_appointment >= PLAN.n
+    assert ctl.summary()["anticipation_fallbacks"] >= 1
+
+
+def test_without_anticipation_nobody_is_appointed_before_n_stand() -> None:
+    sim, ctl = FakeFacade(), controller(anticipate=False)
+    for i in range(3):
+        sim.add(f"ramp.{i}", "ramp", -PLAN.wait_position_m - 20.0 - 10.0 * i)
+    sim.add("ramp.3", "ramp", -650.0)
+    for i in range(40):
+        sim.add(f"main.{i}", "main", -700.0 - 80.0 * i)
+    ctl.start(sim)
+    sim.advance(ctl, 120.0)
+    assert ctl.cycles and all(not c.anticipated for c in ctl.cycles)
+    assert ctl.cycles[0].waiting_at_appointment >= PLAN.n
+    assert ctl.summary()["anticipation_fallbacks"] == 0
