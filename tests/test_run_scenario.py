@@ -86,3 +86,30 @@ def test_border_must_fit_on_the_end_edges(tmp_path: Path) -> None:
 def test_unknown_builtin_name() -> None:
     with pytest.raises(ConfigError, match="no built-in scenario"):
         load_scenario("9Z")
+
+
+def test_shockwave_gap_policy_is_validated_with_file_key_and_allowed_values(tmp_path: Path) -> None:
+    demand = "[demand]\nmain_vph = 1600.0\nramp_vph = 300.0\n"
+    path = _write(tmp_path, f'[comc]\nshockwave_gap = "sometimes"\n{demand}')
+    with pytest.raises(
+        ConfigError, match=r"bad\.toml \[comc\]: shockwave_gap = 'sometimes'; allowed strict, paper, off"
+    ):
+        load_scenario(path)
+
+
+@pytest.mark.parametrize(
+    ("body", "policy"),
+    [
+        ('shockwave_gap = "paper"', "paper"),
+        ("enforce_shockwave_gap = false", "off"),  # the old key still works
+        ("enforce_shockwave_gap = true", "strict"),
+        ('shockwave_gap = "paper"\nenforce_shockwave_gap = false', "off"),  # the old key wins
+    ],
+)
+def test_shockwave_gap_policy_and_its_old_key(tmp_path: Path, body: str, policy: str) -> None:
+    path = _write(tmp_path, f"[comc]\n{body}\n[demand]\nmain_vph = 1600.0\nramp_vph = 300.0\n")
+    assert load_scenario(path).comc.shockwave_policy == policy
+
+
+def test_no_tsw_sensitivity_scenarios_are_off() -> None:
+    assert load_scenario(builtin_scenario_dir() / "no-tsw" / "2C.toml").comc.shockwave_policy == "off"

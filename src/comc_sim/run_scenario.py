@@ -87,7 +87,12 @@ class CoMCSpec:
     at least T_sw after the previous one; "paper", cycles are T_sw apart on average (the plan's
     I = n / lambda >= T_sw), a short one allowed after a long one; "off", the count alone triggers."""
     enforce_shockwave_gap: bool | None = None
-    """Old name: true is ``shockwave_gap = "strict"``, false is "off" (may not contradict it)."""
+    """Old name, kept so older scenario files still run: true is ``shockwave_gap = "strict"``, false
+    is "off"; given, it wins over ``shockwave_gap`` (which ``defaults.toml`` always sets)."""
+    hold_formed_queue: bool = True
+    """Once n stand, the queue is not moved up to WP: the platoon is released from where it stands
+    when its leader can still make its planned arrival (:func:`release.reach_m`). Moving up, W99
+    creeps to the new stops for 10-20 s, during which nobody counts as waiting."""
     anticipate: bool = True
     """Appoint F ahead of the platoon's completion, from the predicted standing times of the ramp
     vehicles and the predicted SC passages of the mainline vehicles (docs/controller.md)."""
@@ -99,22 +104,13 @@ class CoMCSpec:
     cycle serves the queue at most at its arrival rate (docs/controller.md)."""
 
     def validate(self) -> None:
-        """Known variants and policies only; the old key may only repeat the new one."""
+        """Known variants and constraint-b policies only."""
         if self.variant not in ("tabulated", "printed"):
             raise ConfigError(f"variant = {self.variant!r}; allowed tabulated, printed")
         if self.shockwave_gap not in SHOCKWAVE_GAP_POLICIES:
             raise ConfigError(
                 f"shockwave_gap = {self.shockwave_gap!r}; allowed {', '.join(SHOCKWAVE_GAP_POLICIES)}"
             )
-        if self.enforce_shockwave_gap is not None:
-            implied = "strict" if self.enforce_shockwave_gap else "off"
-            if self.shockwave_gap not in (implied, "strict"):
-                raise ConfigError(
-                    f"enforce_shockwave_gap = {str(self.enforce_shockwave_gap).lower()} contradicts "
-                    f"shockwave_gap = {self.shockwave_gap!r}; give shockwave_gap only "
-                    f"(allowed {', '.join(SHOCKWAVE_GAP_POLICIES)})"
-                )
-
     @property
     def shockwave_policy(self) -> str:
         """The constraint-b policy in force (the old boolean key, if given, mapped onto it)."""

@@ -13,6 +13,7 @@ from comc_sim.controllers.comc.anticipation import (
     stand_time_s,
 )
 from comc_sim.controllers.comc.queue import RampQueue, place_spacing_m
+from comc_sim.controllers.comc.release import min_planned_gap_m
 from comc_sim.controllers.comc.state import Counters, CyclePhase
 from comc_sim.planner import plan_for
 from comc_sim.planner_inputs import default_params
@@ -24,8 +25,9 @@ PLAN = plan_for(PARAMS, 1600, 300)  # 1A: n = 4, S = 256 m
 SPACING_M = place_spacing_m(PARAMS.length, PARAMS.cc0)
 
 
-def controller(extra: int = 10, anticipate: bool = True) -> CoMCController:
-    return CoMCController(PLAN, PARAMS, 7, CoMCSpec(extra_members=extra, anticipate=anticipate))
+def controller(extra: int = 10, anticipate: bool = True, hold: bool = True) -> CoMCController:
+    spec = CoMCSpec(extra_members=extra, anticipate=anticipate, hold_formed_queue=hold)
+    return CoMCController(PLAN, PARAMS, 7, spec)
 
 
 def test_the_queue_predicts_each_standing_time_until_the_first_without_its_place() -> None:
@@ -101,35 +103,24 @@ def test_among_candidates_the_gap_that_admits_the_whole_platoon_is_preferred() -
         assert ctl.cycles[0].anticipated
 
 
-class RefusingMoveUp(FakeFacade):
-    """A facade whose queue cannot move up behind the head (every move of a non-head stop refused)."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.head = ""
-
-    def move_hold(self, veh: str, x_m: float) -> bool:
-        if veh != self.head:
-            return False
-        return super().move_hold(veh, x_m)
-
-
 def test_an_unpredictable_queue_falls_back_to_the_count_rule_and_is_counted() -> None:
-    sim, ctl = RefusingMoveUp(), controller(extra=0)
-    for i in range(9):
+    # Eight stand; the first four are released; the other four move up to WP and places 1-3.
+    # With no earlier moves up to learn from, a move up is unpredictable: the platoon's completion
+    # is only known once it has happened, and F is chosen then, as by today's rule (counted).
+    sim, ctl = FakeFacade(), controller(extra=0, hold=False)
+    for i in range(8):
         sim.add(f"ramp.{i}", "ramp", -PLAN.wait_position_m - 10.0 - 10.0 * i)
     for i in range(120):
         sim.add(f"main.{i}", "main", -400.0 - 80.0 * i)
-    sim.head = "ramp.4"  # the head after the first platoon of four
     ctl.start(sim)
     sim.advance(ctl, 200.0)
     assert len(ctl.cycles) >= 2
     first, second = ctl.cycles[0], ctl.cycles[1]
     assert first.anticipated
-    # ramp.5.. stand at their old stops, not at their places: their standing cannot be predicted,
-    # but five stand: F is appointed by today's rule, and that is counted
+    assert {e[2] for e in sim.log if e[1] == "move_hold"} >= {f"ramp.{i}" for i in range(4, 8)}
     assert not second.anticipated and second.waiting_at_appointment >= PLAN.n
     assert ctl.summary()["anticipation_fallbacks"] >= 1
+    assert [m.veh for m in second.members] == [f"ramp.{i}" for i in range(4, 8)]
 
 
 def test_without_anticipation_nobody_is_appointed_before_n_stand() -> None:
@@ -144,3 +135,22 @@ def test_without_anticipation_nobody_is_appointed_before_n_stand() -> None:
     assert ctl.cycles and all(not c.anticipated for c in ctl.cycles)
     assert ctl.cycles[0].waiting_at_appointment >= PLAN.n
     assert ctl.summary()["anticipation_fallbacks"] == 0
+
+
+def test_a_formed_queue_is_released_from_where_it_stands() -> None:
+    sim, ctl = FakeFacade(), controller(extra=0)
+    for i in range(9):
+        sim.add(f"ramp.{i}", "ramp", -PLAN.wait_position_m - 10.0 - 10.0 * i)
+    for i in range(120):
+        sim.add(f"main.{i}", "main", -400.0 - 80.0 * i)
+    ctl.start(sim)
+    sim.advance(ctl, 200.0)
+    first, second = ctl.cycles[0], ctl.cycles[1]
+    assert [m.veh for m in first.members] == [f"ramp.{i}" for i in range(4)]
+    # five were left, at least n: nobody moved up; the next four started from their places 4-7
+    assert not [e for e in sim.log if e[1] == "move_hold" and e[2] in {f"ramp.{i}" for i in range(4, 8)}]
+    assert [m.veh for m in second.members] == [f"ramp.{i}" for i in range(4, 8)]
+    assert [m.x0_m for m in second.members] == pytest.approx([ctl.place_x_m(k) for k in range(4, 8)])
+    assert all(m.accel_mps2 <= PARAMS.a_max for m in second.members)
+    assert min_planned_gap_m(second.members, PLAN.v_c_mps, PARAMS.length, 0.05) >= PARAMS.cc0
+    assert ctl.summary()["guard_interventions"] == 0

@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 MIN_SPEED_MPS = 1.0
 """Speeds below this count as this when predicting a passage (m/s)."""
 
@@ -66,6 +68,34 @@ def stand_time_s(
     down_m = v_top * v_top / (2 * decel_mps2)
     cruise_m = max(0.0, dist - up_m - down_m)
     return now_s + (v_top - v) / accel_mps2 + cruise_m / max(v_top, MIN_SPEED_MPS) + v_top / decel_mps2
+
+
+MOVE_UP_SAMPLES = 200
+"""The queue's latest moves up (distance, queue index, duration) the move-up time is fitted on."""
+
+MOVE_UP_MIN_SAMPLES = 10
+"""Fewer samples than this: a move up is not predicted (the vehicle must stand first)."""
+
+MOVE_UP_QUANTILE = 0.9
+"""The prediction adds this quantile of the fit's residuals: late rather than early."""
+
+
+def move_up_duration_s(samples: list[tuple[float, int, float]], dist_m: float, index: int) -> float | None:
+    """Predicted time from a move-up command to standing at the new stop, fitted on the queue's own.
+
+    W99 starts a queue moving up one vehicle after the other, so the time grows with the queue
+    index as well as with the distance: ``samples`` of (distance m, queue index, duration s) are
+    fitted by least squares as duration = c0 + c1 sqrt(distance) + c2 index, and the
+    ``MOVE_UP_QUANTILE`` of the residuals is added. None with fewer than ``MOVE_UP_MIN_SAMPLES``.
+    """
+    if len(samples) < MOVE_UP_MIN_SAMPLES:
+        return None
+    data = np.asarray(samples[-MOVE_UP_SAMPLES:], dtype=float)
+    design = np.column_stack([np.ones(len(data)), np.sqrt(np.maximum(data[:, 0], 0.0)), data[:, 1]])
+    coef, *_ = np.linalg.lstsq(design, data[:, 2], rcond=None)
+    residual = data[:, 2] - design @ coef
+    here = float(coef[0] + coef[1] * math.sqrt(max(dist_m, 0.0)) + coef[2] * index)
+    return max(0.0, here + float(np.quantile(residual, MOVE_UP_QUANTILE)))
 
 
 def formation_time_s(stand_times_s: list[float], n: int) -> float | None:

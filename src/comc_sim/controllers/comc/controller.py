@@ -43,7 +43,13 @@ from comc_sim.controllers.comc.facilitator import Facilitation, through_lane_in_
 from comc_sim.controllers.comc.merge import Merging
 from comc_sim.controllers.comc.platoon import PlatoonDriver
 from comc_sim.controllers.comc.queue import RampQueue, place_spacing_m
-from comc_sim.controllers.comc.release import feasible, merge_area_jammed, plan_members, platoon_size
+from comc_sim.controllers.comc.release import (
+    feasible,
+    merge_area_jammed,
+    plan_members,
+    platoon_size,
+    reach_m,
+)
 from comc_sim.controllers.comc.state import (
     BEFORE_SC,
     OPEN_PHASES,
@@ -88,6 +94,8 @@ class CoMCController:
         wait_x_m = -plan.wait_position_m if plan.feasible else math.nan
         self.trips = TripLog(border_m)
         self.queue = RampQueue(wait_x_m, spacing_m, self.counters, self.trips.stood)
+        if plan.feasible and self.settings.hold_formed_queue:
+            self.queue.reach_x_m = -reach_m(plan, params)
         self.facilitation = Facilitation(plan, params, self.settings, seed)
         self._dt_s = decision_period_s
         """The decision step: the longer of SUMO's step and the decision period (set at start)."""
@@ -96,6 +104,8 @@ class CoMCController:
         self._slow_every = max(1, round(self.settings.queue_period_s / decision_period_s))
         self._calls = 0
         self._open: list[Cycle] = []
+        self._predicted_early = False
+        """The next platoon's completion was predicted before it happened (else: a fallback)."""
 
     # ---- set-up ------------------------------------------------------------------------------
     def start(self, sim: Facade) -> None:
@@ -139,12 +149,14 @@ class CoMCController:
                 self.trips.register(veh, now)
                 self.queue.register(sim, veh, self._front_limit())
         if slow:
-            frozen = bool(self.cycles) and self.cycles[-1].phase in BEFORE_SC
-            self.queue.tidy(sim, self._front_limit(), frozen)
+            appointed = bool(self.cycles) and self.cycles[-1].phase in BEFORE_SC
+            # a formed queue is held where it stands (moving up, W99 creeps for 10-20 s)
+            formed = self.settings.hold_formed_queue and self.queue.waiting(sim) >= self.plan.n
+            self.queue.tidy(sim, self._front_limit(), appointed or formed)
             waiting = self.queue.waiting(sim)
             if waiting >= self.plan.n:
                 self.trips.formed(self.queue.vehicles[:waiting], now)
-            if not frozen:
+            if not appointed:
                 self._maybe_appoint(sim, now, waiting)
             self.trips.watch(sim, now)
         for cycle in self._open:
@@ -165,8 +177,10 @@ class CoMCController:
     def _maybe_appoint(self, sim: Facade, now: float, waiting: int) -> None:
         """Steps 2-3: appoint F, ahead of the platoon's completion if it can be predicted.
 
-        With ``anticipate``, :meth:`Facilitation.try_anticipate`; with the completion unpredictable
-        (counted), or without anticipation, once n are waiting (:meth:`Facilitation.try_appoint`).
+        With ``anticipate``, :meth:`Facilitation.try_anticipate`. A completion that could not be
+        predicted before it happened (a stop refused, a move up not yet predictable) is today's
+        rule in effect: F is chosen once n stand, and that is counted (``anticipation_fallbacks``);
+        without anticipation, :meth:`Facilitation.try_appoint` once n are waiting.
         """
         cycle: Cycle | None = None
         p = self.params
@@ -174,12 +188,18 @@ class CoMCController:
         if self.settings.anticipate:
             times = self.queue.stand_times(sim, now, p.v_r, p.a_max, STOP_APPROACH_DECEL_MPS2)
         if len(times) >= self.plan.n:
+            self._predicted_early = self._predicted_early or waiting < self.plan.n
             cycle = self.facilitation.try_anticipate(sim, now, times, waiting, len(self.cycles))
+            if cycle is not None and not self._predicted_early:
+                # the completion was only known once it had happened: today's count rule, in effect
+                cycle.anticipated = False
+                self.counters.anticipation_fallbacks += 1
         elif waiting >= self.plan.n:
             cycle = self.facilitation.try_appoint(sim, now, waiting, len(self.cycles))
             if cycle is not None and self.settings.anticipate:
                 self.counters.anticipation_fallbacks += 1
         if cycle is not None:
+            self._predicted_early = False
             self.cycles.append(cycle)
             self._open.append(cycle)
 
@@ -214,8 +234,9 @@ class CoMCController:
     def _platoon_that_fits(self, sim: Facade, now: float, cycle: Cycle, waiting: int) -> list[Member]:
         """The waiting vehicles that fit into the gap F's leader will leave at MP, planned.
 
-        :func:`release.platoon_size` says how many; a platoon of more than n is made smaller
-        until its planned trajectories are within a_max and keep CC0 apart (:func:`release.feasible`).
+        :func:`release.platoon_size` says how many; the platoon is made smaller until its planned
+        trajectories are within a_max and keep CC0 apart (:func:`release.feasible`): a platoon of
+        more than n, or one held where it stood behind WP; none, and the cycle is called off.
         """
         cycle.predicted_gap_s = cycle.f_mp_planned_s - cycle.leader_mp_expected_s
         size = platoon_size(
@@ -226,9 +247,9 @@ class CoMCController:
             cycle.leader_speed_mps,
         )
         members = self._plan(sim, now, cycle, size) if size else []
-        while size > self.plan.n and not feasible(members, self.plan, self.params):
+        while size > 0 and not feasible(members, self.plan, self.params):
             size -= 1
-            members = self._plan(sim, now, cycle, size)
+            members = self._plan(sim, now, cycle, size) if size else []
         return members
 
     def _plan(self, sim: Facade, now: float, cycle: Cycle, size: int) -> list[Member]:

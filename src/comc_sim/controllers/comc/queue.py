@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from comc_sim.controllers.base import Facade, LaneChanges
-from comc_sim.controllers.comc.anticipation import stand_time_s
+from comc_sim.controllers.comc.anticipation import move_up_duration_s, stand_time_s
 from comc_sim.controllers.comc.state import Counters
 
 STOPPED_MPS = 0.1
@@ -45,8 +45,14 @@ class RampQueue:
     ) -> None:
         """``wait_x_m``: WP relative to MP (negative); ``on_stand(veh, t, x)`` hears of a first standstill."""
         self.vehicles: list[str] = []
+        self.reach_x_m = wait_x_m
+        """The farthest stop from which the head counts as waiting (m from MP; WP unless widened)."""
         self._on_stand = on_stand
         self._stood: set[str] = set()
+        self._moving: dict[str, tuple[float, float, int]] = {}
+        """Vehicles moving up: (time of the command, distance m, queue index then)."""
+        self.move_ups: list[tuple[float, int, float]] = []
+        """Finished moves up: (distance m, queue index, duration s), for :func:`move_up_duration_s`."""
         self.spacing_m = spacing_m
         self._wait_x_m = wait_x_m
         self._counters = counters
@@ -93,6 +99,9 @@ class RampQueue:
                 self._stood.add(veh)
                 if self._on_stand is not None:
                     self._on_stand(veh, sim.time_s(), current)
+            if veh in self._moving and sim.is_stopped(veh):
+                t_move, dist, index = self._moving.pop(veh)
+                self.move_ups.append((dist, index, sim.time_s() - t_move))
             target = min(place, limit - self.spacing_m)
             if current is None:
                 self._stop_at(sim, veh, target)
@@ -100,6 +109,7 @@ class RampQueue:
                 pass  # who is released is decided at SC, from where they stand: nobody moves up now
             elif (target > current + MOVE_UP_M or target == place != current) and sim.is_stopped(veh):
                 if sim.move_hold(veh, target):
+                    self._moving[veh] = (sim.time_s(), target - current, k)
                     self._target[veh] = target
                 else:
                     self._counters.holds_refused += 1
@@ -110,15 +120,18 @@ class RampQueue:
     def waiting(self, sim: Facade) -> int:
         """Step 2: how many vehicles from the front of the queue stand waiting.
 
-        None until the head stands at WP (its place 0), where the plan's acceleration (eq. 16)
-        starts; then the vehicles standing at their stops behind it (one whose stop SUMO refused
-        and that only stands in the queue by car-following may start to creep at any time). They
-        may stand a little off their places; each member's trajectory starts from where it stands.
+        None until the head stands at its stop at or ahead of ``reach_x_m`` (WP, place 0, where the
+        plan's acceleration, eq. 16, starts; or, with a formed queue held, any stop from which a
+        platoon of n can still make its planned arrival at MP); then the vehicles standing at their
+        stops behind it (one whose stop SUMO refused and that only stands in the queue by
+        car-following may start to creep at any time). They may stand off their places; each
+        member's trajectory starts from where it stands.
         """
         if not self.vehicles:
             return 0
         head = self.vehicles[0]
-        if self._target.get(head) != self.place_x_m(0) or not sim.is_stopped(head):
+        stop = self._target.get(head)
+        if stop is None or stop < self.reach_x_m - PLACE_TOLERANCE_M or not sim.is_stopped(head):
             return 0
         count = 1
         for veh in self.vehicles[1:]:
@@ -132,23 +145,29 @@ class RampQueue:
     ) -> list[float]:
         """Predicted standing time of each queue vehicle, from the front, as far as predictable.
 
-        A vehicle standing counts as standing now; one arriving at the stop of its own place, from
-        its position and speed (:func:`anticipation.stand_time_s`). The list ends before the first
-        vehicle that is neither: one whose stop SUMO refused, one still to move up (the queue is
-        frozen from the appointment on, so it could not), or one moving up now (W99 starts a queue
-        moving up one vehicle after the other, seconds later than a prediction from standstill:
-        predicted, one anticipated platoon in ten missed a member at F's passage of SC, 1A).
+        A vehicle standing counts as standing now; one arriving at its stop, from its position and
+        speed (:func:`anticipation.stand_time_s`). The list ends before the first vehicle that is
+        neither: one whose stop SUMO refused, a head that would stand beyond ``reach_x_m``, or one
+        moving up now whose move cannot be predicted yet. W99 starts a queue moving up one vehicle
+        after the other, seconds later than a kinematic prediction from standstill (so predicted,
+        one anticipated platoon in ten missed a member at F's passage of SC, 1A): a move up is
+        predicted from the queue's own earlier ones instead (:func:`anticipation.move_up_duration_s`).
         """
         out: list[float] = []
         for k, veh in enumerate(self.vehicles):
             target = self._target.get(veh)
-            if target is None or abs(target - self.place_x_m(k)) > PLACE_TOLERANCE_M:
+            if target is None or (k == 0 and target < self.reach_x_m - PLACE_TOLERANCE_M):
                 break
-            if veh in self._settled or sim.is_stopped(veh):
+            if sim.is_stopped(veh):
                 out.append(now_s)
                 continue
             if veh in self._stood:  # moving up
-                break
+                move = self._moving.get(veh)
+                duration = None if move is None else move_up_duration_s(self.move_ups, move[1], move[2])
+                if move is None or duration is None:
+                    break
+                out.append(max(now_s, move[0] + duration))
+                continue
             x, v = sim.x_m(veh), sim.speed_mps(veh)
             out.append(stand_time_s(now_s, x, v, target, v_max_mps, accel_mps2, decel_mps2))
         return out
@@ -160,6 +179,7 @@ class RampQueue:
             self._target.pop(veh, None)
             self._settled.discard(veh)
             self._stood.discard(veh)
+            self._moving.pop(veh, None)
         return released
 
     def _rear_limit(self, sim: Facade, veh: str) -> float:

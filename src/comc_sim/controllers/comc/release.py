@@ -34,6 +34,22 @@ def merge_area_jammed(through_lane: Iterable[tuple[float, float]], v_c_mps: floa
     return any(JAM_AREA_M[0] <= x <= JAM_AREA_M[1] and v < slow for x, v in through_lane)
 
 
+REACH_ACCEL_FRACTION = 0.8
+"""A held formed queue counts as waiting when its head can reach MP in time accelerating at this
+fraction of a_max (the rest is margin for the followers' delayed profiles, checked at release)."""
+
+
+def reach_m(plan: Plan, params: PlannerParams) -> float:
+    """Farthest distance before MP from which a platoon leader of n still reaches MP as planned (m).
+
+    Released at F's passage of SC, the leader has t_ACC = d / v_C - n h_C (eq. 15) to reach MP at
+    v_C: accelerating at a (``REACH_ACCEL_FRACTION`` a_max) and then holding v_C it covers
+    v_C t_ACC - v_C^2 / 2a; at least S (eq. 17), where eq. (16) starts it.
+    """
+    accel = REACH_ACCEL_FRACTION * params.a_max
+    return max(plan.wait_position_m, plan.v_c_mps * plan.t_acc_s - plan.v_c_mps**2 / (2 * accel))
+
+
 def platoon_size(
     plan: Plan,
     extra_members: int,

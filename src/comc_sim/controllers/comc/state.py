@@ -172,8 +172,8 @@ class Counters:
     holds_refused: int = 0
     """Stops SUMO refused (too close to brake for); retried by the queue."""
     anticipation_fallbacks: int = 0
-    """Appointments by the count rule (n standing) because the platoon's completion could not be
-    predicted (a stop refused, the queue still moving up)."""
+    """Appointments by the count rule, once n stood, because the platoon's completion could not be
+    predicted before it happened (a stop refused, a move up not yet predictable)."""
     anticipation_short: int = 0
     """Anticipated cycles in which fewer than n stood at F's passage of SC (fewer released, or called off)."""
 
