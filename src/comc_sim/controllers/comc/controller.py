@@ -150,9 +150,9 @@ class CoMCController:
                 self.queue.register(sim, veh, self._front_limit())
         if slow:
             appointed = bool(self.cycles) and self.cycles[-1].phase in BEFORE_SC
-            # a formed queue is held where it stands (moving up, W99 creeps for 10-20 s)
-            formed = self.settings.hold_formed_queue and self.queue.waiting(sim) >= self.plan.n
-            self.queue.tidy(sim, self._front_limit(), appointed or formed)
+            # a formed platoon is held where it stands (moving up, W99 creeps for 10-20 s)
+            formed = self.queue.waiting(sim) if self.settings.hold_formed_queue else 0
+            self.queue.tidy(sim, self._front_limit(), appointed, formed if formed >= self.plan.n else 0)
             waiting = self.queue.waiting(sim)
             if waiting >= self.plan.n:
                 self.trips.formed(self.queue.vehicles[:waiting], now)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 from comc_sim.controllers.base import Facade, LaneChanges
@@ -19,6 +20,10 @@ QUEUE_MARGIN_M = 2.0
 MOVE_UP_M = 0.3
 """A standing vehicle's stop is moved forward only by more than this (m), or onto its own place."""
 
+
+COMPACT_TOLERANCE_M = 0.5
+"""A standing vehicle belongs to the platoon behind the one ahead only this much beyond one place
+spacing (m): vehicles may stand a little off their places."""
 
 PLACE_TOLERANCE_M = 0.01
 """A stop this close to a queue place is at that place (m)."""
@@ -73,7 +78,7 @@ class RampQueue:
         limit = front_limit_m if k == 0 else self._rear_limit(sim, self.vehicles[k - 1])
         self._stop_at(sim, veh, min(self.place_x_m(k), limit - self.spacing_m))
 
-    def tidy(self, sim: Facade, front_limit_m: float, frozen: bool) -> None:
+    def tidy(self, sim: Facade, front_limit_m: float, frozen: bool, hold_first: int = 0) -> None:
         """Move the queue up, one standing vehicle at a time, and retry refused stops.
 
         Queue vehicle k stops at its place k, but never closer than one place spacing behind where
@@ -86,7 +91,8 @@ class RampQueue:
         refuses it (``holds_refused``), the vehicle follows by car-following, and it is asked again
         here. While ``frozen`` (between appointment and release) nobody moves up: the platoon is
         the vehicles standing at F's passage of SC (a vehicle creeping to its new place then lagged
-        its plan and failed).
+        its plan and failed). The first ``hold_first`` (a formed platoon held where it stands) do
+        not move up either; those behind them do.
         """
         limit = front_limit_m
         for k, veh in enumerate(self.vehicles):
@@ -105,7 +111,7 @@ class RampQueue:
             target = min(place, limit - self.spacing_m)
             if current is None:
                 self._stop_at(sim, veh, target)
-            elif frozen:
+            elif frozen or k < hold_first:
                 pass  # who is released is decided at SC, from where they stand: nobody moves up now
             elif (target > current + MOVE_UP_M or target == place != current) and sim.is_stopped(veh):
                 if sim.move_hold(veh, target):
@@ -134,11 +140,24 @@ class RampQueue:
         if stop is None or stop < self.reach_x_m - PLACE_TOLERANCE_M or not sim.is_stopped(head):
             return 0
         count = 1
+        ahead = stop
         for veh in self.vehicles[1:]:
-            if not sim.is_stopped(veh):
+            stop = self._target.get(veh)
+            if stop is None or not self._compact(ahead, stop) or not sim.is_stopped(veh):
                 break
+            ahead = stop
             count += 1
         return count
+
+    def _compact(self, ahead_stop_m: float, stop_m: float) -> bool:
+        """Whether a stop is at most one place spacing (plus ``COMPACT_TOLERANCE_M``) behind the one ahead.
+
+        A platoon is planned as a compact queue (:func:`release.plan_members`: each follower drives
+        the leader's profile delayed); with a formed queue held where it stood, a vehicle could
+        stand far behind the one ahead, and a platoon planned across that gap was handed to W99 on
+        the ramp and collided (2B, strict, seed 2).
+        """
+        return ahead_stop_m - stop_m <= self.spacing_m + COMPACT_TOLERANCE_M
 
     def stand_times(
         self, sim: Facade, now_s: float, v_max_mps: float, accel_mps2: float, decel_mps2: float
@@ -154,10 +173,14 @@ class RampQueue:
         predicted from the queue's own earlier ones instead (:func:`anticipation.move_up_duration_s`).
         """
         out: list[float] = []
+        ahead = math.inf
         for k, veh in enumerate(self.vehicles):
             target = self._target.get(veh)
             if target is None or (k == 0 and target < self.reach_x_m - PLACE_TOLERANCE_M):
                 break
+            if k > 0 and not self._compact(ahead, target):
+                break
+            ahead = target
             if sim.is_stopped(veh):
                 out.append(now_s)
                 continue
