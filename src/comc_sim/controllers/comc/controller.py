@@ -247,7 +247,7 @@ class CoMCController:
             cycle.leader_speed_mps,
         )
         members = self._plan(sim, now, cycle, size) if size else []
-        while size > 0 and not feasible(members, self.plan, self.params):
+        while size > 0 and not feasible(members, self.plan, self.params, now):
             size -= 1
             members = self._plan(sim, now, cycle, size) if size else []
         return members

@@ -21,9 +21,11 @@ MOVE_UP_M = 0.3
 """A standing vehicle's stop is moved forward only by more than this (m), or onto its own place."""
 
 
-COMPACT_TOLERANCE_M = 0.5
-"""A standing vehicle belongs to the platoon behind the one ahead only this much beyond one place
-spacing (m): vehicles may stand a little off their places."""
+COMPACT_TOLERANCE_M = math.inf
+"""A standing vehicle counts with the one ahead only this much beyond one place spacing behind it
+(m). With 0.5 m, vehicles stopping behind a queue still moving up were left out, and 1A-2B ramp
+delays rose by 3-6 s (3 seeds x 3600 s): the release's feasibility check (no member planned to
+start before the release, :func:`release.feasible`) keeps a platoon compact instead."""
 
 PLACE_TOLERANCE_M = 0.01
 """A stop this close to a queue place is at that place (m)."""

@@ -134,13 +134,27 @@ def min_planned_gap_m(members: list[Member], v_c_mps: float, length_m: float, dt
     return float(np.min(xs[:-1] - xs[1:]) - length_m)
 
 
+START_TOLERANCE_S = 0.15
+"""A member may be planned to start this much before the release (s): F's passage of SC is
+interpolated within the step, so the leader's eq. (16) start lies up to one step in the past."""
+
 FEASIBILITY_DT_S = 0.1
 """Time grid on which a larger platoon's planned gaps are checked at its release (s)."""
 
 
-def feasible(members: list[Member], plan: Plan, params: PlannerParams) -> bool:
-    """Within a_max, and consecutive members never closer than CC0 along their plans."""
+def feasible(
+    members: list[Member], plan: Plan, params: PlannerParams, release_s: float = -math.inf
+) -> bool:
+    """Within a_max, nobody planned to start before the release, members never closer than CC0.
+
+    Consecutive members are checked along their plans. A follower standing far behind the one
+    ahead (a formed queue held where it stood) would have to start before the release to keep its
+    place in the platoon (:func:`plan_members`); planned that way it lagged its plan, was handed to
+    W99 on the ramp and collided (2B, strict, seed 2).
+    """
     if any(m.accel_mps2 > params.a_max for m in members):
+        return False
+    if any(m.start_s < release_s - START_TOLERANCE_S for m in members):
         return False
     return min_planned_gap_m(members, plan.v_c_mps, params.length, FEASIBILITY_DT_S) >= params.cc0
 
