@@ -46,6 +46,30 @@ def test_paper_batch_is_the_paper_experiment() -> None:
     assert len(spec.tasks()) == 120
 
 
+def test_the_ramp_delay_split_is_tabulated_beside_the_models(tmp_path: Path) -> None:
+    batch = tmp_path / "batch"
+    names = ("approach", "formation", "wait_f", "release", "merge", "downstream")
+    parts = dict(zip(names, (4.0, 20.0, 10.0, 3.0, 0.0, 3.0), strict=True))
+    model = dict(zip(names, (3.0, 18.0, 0.0, 3.6, 0.0, 3.3), strict=True))
+    for seed, extra in ((1, 0.0), (2, 2.0)):
+        fake_run(batch, "1A", "comc", seed, 2.0, 40.0 + extra)
+        path = batch / "runs" / f"1A-comc-s{seed}" / "summary.json"
+        summary = json.loads(path.read_text())
+        summary.update({f"ramp_delay_{p}_s": v + (extra if p == "wait_f" else 0.0) for p, v in parts.items()})
+        summary.update({f"model_ramp_delay_{p}_s": v for p, v in model.items()})
+        summary["model_ramp_delay_s"] = sum(model.values())
+        path.write_text(json.dumps(summary))
+    fake_run(batch, "1A", "base", 1, 9.0, 12.0)  # base runs have no split
+    write_report(batch, figures=False)
+    split = pd.read_csv(batch / "ramp_delay_split.csv").set_index("scenario")
+    assert split.loc["1A", "ramp_delay_s"] == pytest.approx(41.0)
+    assert split.loc["1A", "wait_f"] == pytest.approx(11.0)
+    assert split.loc["1A", "model_formation"] == pytest.approx(18.0)
+    assert split.loc["1A", "ratio"] == pytest.approx(41.0 / 27.9)
+    report = (batch / "report.md").read_text()
+    assert "| 1A | 2 | 41.0 [27.9] | 1.47 | 4.0 [3.0] | 20.0 [18.0] | 11.0 [0.0]" in report
+
+
 @pytest.mark.integration
 def test_killed_batch_resumes_without_losing_or_repeating_runs(tmp_path: Path) -> None:
     spec = write_spec(

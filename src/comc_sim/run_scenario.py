@@ -82,7 +82,7 @@ class CoMCSpec:
         default=1.0, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"}
     )
     """Deceleration of F to v_C, ending at SC (the model treats the speed change as a step)."""
-    shockwave_gap: str = "strict"
+    shockwave_gap: str = "paper"
     """Constraint b at run time (:data:`SHOCKWAVE_GAP_POLICIES`): "strict", every cooperation begins
     at least T_sw after the previous one; "paper", cycles are T_sw apart on average (the plan's
     I = n / lambda >= T_sw), a short one allowed after a long one; "off", the count alone triggers."""
