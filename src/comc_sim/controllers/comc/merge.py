@@ -73,7 +73,11 @@ class Merging:
             and ahead[1] < to_end
             and sim.speed_mps(ahead[0]) < self.plan.v_c_mps - SLOW_MPS
         )
-        if congested or to_end < v**2 / (2 * self.params.b) + MERGE_GIVE_UP_BEFORE_END_M:
+        # the stop it would get (behind those already waiting there), not the lane's end: a member
+        # giving up against the lane's end could no longer brake for a stop behind another one at
+        # b, had none, and W99 rear-ended the one standing ahead (2C, seed 5, t = 3920 s)
+        to_stop = self._next_end_hold_m(sim) - m.x_est_m
+        if congested or to_stop < v**2 / (2 * self.params.b) + MERGE_GIVE_UP_BEFORE_END_M:
             # Missed: a stop of its own near the lane's end (SUMO brakes it there at b), and a merge
             # later into whatever free gap comes by. A congested through lane makes the member miss
             # at once, while it can still brake for a stop behind the ones already taken.
@@ -87,6 +91,8 @@ class Merging:
 
     def merge_late(self, sim: Facade, m: Member) -> None:
         """A member that missed the gap: safe car-following, its stop at the lane's end, a free gap."""
+        if m.veh not in self._end_holds and not m.stop_dropped and sim.on_acceleration_lane(m.veh):
+            self._hold_at_lane_end(sim, m, count=False)  # refused before (too close to brake): again
         if not sim.on_acceleration_lane(m.veh):
             if m.x_est_m >= 0 and m.merge_requested:
                 m.merge_x_m, m.merge_s = m.x_est_m, sim.time_s()
@@ -107,7 +113,7 @@ class Merging:
         m.phase, m.missed_gap = MemberPhase.DONE, True
         self._end_holds.pop(m.veh, None)
 
-    def _hold_at_lane_end(self, sim: Facade, m: Member) -> None:
+    def _hold_at_lane_end(self, sim: Facade, m: Member, count: bool = True) -> None:
         """Give a member that missed the gap a stop of its own near the end of the acceleration lane.
 
         The first stands 1 m before the end, the next one place spacing behind the rearmost stop
@@ -115,12 +121,19 @@ class Merging:
         CC1 v (SUMO's MSCFModel_W99 sets no deceleration when the leader stands) and collided
         with members already waiting there (2A, seed 1: 52 collisions in one run).
         """
-        end = sim.geometry().acc_lane_m - LANE_END_MARGIN_M
-        place = min([end + self.spacing_m, *self._end_holds.values()]) - self.spacing_m
+        place = self._next_end_hold_m(sim)
         if place > m.x_est_m and sim.hold(m.veh, place):
             self._end_holds[m.veh] = place
-        else:
+        elif count:
             self._counters.holds_refused += 1
+
+    def _next_end_hold_m(self, sim: Facade) -> float:
+        """Where the next member missing the gap would stop (m from MP).
+
+        1 m before the lane's end, or one place spacing behind the rearmost stop still taken there.
+        """
+        end = sim.geometry().acc_lane_m - LANE_END_MARGIN_M
+        return min([end + self.spacing_m, *self._end_holds.values()]) - self.spacing_m
 
     def _request_change(self, sim: Facade, m: Member) -> None:
         """Ask for the change to the through lane for one step only.
