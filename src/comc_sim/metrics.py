@@ -121,6 +121,26 @@ class RunSummary(TypedDict, total=False):
     overall_section_delay_s: float
     mainline_section_travel_time_s: float
     behaviour: str
+    shockwave_gap: str
+    anticipated_cycles: int
+    anticipation_fallbacks: int
+    anticipation_short: int
+    max_merge_x_m: float
+    ramp_delay_split_vehicles: int
+    ramp_delay_approach_s: float
+    ramp_delay_formation_s: float
+    ramp_delay_wait_f_s: float
+    ramp_delay_release_s: float
+    ramp_delay_merge_s: float
+    ramp_delay_downstream_s: float
+    ramp_delay_parts_sum_s: float
+    model_ramp_delay_approach_s: float
+    model_ramp_delay_formation_s: float
+    model_ramp_delay_wait_f_s: float
+    model_ramp_delay_release_s: float
+    model_ramp_delay_merge_s: float
+    model_ramp_delay_downstream_s: float
+    model_ramp_delay_s: float
     humans_released: int
     self_driving_members: int
     meter_cycles: int

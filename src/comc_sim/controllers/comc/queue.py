@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
+
 from comc_sim.controllers.base import Facade, LaneChanges
+from comc_sim.controllers.comc.anticipation import move_up_duration_s, stand_time_s
 from comc_sim.controllers.comc.state import Counters
 
 STOPPED_MPS = 0.1
@@ -17,6 +21,16 @@ MOVE_UP_M = 0.3
 """A standing vehicle's stop is moved forward only by more than this (m), or onto its own place."""
 
 
+COMPACT_TOLERANCE_M = math.inf
+"""A standing vehicle counts with the one ahead only this much beyond one place spacing behind it
+(m). With 0.5 m, vehicles stopping behind a queue still moving up were left out, and 1A-2B ramp
+delays rose by 3-6 s (3 seeds x 3600 s): the release's feasibility check (no member planned to
+start before the release, :func:`release.feasible`) keeps a platoon compact instead."""
+
+PLACE_TOLERANCE_M = 0.01
+"""A stop this close to a queue place is at that place (m)."""
+
+
 def place_spacing_m(length_m: float, cc0_m: float) -> float:
     """Front-to-front distance of neighbouring queue places (m)."""
     return length_m + cc0_m + QUEUE_MARGIN_M
@@ -29,9 +43,23 @@ class RampQueue:
     vehicle has a SUMO stop of its own, which SUMO brakes to at the vehicle's ``decel`` (= b).
     """
 
-    def __init__(self, wait_x_m: float, spacing_m: float, counters: Counters) -> None:
-        """``wait_x_m``: WP relative to MP (negative)."""
+    def __init__(
+        self,
+        wait_x_m: float,
+        spacing_m: float,
+        counters: Counters,
+        on_stand: Callable[[str, float, float], None] | None = None,
+    ) -> None:
+        """``wait_x_m``: WP relative to MP (negative); ``on_stand(veh, t, x)`` hears of a first standstill."""
         self.vehicles: list[str] = []
+        self.reach_x_m = wait_x_m
+        """The farthest stop from which the head counts as waiting (m from MP; WP unless widened)."""
+        self._on_stand = on_stand
+        self._stood: set[str] = set()
+        self._moving: dict[str, tuple[float, float, int]] = {}
+        """Vehicles moving up: (time of the command, distance m, queue index then)."""
+        self.move_ups: list[tuple[float, int, float]] = []
+        """Finished moves up: (distance m, queue index, duration s), for :func:`move_up_duration_s`."""
         self.spacing_m = spacing_m
         self._wait_x_m = wait_x_m
         self._counters = counters
@@ -52,7 +80,7 @@ class RampQueue:
         limit = front_limit_m if k == 0 else self._rear_limit(sim, self.vehicles[k - 1])
         self._stop_at(sim, veh, min(self.place_x_m(k), limit - self.spacing_m))
 
-    def tidy(self, sim: Facade, front_limit_m: float, frozen: bool) -> None:
+    def tidy(self, sim: Facade, front_limit_m: float, frozen: bool, hold_first: int = 0) -> None:
         """Move the queue up, one standing vehicle at a time, and retry refused stops.
 
         Queue vehicle k stops at its place k, but never closer than one place spacing behind where
@@ -65,7 +93,8 @@ class RampQueue:
         refuses it (``holds_refused``), the vehicle follows by car-following, and it is asked again
         here. While ``frozen`` (between appointment and release) nobody moves up: the platoon is
         the vehicles standing at F's passage of SC (a vehicle creeping to its new place then lagged
-        its plan and failed).
+        its plan and failed). The first ``hold_first`` (a formed platoon held where it stands) do
+        not move up either; those behind them do.
         """
         limit = front_limit_m
         for k, veh in enumerate(self.vehicles):
@@ -74,13 +103,21 @@ class RampQueue:
             if current == place and veh in self._settled:
                 limit = current  # stands at its final place: nothing to read or move
                 continue
+            if current is not None and veh not in self._stood and sim.is_stopped(veh):
+                self._stood.add(veh)
+                if self._on_stand is not None:
+                    self._on_stand(veh, sim.time_s(), current)
+            if veh in self._moving and sim.is_stopped(veh):
+                t_move, dist, index = self._moving.pop(veh)
+                self.move_ups.append((dist, index, sim.time_s() - t_move))
             target = min(place, limit - self.spacing_m)
             if current is None:
                 self._stop_at(sim, veh, target)
-            elif frozen:
+            elif frozen or k < hold_first:
                 pass  # who is released is decided at SC, from where they stand: nobody moves up now
             elif (target > current + MOVE_UP_M or target == place != current) and sim.is_stopped(veh):
                 if sim.move_hold(veh, target):
+                    self._moving[veh] = (sim.time_s(), target - current, k)
                     self._target[veh] = target
                 else:
                     self._counters.holds_refused += 1
@@ -91,20 +128,29 @@ class RampQueue:
     def waiting(self, sim: Facade) -> int:
         """Step 2: how many vehicles from the front of the queue stand waiting.
 
-        None until the head stands at WP (its place 0), where the plan's acceleration (eq. 16)
-        starts, or when the head is human-driven; then the vehicles standing at their stops behind it
-        (one whose stop SUMO refused and that only stands in the queue by car-following may start to
-        creep at any time). They may stand a little off their places; each member's trajectory
-        starts from where it stands.
+        None until the head stands at its stop at or ahead of ``reach_x_m`` (WP, place 0, where the
+        plan's acceleration, eq. 16, starts; or, with a formed queue held, any stop from which a
+        platoon of n can still make its planned arrival at MP); then the vehicles standing at their
+        stops behind it (one whose stop SUMO refused and that only stands in the queue by
+        car-following may start to creep at any time). They may stand off their places; each
+        member's trajectory starts from where it stands. A platoon needs a CAV leader: with a
+        human-driven head, none (it is let go alone, :meth:`release_human_head`).
         """
-        if not self.vehicles or not self._head_at_wp(sim):
+        if not self.vehicles:
+            return 0
+        head = self.vehicles[0]
+        stop = self._target.get(head)
+        if stop is None or stop < self.reach_x_m - PLACE_TOLERANCE_M or not sim.is_stopped(head):
             return 0
         if not sim.is_cav(self.vehicles[0]):
             return 0  # a platoon needs a CAV leader (a human-driven head is let go alone)
         count = 1
+        ahead = stop
         for veh in self.vehicles[1:]:
-            if not sim.is_stopped(veh):
+            stop = self._target.get(veh)
+            if stop is None or not self._compact(ahead, stop) or not sim.is_stopped(veh):
                 break
+            ahead = stop
             count += 1
         return count
 
@@ -121,9 +167,58 @@ class RampQueue:
         return veh
 
     def _head_at_wp(self, sim: Facade) -> bool:
-        """Whether the queue's head stands at its stop at WP (place 0)."""
+        """Whether the queue's head stands at its stop at or ahead of ``reach_x_m``."""
         head = self.vehicles[0]
-        return self._target.get(head) == self.place_x_m(0) and sim.is_stopped(head)
+        stop = self._target.get(head)
+        return stop is not None and stop >= self.reach_x_m - PLACE_TOLERANCE_M and sim.is_stopped(head)
+
+    def _compact(self, ahead_stop_m: float, stop_m: float) -> bool:
+        """Whether a stop is at most one place spacing (plus ``COMPACT_TOLERANCE_M``) behind the one ahead.
+
+        A platoon is planned as a compact queue (:func:`release.plan_members`: each follower drives
+        the leader's profile delayed); with a formed queue held where it stood, a vehicle could
+        stand far behind the one ahead, and a platoon planned across that gap was handed to W99 on
+        the ramp and collided (2B, strict, seed 2).
+        """
+        return ahead_stop_m - stop_m <= self.spacing_m + COMPACT_TOLERANCE_M
+
+    def stand_times(
+        self, sim: Facade, now_s: float, v_max_mps: float, accel_mps2: float, decel_mps2: float
+    ) -> list[float]:
+        """Predicted standing time of each queue vehicle, from the front, as far as predictable.
+
+        A vehicle standing counts as standing now; one arriving at its stop, from its position and
+        speed (:func:`anticipation.stand_time_s`). The list ends before the first vehicle that is
+        neither: one whose stop SUMO refused, a head that would stand beyond ``reach_x_m``, or one
+        moving up now whose move cannot be predicted yet. W99 starts a queue moving up one vehicle
+        after the other, seconds later than a kinematic prediction from standstill (so predicted,
+        one anticipated platoon in ten missed a member at F's passage of SC, 1A): a move up is
+        predicted from the queue's own earlier ones instead (:func:`anticipation.move_up_duration_s`).
+        """
+        out: list[float] = []
+        if self.vehicles and not sim.is_cav(self.vehicles[0]):
+            return out  # a human-driven head is let go alone: no platoon behind it to predict
+        ahead = math.inf
+        for k, veh in enumerate(self.vehicles):
+            target = self._target.get(veh)
+            if target is None or (k == 0 and target < self.reach_x_m - PLACE_TOLERANCE_M):
+                break
+            if k > 0 and not self._compact(ahead, target):
+                break
+            ahead = target
+            if sim.is_stopped(veh):
+                out.append(now_s)
+                continue
+            if veh in self._stood:  # moving up
+                move = self._moving.get(veh)
+                duration = None if move is None else move_up_duration_s(self.move_ups, move[1], move[2])
+                if move is None or duration is None:
+                    break
+                out.append(max(now_s, move[0] + duration))
+                continue
+            x, v = sim.x_m(veh), sim.speed_mps(veh)
+            out.append(stand_time_s(now_s, x, v, target, v_max_mps, accel_mps2, decel_mps2))
+        return out
 
     def pop_front(self, count: int) -> list[str]:
         """Take the first ``count`` vehicles out of the queue (a released platoon)."""
@@ -131,6 +226,8 @@ class RampQueue:
         for veh in released:
             self._target.pop(veh, None)
             self._settled.discard(veh)
+            self._stood.discard(veh)
+            self._moving.pop(veh, None)
         return released
 
     def _rear_limit(self, sim: Facade, veh: str) -> float:

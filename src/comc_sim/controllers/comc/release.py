@@ -34,6 +34,22 @@ def merge_area_jammed(through_lane: Iterable[tuple[float, float]], v_c_mps: floa
     return any(JAM_AREA_M[0] <= x <= JAM_AREA_M[1] and v < slow for x, v in through_lane)
 
 
+REACH_ACCEL_FRACTION = 0.8
+"""A held formed queue counts as waiting when its head can reach MP in time accelerating at this
+fraction of a_max (the rest is margin for the followers' delayed profiles, checked at release)."""
+
+
+def reach_m(plan: Plan, params: PlannerParams) -> float:
+    """Farthest distance before MP from which a platoon leader of n still reaches MP as planned (m).
+
+    Released at F's passage of SC, the leader has t_ACC = d / v_C - n h_C (eq. 15) to reach MP at
+    v_C: accelerating at a (``REACH_ACCEL_FRACTION`` a_max) and then holding v_C it covers
+    v_C t_ACC - v_C^2 / 2a; at least S (eq. 17), where eq. (16) starts it.
+    """
+    accel = REACH_ACCEL_FRACTION * params.a_max
+    return max(plan.wait_position_m, plan.v_c_mps * plan.t_acc_s - plan.v_c_mps**2 / (2 * accel))
+
+
 def platoon_size(
     plan: Plan,
     extra_members: int,
@@ -47,9 +63,10 @@ def platoon_size(
     earlier), the gap at MP is T_F - T_leader, predicted from the leader's present speed
     (``predicted_gap_s``; None without a leader), and only as many members as the gap constraint a
     allows are released; none if the leader is slower than v_C (it would close the gap). A gap with
-    room for more than n takes up to ``extra_members`` more of the waiting.
+    room for more than n takes up to ``extra_members`` more of the waiting. Only vehicles standing
+    at their stops are released: an anticipated F may find fewer than n (``waiting``) at SC.
     """
-    most = min(plan.n + extra_members, max(plan.n, waiting))
+    most = min(plan.n + extra_members, waiting)
     if predicted_gap_s is None or not math.isfinite(predicted_gap_s):
         fits = most
     elif leader_speed_mps < plan.v_c_mps:
@@ -117,13 +134,27 @@ def min_planned_gap_m(members: list[Member], v_c_mps: float, length_m: float, dt
     return float(np.min(xs[:-1] - xs[1:]) - length_m)
 
 
+START_TOLERANCE_S = 0.15
+"""A member may be planned to start this much before the release (s): F's passage of SC is
+interpolated within the step, so the leader's eq. (16) start lies up to one step in the past."""
+
 FEASIBILITY_DT_S = 0.1
 """Time grid on which a larger platoon's planned gaps are checked at its release (s)."""
 
 
-def feasible(members: list[Member], plan: Plan, params: PlannerParams) -> bool:
-    """Within a_max, and consecutive members never closer than CC0 along their plans."""
+def feasible(
+    members: list[Member], plan: Plan, params: PlannerParams, release_s: float = -math.inf
+) -> bool:
+    """Within a_max, nobody planned to start before the release, members never closer than CC0.
+
+    Consecutive members are checked along their plans. A follower standing far behind the one
+    ahead (a formed queue held where it stood) would have to start before the release to keep its
+    place in the platoon (:func:`plan_members`); planned that way it lagged its plan, was handed to
+    W99 on the ramp and collided (2B, strict, seed 2).
+    """
     if any(m.accel_mps2 > params.a_max for m in members):
+        return False
+    if any(m.start_s < release_s - START_TOLERANCE_S for m in members):
         return False
     return min_planned_gap_m(members, plan.v_c_mps, params.length, FEASIBILITY_DT_S) >= params.cc0
 
