@@ -24,15 +24,17 @@ import hashlib
 import json
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
 from comc_sim.batch import BatchSpec, RunTask, is_complete, run_batch, run_folder
-from comc_sim.behaviour import FREE_W99_KEYS, load_behaviour, profile_toml
-from comc_sim.config import ConfigError, from_mapping, read_toml
+from comc_sim.behaviour import load_behaviour, profile_toml
+from comc_sim.calibration_spec import CalibrationSpec, LossSpec, ParameterSpec, load_calibration_spec
+
+__all__ = ["CalibrationSpec", "LossSpec", "ParameterSpec", "calibrate", "load_calibration_spec"]
 
 FAILED_LOSS = 1e6
 """Loss of a trial with a failed run (it is kept in the study, so TPE learns to avoid it)."""
@@ -48,133 +50,6 @@ SUMMARY_COLUMNS = (
 
 SAFETY_COLUMNS = ("collisions", "teleports", "emergency_brakes")
 """Per-scenario sums over seeds kept for each trial."""
-
-
-@dataclass(frozen=True)
-class ParameterSpec:
-    """One profile key to fit: ``lane_change.KEY`` or ``w99.KEY``, its bounds and why."""
-
-    key: str
-    low: float
-    high: float
-    reason: str
-    step: float = field(default=0.01, metadata={"range": (0.0, 100.0), "open": "lo"})
-    """Grid of the search (optuna ``step``): keeps profile files short and run keys stable."""
-
-    @property
-    def table(self) -> str:
-        """``lane_change`` or ``w99``."""
-        return self.key.split(".", 1)[0]
-
-    @property
-    def name(self) -> str:
-        """The key inside its table."""
-        return self.key.split(".", 1)[1]
-
-
-@dataclass(frozen=True)
-class LossSpec:
-    """Weights of the loss terms (module docstring)."""
-
-    delay_offset_s: float = field(default=5.0, metadata={"range": (0.0, 100.0), "open": "lo", "unit": "s"})
-    """c: keeps the log ratio of small delays (1A mainline ~1 s) from dominating."""
-    throughput_weight: float = field(default=1.0, metadata={"range": (0.0, 100.0)})
-    throughput_scale_vph: float = field(
-        default=100.0, metadata={"range": (0.0, 10000.0), "open": "lo", "unit": "veh/h"}
-    )
-    unsafe_weight: float = field(default=1.0, metadata={"range": (0.0, 1000.0)})
-    """Per collision or teleport per run."""
-    emergency_brake_weight: float = field(default=0.02, metadata={"range": (0.0, 1000.0)})
-    """Per emergency brake per run."""
-
-
-@dataclass(frozen=True)
-class CalibrationSpec:
-    """A calibration, as written in its TOML file."""
-
-    name: str
-    description: str
-    scenarios: tuple[str, ...]
-    validation_scenarios: tuple[str, ...]
-    seeds: tuple[int, ...]
-    validation_seeds: tuple[int, ...]
-    duration_s: float
-    trials: int
-    parameters: tuple[ParameterSpec, ...]
-    loss: LossSpec
-    sampler_seed: int = 0
-    start: dict[str, float] = field(default_factory=dict)
-    """First trial's values (e.g. the probe of SUMO-NOTES), by parameter key."""
-    base_behaviour: str = "sumo-default"
-    """Profile whose values the fitted keys replace (every other key stays as in it)."""
-
-
-def load_calibration_spec(path: Path) -> CalibrationSpec:
-    """Read and validate a calibration spec; errors name the file, key and allowed values."""
-    from comc_sim.run_scenario import LaneChangeSpec, W99Spec, load_scenario
-
-    data = read_toml(path)
-    where = str(path)
-    allowed = {
-        "name", "description", "scenarios", "validation_scenarios", "seeds", "validation_seeds",
-        "duration_s", "trials", "sampler_seed", "start", "loss", "parameter", "base_behaviour",
-    }  # fmt: skip
-    unknown = sorted(set(data) - allowed)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}")
-    for key in ("name", "scenarios", "seeds", "duration_s", "trials", "parameter"):
-        if key not in data:
-            raise ConfigError(f"{where}: {key}: missing (required)")
-    if "controllers" in data or "controller" in data:
-        raise ConfigError(f"{where}: the controller is always base (CoMC is never calibrated)")
-    params = []
-    for i, raw in enumerate(data["parameter"]):
-        p = from_mapping(ParameterSpec, raw, f"{where} [[parameter]] #{i + 1}")
-        if p.table not in ("lane_change", "w99") or "." not in p.key:
-            raise ConfigError(
-                f"{where} [[parameter]] #{i + 1}: key {p.key!r}; allowed lane_change.KEY, w99.KEY"
-            )
-        if p.table == "w99" and p.name not in FREE_W99_KEYS:
-            raise ConfigError(
-                f"{where} [[parameter]] #{i + 1}: key {p.key!r} is fixed by Table III; "
-                f"allowed w99 keys: {', '.join(FREE_W99_KEYS)}"
-            )
-        if not p.low < p.high:
-            raise ConfigError(f"{where} [[parameter]] {p.key}: low = {p.low} must be below high = {p.high}")
-        spec_cls: Any = LaneChangeSpec if p.table == "lane_change" else W99Spec
-        for bound in (p.low, p.high):  # both bounds must be values the scenario format accepts
-            from_mapping(spec_cls, {p.name: bound}, f"{where} [[parameter]] {p.key} bound")
-        params.append(p)
-    if len({p.key for p in params}) != len(params):
-        raise ConfigError(f"{where}: [[parameter]] repeats a key")
-    data["parameters"] = params
-    del data["parameter"]
-    data["loss"] = from_mapping(LossSpec, data.get("loss", {}), f"{where} [loss]")
-    data.setdefault("description", "")
-    data.setdefault("validation_scenarios", [])
-    data.setdefault("validation_seeds", [])
-    for key in ("scenarios", "validation_scenarios", "seeds", "validation_seeds"):
-        if not isinstance(data[key], list):
-            raise ConfigError(f"{where}: {key}: expected a list")
-        data[key] = tuple(data[key])
-    spec = CalibrationSpec(**data)
-    if not (isinstance(spec.trials, int) and spec.trials >= 1):
-        raise ConfigError(f"{where}: trials = {spec.trials!r}; allowed a whole number >= 1")
-    if not spec.duration_s > 0:
-        raise ConfigError(f"{where}: duration_s = {spec.duration_s!r}; allowed (0, 86400] s")
-    overlap = sorted(set(spec.seeds) & set(spec.validation_seeds))
-    if overlap:
-        raise ConfigError(f"{where}: validation_seeds repeat calibration seeds {overlap}")
-    both = sorted(set(spec.scenarios) & set(spec.validation_scenarios))
-    if both:
-        raise ConfigError(f"{where}: validation_scenarios repeat calibration scenarios {both}")
-    for name in (*spec.scenarios, *spec.validation_scenarios):
-        load_scenario(name)
-    load_behaviour(spec.base_behaviour)
-    unknown_start = sorted(set(spec.start) - {p.key for p in params})
-    if unknown_start:
-        raise ConfigError(f"{where}: start: {unknown_start[0]!r} is not a [[parameter]] key")
-    return spec
 
 
 # ---- one trial -----------------------------------------------------------------------------------

@@ -16,13 +16,10 @@ import contextlib
 import dataclasses
 import io
 import math
-import os
 import shutil
 import subprocess
-import sys
 import tempfile
 import time
-from collections.abc import Iterator
 from enum import Enum
 from pathlib import Path
 from types import ModuleType, TracebackType
@@ -33,7 +30,7 @@ with contextlib.redirect_stdout(io.StringIO()):
     # libsumo prints a pyarrow version notice on import; SUMO writes Parquet with its own Arrow
     import libsumo
 
-from comc_sim import metrics, records, run_folder
+from comc_sim import metrics, records, run_folder, sumo_log
 from comc_sim.controllers.base import Controller, LaneChanges, Role, Signal
 from comc_sim.demand import Arrival, routes_xml, stream_of, write_routes
 from comc_sim.network import ACC, MAIN_DOWN, METER_NODE, CorridorGeometry, network_for, sumo_tool
@@ -89,30 +86,6 @@ class Backend(Enum):
     """The plain ``sumo`` binary through TraCI (what the GUI uses, headless)."""
     GUI = "gui"
     """``sumo-gui`` through TraCI, the view on the merge, the controller's roles coloured."""
-
-
-@contextlib.contextmanager
-def sumo_console_quiet() -> Iterator[None]:
-    """SUMO's own console messages (file descriptor 2) to nowhere; Python's stderr stays on the terminal.
-
-    Every message SUMO prints is also in the run's ``sumo.log`` (its ``--log`` option); a progress
-    bar or a Python warning written in between still reaches the console.
-    """
-    sys.stderr.flush()
-    saved_fd = os.dup(2)
-    console = os.fdopen(os.dup(saved_fd), "w", buffering=1)
-    null_fd = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(null_fd, 2)
-    os.close(null_fd)
-    python_stderr = sys.stderr
-    sys.stderr = console
-    try:
-        yield
-    finally:
-        sys.stderr = python_stderr
-        console.close()
-        os.dup2(saved_fd, 2)
-        os.close(saved_fd)
 
 
 def sumo_version() -> str:
@@ -201,7 +174,7 @@ class Simulation:
         self._wall_start_s = time.perf_counter()
         cfg = self.prepare()
         if not self._verbose:
-            self._console.enter_context(sumo_console_quiet())
+            self._console.enter_context(sumo_log.sumo_console_quiet())
         try:
             self._start(cfg)
         except BaseException:

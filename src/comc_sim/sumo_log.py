@@ -6,7 +6,11 @@ to be verbose) and the log holds every message.
 
 from __future__ import annotations
 
+import contextlib
+import os
 import re
+import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 WARNING_KINDS = (
@@ -41,3 +45,27 @@ def count_warnings(path: Path) -> dict[str, int]:
                 kind = warning_kind(line)
                 counts[kind] = counts.get(kind, 0) + 1
     return dict(sorted(counts.items()))
+
+
+@contextlib.contextmanager
+def sumo_console_quiet() -> Iterator[None]:
+    """SUMO's own console messages (file descriptor 2) to nowhere; Python's stderr stays on the terminal.
+
+    Every message SUMO prints is also in the run's ``sumo.log`` (its ``--log`` option); a progress
+    bar or a Python warning written in between still reaches the console.
+    """
+    sys.stderr.flush()
+    saved_fd = os.dup(2)
+    console = os.fdopen(os.dup(saved_fd), "w", buffering=1)
+    null_fd = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null_fd, 2)
+    os.close(null_fd)
+    python_stderr = sys.stderr
+    sys.stderr = console
+    try:
+        yield
+    finally:
+        sys.stderr = python_stderr
+        console.close()
+        os.dup2(saved_fd, 2)
+        os.close(saved_fd)

@@ -10,11 +10,12 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from comc_sim.controller_specs import AlineaSpec
 from comc_sim.controllers import CONTROLLERS
 from comc_sim.controllers.alinea import LOOP_ID, AlineaController, alinea_rate, green_s
 from comc_sim.controllers.base import Signal
 from comc_sim.network import METER_NODE, RAMP_END, CorridorGeometry
-from comc_sim.run_scenario import AlineaSpec, load_scenario
+from comc_sim.run_scenario import load_scenario
 from comc_sim.sim import simulate
 from fake_facade import FakeFacade
 

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from comc_sim.controller_specs import AlineaSpec
 from comc_sim.controllers.base import ControlLoop, Facade, Signal, SumoNeeds
-from comc_sim.run_scenario import AlineaSpec
 
 LOOP_ID = "alinea_occupancy"
 """The controller's occupancy loop."""

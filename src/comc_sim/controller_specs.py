@@ -1,0 +1,49 @@
+"""Settings of controllers other than CoMC's own ``[comc]`` table: ALINEA's ``[alinea]``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from comc_sim.config import ConfigError
+
+
+@dataclass(frozen=True)
+class AlineaSpec:
+    """ALINEA local ramp metering (Papageorgiou et al. 1991): its meter, loop and regulator."""
+
+    stop_line_m: float = field(default=150.0, metadata={"range": (0.0, 5000.0), "open": "lo", "unit": "m"})
+    """The meter's stop line, upstream of MP (a released vehicle reaches the ramp speed before MP)."""
+    detector_x_m: float = field(default=200.0, metadata={"range": (0.0, 5000.0), "unit": "m"})
+    """The occupancy loop on the through lane, downstream of MP, where the merge's congestion forms."""
+    target_occupancy_pct: float = field(
+        default=10.0, metadata={"range": (0.0, 100.0), "open": "lo", "unit": "%"}
+    )
+    """o*: about the critical occupancy of the measured fundamental diagram at the loop."""
+    gain_vph_per_pct: float = field(
+        default=70.0, metadata={"range": (0.0, 1000.0), "open": "lo", "unit": "veh/h/%"}
+    )
+    """K_R of r(k) = r(k-1) + K_R (o* - o(k))."""
+    cycle_s: float = field(default=60.0, metadata={"range": (5.0, 600.0), "unit": "s"})
+    """Regulator and signal cycle; the loop's occupancy is averaged over one cycle."""
+    min_rate_vph: float = field(default=240.0, metadata={"range": (0.0, 5000.0), "unit": "veh/h"})
+    max_rate_vph: float = field(
+        default=1800.0, metadata={"range": (0.0, 5000.0), "open": "lo", "unit": "veh/h"}
+    )
+    saturation_vph: float = field(
+        default=1800.0, metadata={"range": (0.0, 5000.0), "open": "lo", "unit": "veh/h"}
+    )
+    """Discharge rate of the stop line at green: green time = cycle * rate / saturation."""
+    amber_s: float = field(default=4.0, metadata={"range": (0.0, 60.0), "unit": "s"})
+    """Amber after each green: 1 s to react plus v_r / 2b (3 s at 60 km/h, 2.75 m/s^2)."""
+    min_green_s: float = field(default=2.0, metadata={"range": (0.0, 60.0), "unit": "s"})
+    """Shortest green (one vehicle)."""
+    queue_override_m: float = field(default=150.0, metadata={"range": (0.0, 5000.0), "unit": "m"})
+    """The queue override: a queue reaching within this of the ramp entry flushes the ramp (rate = max)."""
+
+    def validate(self) -> None:
+        """Rate bounds in order, and within the stop line's discharge."""
+        if not self.min_rate_vph <= self.max_rate_vph <= self.saturation_vph:
+            raise ConfigError(
+                f"min_rate_vph = {self.min_rate_vph:g} <= max_rate_vph = {self.max_rate_vph:g} <= "
+                f"saturation_vph = {self.saturation_vph:g} must hold"
+            )
