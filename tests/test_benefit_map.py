@@ -66,6 +66,8 @@ def _run(
         "mainline_section_travel_time_s": section_tt, "mainline_ideal_time_s": 76.2,
         "throughput_vph": 2000.0 + seed, "collisions": 0, "teleports": seed - 1, "emergency_brakes": 1,
         "comc_active": active if controller == "comc" else None,
+        "vehicles_demanded_ramp": 100,
+        "vehicles_completed_ramp": 90 if controller == "base" else 40 + 10 * seed,
     }  # fmt: skip
 
 
@@ -88,6 +90,11 @@ def test_aggregation_by_hand() -> None:
     assert row["change_overall_delay_pct"] == pytest.approx(-80.0)
     assert row["base_mainline_speed_kmh"] == pytest.approx(60.0) and bool(row["base_breakdown"])
     assert bool(row["plan_feasible"]) and row["base_teleports"] == 1 and row["comc_emergency_brakes"] == 2
+    # CoMC served 50 + 60 of 200 demanded ramp vehicles: 0.55, not a stall; base 180 of 200
+    assert row["comc_ramp_served"] == pytest.approx(0.55) and row["base_ramp_served"] == pytest.approx(0.9)
+    assert not bool(row["comc_stalls"])
+    stalled = aggregate_map(runs.assign(vehicles_completed_ramp=0), v_o_kmh=120.0, v_crit_kmh=75.0).iloc[0]
+    assert bool(stalled["comc_stalls"])
     fast = runs.assign(mainline_section_travel_time_s=100.0, comc_active=[None, None, None, False, True])
     row = aggregate_map(fast, v_o_kmh=120.0, v_crit_kmh=75.0).iloc[0]
     assert row["base_mainline_speed_kmh"] == pytest.approx(91.44) and not bool(row["base_breakdown"])

@@ -36,6 +36,11 @@ MAP_CSV = "map.csv"
 MAP_FIGURE = "map.png"
 """The heatmaps, one panel per profile."""
 
+STALL_SERVED_SHARE = 0.5
+"""CoMC "stalls" in a cell when fewer than this share of the demanded ramp vehicles complete the
+section: the means then describe the mainline alone and the change in overall delay is no benefit
+(seen where the plan's n exceeds the places the ramp queue has between S and the ramp entry)."""
+
 
 @dataclass(frozen=True)
 class MapSpec:
@@ -252,12 +257,21 @@ def aggregate_map(runs: pd.DataFrame, v_o_kmh: float, v_crit_kmh: float) -> pd.D
             "base_throughput_vph": float(base["throughput_vph"].mean()),
             "comc_throughput_vph": float(comc["throughput_vph"].mean()),
             "plan_feasible": bool(comc["comc_active"].astype(bool).all()),
+            "comc_ramp_served": _served(comc),
+            "base_ramp_served": _served(base),
+            "comc_stalls": bool(_served(comc) < STALL_SERVED_SHARE),
         }
         for who, frame in (("base", base), ("comc", comc)):
             for col in ("collisions", "teleports", "emergency_brakes"):
                 row[f"{who}_{col}"] = int(frame[col].sum())
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def _served(runs: pd.DataFrame) -> float:
+    """Share of the demanded ramp vehicles that completed the measured section (over the seeds)."""
+    demanded = float(runs["vehicles_demanded_ramp"].sum())
+    return float(runs["vehicles_completed_ramp"].sum()) / demanded if demanded else math.nan
 
 
 def feasibility_curve(mains: list[float]) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]:
@@ -312,7 +326,8 @@ def map_markdown(spec: MapSpec, table: pd.DataFrame) -> str:
         "",
         f"Seeds {list(spec.seeds)}, {spec.duration_s:g} s each, base and CoMC on the same seeds; delay = "
         "section + insertion wait. Marks: `b` base breaks down (mean mainline section speed < v_crit), "
-        "`i` no feasible plan, or one the corridor cannot hold (CoMC runs as base).",
+        "`i` no feasible plan, or one the corridor cannot hold (CoMC runs as base), `s` CoMC stalls "
+        f"(under {STALL_SERVED_SHARE:.0%} of the ramp demand completes the section: no benefit).",
     ]
     for behaviour, frame in table.groupby("behaviour", sort=True):
         ramps = sorted(frame["ramp_vph"].unique(), reverse=True)
@@ -333,6 +348,7 @@ def map_markdown(spec: MapSpec, table: pd.DataFrame) -> str:
                     cells.append("")
                     continue
                 marks = ("b" if r["base_breakdown"] else "") + ("" if r["plan_feasible"] else "i")
+                marks += "s" if r["comc_stalls"] else ""
                 cells.append(f"{r['change_overall_delay_pct']:+.0f}{' ' + marks if marks else ''}")
             parts.append(f"| {ramp:.0f} | " + " | ".join(cells) + " |")
     return "\n".join(parts) + "\n"

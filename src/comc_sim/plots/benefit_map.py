@@ -42,8 +42,11 @@ def plot_benefit_map(
             grid = np.full((len(ramps), len(mains)), np.nan)
             for _, r in frame.iterrows():
                 i, j = int(np.searchsorted(ramps, r["ramp_vph"])), int(np.searchsorted(mains, r["main_vph"]))
-                grid[i, j] = r["change_overall_delay_pct"]
                 x, y = float(r["main_vph"]), float(r["ramp_vph"])
+                if r["comc_stalls"]:  # no benefit to colour: the ramp is not served
+                    ax.text(x, y, "stall", ha="center", va="center", fontsize=5, color="0.3")
+                    continue
+                grid[i, j] = r["change_overall_delay_pct"]
                 ax.text(x, y, f"{r['change_overall_delay_pct']:+.0f}", ha="center", va="center", fontsize=5)
                 if r["base_breakdown"]:
                     ax.add_patch(
@@ -75,7 +78,8 @@ def plot_benefit_map(
         fig.text(
             0.01, -0.02,
             f"hatched: base breaks down (mean mainline speed < {v_crit_kmh:g} km/h); "
-            "x: no feasible plan, or one the corridor cannot hold (CoMC runs as base)",
+            "x: no feasible plan, or one the corridor cannot hold (CoMC runs as base); "
+            "stall: CoMC serves under half of the ramp demand (grey, not a benefit)",
             fontsize=6,
         )  # fmt: skip
         fig.savefig(out)
