@@ -18,6 +18,7 @@ controller runs as the base case (it falls back by itself) and the cell is marke
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -285,15 +286,18 @@ def feasibility_curve(mains: list[float]) -> tuple[np.ndarray[Any, Any], np.ndar
     return x, y
 
 
-def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True) -> list[Path]:
-    """Run (or resume) the map's batch, then write ``map.csv``, ``map.md`` and the figure."""
+def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True, run: bool = True) -> list[Path]:
+    """Run (or resume) the map's batch, then write ``map.csv``, ``map.md`` and the figure.
+
+    ``run=False`` only aggregates the runs already complete (cells with both controllers' runs).
+    """
     from comc_sim.plots.benefit_map import plot_benefit_map
     from comc_sim.report import load_runs
     from comc_sim.run_scenario import load_scenario
 
     cells = write_cell_scenarios(spec, out)
     unfit: list[str] = []
-    for batch in map_batches(spec, cells):
+    for batch in map_batches(spec, cells) if run else []:
         result = run_batch(batch, out, jobs=jobs, progress=progress)
         # A plan the corridor cannot hold (S beyond the ramp, d beyond the upstream) stops the CoMC
         # controller at its start with a ConfigError: that cell, too, runs CoMC as the base case.
@@ -301,6 +305,10 @@ def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True) -> l
         other = sorted(set(result.failed) - set(unfit))
         if other:
             raise RuntimeError(f"{len(other)} map runs failed: {other[:5]}")
+    if not run:  # the CoMC runs that could not start, from their failure records
+        for record in sorted((out / "failed").glob("*-comc-*.json")):
+            if json.loads(record.read_text())["error"].startswith("ConfigError"):
+                unfit.append(record.stem)
     runs = load_runs(out)
     runs = runs[runs["scenario"].isin([c.stem for c in cells]) & runs["behaviour"].isin(spec.behaviours)]
     check = fallback_check(runs)

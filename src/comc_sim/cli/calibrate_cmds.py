@@ -47,6 +47,9 @@ def map_cmd(
     out: Annotated[Path | None, typer.Option("--out", help="Map folder (default runs/map-SPEC).")] = None,
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Worker processes.")] = 2,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+    run: Annotated[
+        bool, typer.Option(help="Run what is missing (--no-run: only aggregate what is done).")
+    ] = True,
 ) -> None:
     """Base against CoMC over a demand grid, per profile: CSV and heatmap; rerunning resumes."""
     from comc_sim.benefit_map import load_map_spec, run_map
@@ -58,5 +61,5 @@ def map_cmd(
     except ConfigError as err:
         raise fail(str(err)) from err
     folder = out or Path("runs") / f"map-{spec.stem}"
-    for path in run_map(map_spec, folder, jobs=jobs, progress=progress):
+    for path in run_map(map_spec, folder, jobs=jobs, progress=progress, run=run):
         typer.echo(f"wrote {path}")

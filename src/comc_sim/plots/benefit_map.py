@@ -43,11 +43,6 @@ def plot_benefit_map(
             for _, r in frame.iterrows():
                 i, j = int(np.searchsorted(ramps, r["ramp_vph"])), int(np.searchsorted(mains, r["main_vph"]))
                 x, y = float(r["main_vph"]), float(r["ramp_vph"])
-                if r["comc_stalls"]:  # no benefit to colour: the ramp is not served
-                    ax.text(x, y, "stall", ha="center", va="center", fontsize=5, color="0.3")
-                    continue
-                grid[i, j] = r["change_overall_delay_pct"]
-                ax.text(x, y, f"{r['change_overall_delay_pct']:+.0f}", ha="center", va="center", fontsize=5)
                 if r["base_breakdown"]:
                     ax.add_patch(
                         Rectangle(
@@ -55,15 +50,29 @@ def plot_benefit_map(
                             step_m,
                             step_r,
                             fill=False,
-                            hatch="///",
-                            edgecolor="0.2",
+                            hatch="////",
+                            edgecolor="0.35",
                             lw=0.0,
+                            zorder=3,
                         )
                     )
                 if not r["plan_feasible"]:
-                    ax.plot(x, y - step_r * 0.3, "kx", ms=3, mew=0.6)
-            mesh = ax.pcolormesh(edges_m, edges_r, grid, cmap="RdBu_r", norm=norm)
-            ax.plot(curve[0], curve[1], "k-", lw=1.2, label="max ramp flow (Fig. 6)")
+                    ax.plot(x, y - step_r * 0.3, "kx", ms=3, mew=0.6, zorder=4)
+                if r["comc_stalls"]:  # no benefit to colour: the ramp is not served
+                    ax.text(x, y, "stall", ha="center", va="center", fontsize=5, color="0.3", zorder=4)
+                    continue
+                grid[i, j] = r["change_overall_delay_pct"]
+                ax.text(
+                    x,
+                    y,
+                    f"{r['change_overall_delay_pct']:+.0f}",
+                    ha="center",
+                    va="center",
+                    fontsize=5,
+                    zorder=4,
+                )
+            mesh = ax.pcolormesh(edges_m, edges_r, grid, cmap="RdBu_r", norm=norm, zorder=1)
+            ax.plot(curve[0], curve[1], "k-", lw=1.2, label="max ramp flow (Fig. 6)", zorder=5)
             ax.set_xlim(edges_m[0], edges_m[-1])
             ax.set_ylim(edges_r[0], edges_r[-1])
             ax.set_title(f"{behaviour}")
