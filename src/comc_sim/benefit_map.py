@@ -18,6 +18,7 @@ controller runs as the base case (it falls back by itself) and the cell is marke
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,6 +36,11 @@ MAP_CSV = "map.csv"
 
 MAP_FIGURE = "map.png"
 """The heatmaps, one panel per profile."""
+
+STALL_SERVED_SHARE = 0.5
+"""CoMC "stalls" in a cell when fewer than this share of the demanded ramp vehicles complete the
+section: the means then describe the mainline alone and the change in overall delay is no benefit
+(seen where the plan's n exceeds the places the ramp queue has between S and the ramp entry)."""
 
 
 @dataclass(frozen=True)
@@ -252,12 +258,21 @@ def aggregate_map(runs: pd.DataFrame, v_o_kmh: float, v_crit_kmh: float) -> pd.D
             "base_throughput_vph": float(base["throughput_vph"].mean()),
             "comc_throughput_vph": float(comc["throughput_vph"].mean()),
             "plan_feasible": bool(comc["comc_active"].astype(bool).all()),
+            "comc_ramp_served": _served(comc),
+            "base_ramp_served": _served(base),
+            "comc_stalls": bool(_served(comc) < STALL_SERVED_SHARE),
         }
         for who, frame in (("base", base), ("comc", comc)):
             for col in ("collisions", "teleports", "emergency_brakes"):
                 row[f"{who}_{col}"] = int(frame[col].sum())
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def _served(runs: pd.DataFrame) -> float:
+    """Share of the demanded ramp vehicles that completed the measured section (over the seeds)."""
+    demanded = float(runs["vehicles_demanded_ramp"].sum())
+    return float(runs["vehicles_completed_ramp"].sum()) / demanded if demanded else math.nan
 
 
 def feasibility_curve(mains: list[float]) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]:
@@ -271,15 +286,18 @@ def feasibility_curve(mains: list[float]) -> tuple[np.ndarray[Any, Any], np.ndar
     return x, y
 
 
-def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True) -> list[Path]:
-    """Run (or resume) the map's batch, then write ``map.csv``, ``map.md`` and the figure."""
+def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True, run: bool = True) -> list[Path]:
+    """Run (or resume) the map's batch, then write ``map.csv``, ``map.md`` and the figure.
+
+    ``run=False`` only aggregates the runs already complete (cells with both controllers' runs).
+    """
     from comc_sim.plots.benefit_map import plot_benefit_map
     from comc_sim.report import load_runs
     from comc_sim.run_scenario import load_scenario
 
     cells = write_cell_scenarios(spec, out)
     unfit: list[str] = []
-    for batch in map_batches(spec, cells):
+    for batch in map_batches(spec, cells) if run else []:
         result = run_batch(batch, out, jobs=jobs, progress=progress)
         # A plan the corridor cannot hold (S beyond the ramp, d beyond the upstream) stops the CoMC
         # controller at its start with a ConfigError: that cell, too, runs CoMC as the base case.
@@ -287,6 +305,10 @@ def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True) -> l
         other = sorted(set(result.failed) - set(unfit))
         if other:
             raise RuntimeError(f"{len(other)} map runs failed: {other[:5]}")
+    if not run:  # the CoMC runs that could not start, from their failure records
+        for record in sorted((out / "failed").glob("*-comc-*.json")):
+            if json.loads(record.read_text())["error"].startswith("ConfigError"):
+                unfit.append(record.stem)
     runs = load_runs(out)
     runs = runs[runs["scenario"].isin([c.stem for c in cells]) & runs["behaviour"].isin(spec.behaviours)]
     check = fallback_check(runs)
@@ -312,7 +334,8 @@ def map_markdown(spec: MapSpec, table: pd.DataFrame) -> str:
         "",
         f"Seeds {list(spec.seeds)}, {spec.duration_s:g} s each, base and CoMC on the same seeds; delay = "
         "section + insertion wait. Marks: `b` base breaks down (mean mainline section speed < v_crit), "
-        "`i` no feasible plan, or one the corridor cannot hold (CoMC runs as base).",
+        "`i` no feasible plan, or one the corridor cannot hold (CoMC runs as base), `s` CoMC stalls "
+        f"(under {STALL_SERVED_SHARE:.0%} of the ramp demand completes the section: no benefit).",
     ]
     for behaviour, frame in table.groupby("behaviour", sort=True):
         ramps = sorted(frame["ramp_vph"].unique(), reverse=True)
@@ -333,6 +356,7 @@ def map_markdown(spec: MapSpec, table: pd.DataFrame) -> str:
                     cells.append("")
                     continue
                 marks = ("b" if r["base_breakdown"] else "") + ("" if r["plan_feasible"] else "i")
+                marks += "s" if r["comc_stalls"] else ""
                 cells.append(f"{r['change_overall_delay_pct']:+.0f}{' ' + marks if marks else ''}")
             parts.append(f"| {ramp:.0f} | " + " | ".join(cells) + " |")
     return "\n".join(parts) + "\n"
