@@ -138,14 +138,10 @@ class RampQueue:
         """
         if not self.vehicles:
             return 0
-        head = self.vehicles[0]
-        stop = self._target.get(head)
-        if stop is None or stop < self.reach_x_m - PLACE_TOLERANCE_M or not sim.is_stopped(head):
-            return 0
-        if not sim.is_cav(self.vehicles[0]):
+        if not self._head_at_wp(sim) or not sim.is_cav(self.vehicles[0]):
             return 0  # a platoon needs a CAV leader (a human-driven head is let go alone)
         count = 1
-        ahead = stop
+        ahead = self._target[self.vehicles[0]]
         for veh in self.vehicles[1:]:
             stop = self._target.get(veh)
             if stop is None or not self._compact(ahead, stop) or not sim.is_stopped(veh):
