@@ -31,7 +31,10 @@ def _alinea(scenario: RunScenario, seed: int) -> Controller:
     """ALINEA local ramp metering with the scenario's ``[alinea]`` settings."""
     from comc_sim.controllers.alinea import AlineaController
 
-    return AlineaController(scenario.alinea)
+    # the slowest start from the stop line: a human driver's cc8 in mixed traffic, else the CAVs' a_max
+    a_max = scenario.planner_params().a_max
+    accel = min(a_max, scenario.hdv.cc8_mps2) if scenario.demand.cav_share < 1.0 else a_max
+    return AlineaController(scenario.alinea, accel_mps2=accel)
 
 
 CONTROLLERS: dict[str, ControllerFactory] = {"base": _base, "comc": _comc, "alinea": _alinea}

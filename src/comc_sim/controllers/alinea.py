@@ -7,6 +7,14 @@ cycle the regulator reads the occupancy o(k) of a loop on the through lane downs
 sets r(k) = r(k-1) + K_R (o* - o(k)), bounded to [min_rate, max_rate]. A queue override flushes
 the ramp (r = max_rate) while the queue's tail is within ``queue_override_m`` of the ramp entry.
 The regulator is a pure function (:func:`alinea_rate`), tested against hand-computed values.
+
+The meter's queue is CoMC's (:class:`~comc_sim.controllers.comc.queue.RampQueue`): every ramp
+vehicle gets a SUMO stop of its own at its queue place behind the stop line, so no vehicle ever
+closes in on a standing queue by W99 alone (SUMO's W99 sets no deceleration inside CC0 + CC1 v of
+a standing leader: left to the red light, vehicles ran into the queue, 27 collisions in 60 runs).
+At green the meter lets go, one after the other from the head, as many as the cycle's rate
+discharges and only those that can clear the stop line before the green ends
+(:func:`clears_in_s`); the red light stays, for whoever is caught by it.
 """
 
 from __future__ import annotations
@@ -17,13 +25,48 @@ from dataclasses import dataclass
 import pandas as pd
 
 from comc_sim.controller_specs import AlineaSpec
-from comc_sim.controllers.base import ControlLoop, Facade, Signal, SumoNeeds
+from comc_sim.controllers.base import ControlLoop, Facade, LaneChanges, Signal, SumoNeeds
+from comc_sim.controllers.comc.queue import RampQueue, place_spacing_m
+from comc_sim.controllers.comc.state import Counters
 
 LOOP_ID = "alinea_occupancy"
 """The controller's occupancy loop."""
 
 QUEUED_MPS = 2.0
 """A ramp vehicle slower than this upstream of the stop line counts as queued (m/s)."""
+
+
+QUEUE_PERIOD_S = 1.0
+"""How often the queue moves up (stops moved forward for standing vehicles) and the rate is used (s)."""
+
+LINE_GAP_M = 1.0
+"""Queue place 0 is this far before the stop line: where SUMO halts a vehicle at a red light (m)."""
+
+CLEAR_MARGIN_S = 1.0
+"""A vehicle is let go only if it clears the stop line this long before the green ends (s): W99
+starts a standing vehicle a little later than the kinematic estimate."""
+
+LENGTH_M = 4.37
+"""Vehicle length for the queue places (m; the corridor's vTypes)."""
+
+CC0_M = 1.5
+"""W99 standstill distance CC0 for the queue places (m; Table III)."""
+
+
+def clears_in_s(dist_m: float, speed_mps: float, accel_mps2: float, v_max_mps: float) -> float:
+    """Time to cover ``dist_m`` from ``speed_mps``, accelerating at ``accel_mps2`` up to ``v_max_mps`` (s)."""
+    if dist_m <= 0:
+        return 0.0
+    v0 = min(speed_mps, v_max_mps)
+    to_vmax_m = (v_max_mps**2 - v0**2) / (2 * accel_mps2)
+    if dist_m <= to_vmax_m:
+        return (math.sqrt(v0**2 + 2 * accel_mps2 * dist_m) - v0) / accel_mps2
+    return (v_max_mps - v0) / accel_mps2 + (dist_m - to_vmax_m) / v_max_mps
+
+
+def discharge_count(green_s: float, spec: AlineaSpec) -> int:
+    """Vehicles a green of ``green_s`` lets go: its share of the saturation flow (at least one)."""
+    return max(1, math.floor(green_s * spec.saturation_vph / 3600.0 + 0.5))
 
 
 def alinea_rate(previous_vph: float, occupancy_pct: float, spec: AlineaSpec) -> float:
@@ -52,9 +95,25 @@ class MeterCycle:
 class AlineaController:
     """ALINEA with a queue override, driving a ramp meter through the facade."""
 
-    def __init__(self, spec: AlineaSpec | None = None, decision_period_s: float = 1.0) -> None:
-        """``decision_period_s``: how often the signal is set (the green is rounded to it)."""
+    def __init__(
+        self, spec: AlineaSpec | None = None, decision_period_s: float = 0.1, accel_mps2: float = 2.75
+    ) -> None:
+        """``decision_period_s``: how often the signal is set and arrivals get their stop.
+
+        The green is rounded to it; ``accel_mps2``: a ramp vehicle's acceleration from the line (cc8).
+        """
         self.spec = spec or AlineaSpec()
+        self.accel_mps2 = accel_mps2
+        self.counters = Counters()
+        spacing_m = place_spacing_m(LENGTH_M, CC0_M)
+        self.queue = RampQueue(-self.spec.stop_line_m - LINE_GAP_M, spacing_m, self.counters)
+        self._let_go: list[str] = []
+        """Vehicles let go this cycle, in order (the last one limits the queue's head)."""
+        self.released = 0
+        """Vehicles let go over the run."""
+        self._next_tidy_s = 0.0
+        self._budget = 0
+        """How many more vehicles this cycle's green lets go."""
         self.decision_period_s = decision_period_s
         self.needs = SumoNeeds(
             ramp_meter_m=self.spec.stop_line_m,
@@ -80,6 +139,7 @@ class AlineaController:
             self._begin_cycle(sim, now, occupancy, override, tail)
             current = self.cycles[-1]
         into_s = now - current.start_s
+        self._serve_queue(sim, now, current, into_s)
         if into_s < current.green_s - 1e-9:
             self._show(sim, Signal.GREEN)
         elif into_s < current.green_s + self.spec.amber_s - 1e-9:
@@ -90,7 +150,45 @@ class AlineaController:
     def _begin_cycle(self, sim: Facade, now: float, occupancy: float, override: bool, tail_m: float) -> None:
         rate = self.spec.max_rate_vph if override else self._rate_vph
         self.cycles.append(MeterCycle(now, occupancy, rate, green_s(rate, self.spec), override, tail_m))
+        self._let_go = [v for v in self._let_go if sim.x_m(v) < -self.spec.stop_line_m]  # not past yet
+        self._budget = discharge_count(self.cycles[-1].green_s, self.spec)
         self._show(sim, Signal.GREEN)
+
+    def _serve_queue(self, sim: Facade, now: float, cycle: MeterCycle, into_s: float) -> None:
+        """Give arrivals their stop, move the queue up, and at green let the head go."""
+        for veh in sim.departed():
+            if sim.stream(veh) == "ramp":
+                self.queue.register(sim, veh, self._front_limit(sim))
+        if now >= self._next_tidy_s - 1e-9:
+            self._next_tidy_s = now + QUEUE_PERIOD_S
+            self.queue.tidy(sim, self._front_limit(sim), frozen=False)
+        left_s = cycle.green_s - into_s - CLEAR_MARGIN_S
+        v_max = sim.geometry().ramp_speed_mps
+        while self._budget > 0 and self.queue.vehicles and left_s > 0:
+            head = self.queue.vehicles[0]
+            dist = -self.spec.stop_line_m - sim.x_m(head)
+            if clears_in_s(dist, sim.speed_mps(head), self.accel_mps2, v_max) > left_s:
+                break
+            self.queue.pop_front(1)
+            sim.release(head)
+            sim.set_lane_changes(head, LaneChanges.DEFAULT)
+            self._let_go.append(head)
+            self._budget -= 1
+            self.released += 1
+
+    def _front_limit(self, sim: Facade) -> float:
+        """How far forward the queue's head may stop: up to place 0.
+
+        Unless the last vehicle let go stands before the stop line (caught by the red light): behind it.
+        """
+        while self._let_go:
+            last = self._let_go[-1]
+            x = sim.x_m(last)
+            if math.isnan(x) or x >= -self.spec.stop_line_m:
+                self._let_go.pop()
+                continue
+            return x if sim.speed_mps(last) < QUEUED_MPS else math.inf
+        return math.inf
 
     def _show(self, sim: Facade, signal: Signal) -> None:
         if signal != self._shown:
@@ -129,4 +227,6 @@ class AlineaController:
             else math.nan,
             "override_cycles": sum(c.override for c in self.cycles),
             "longest_queue_m": -min(tails) if tails else 0.0,
+            "meter_released": self.released,
+            "holds_refused": self.counters.holds_refused,
         }

@@ -76,3 +76,16 @@ def merge_gap_m(follower_mps: float, leader_mps: float, late: bool, params: Plan
     time_gap_s = params.cc1 if late else 0.5 * params.cc1
     shed = 2 * params.b if late else params.b
     return params.cc0 + time_gap_s * follower_mps + closing**2 / (2 * shed)
+
+
+def merge_gap_ahead_m(member_mps: float, leader_mps: float, late: bool, params: PlannerParams) -> float:
+    """Net gap a merging member needs to its new leader on the through lane (m).
+
+    As :func:`merge_gap_m`, but the member sheds any closing speed alone, at b: its new leader does
+    not accelerate for it, and in a jam it brakes. With the 2 b of the gap behind, late-merging CAVs
+    changed into a through lane braking into a human-driven jam at 24 m/s against 12 m/s and were
+    rear-ended by the members behind them (2B, 80 % CAVs, seed 1, t = 381-390 s: 4 collisions).
+    """
+    closing = max(0.0, member_mps - leader_mps)
+    time_gap_s = params.cc1 if late else 0.5 * params.cc1
+    return params.cc0 + time_gap_s * member_mps + closing**2 / (2 * params.b)

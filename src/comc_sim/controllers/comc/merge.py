@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from comc_sim.controllers.base import Facade, LaneChanges
-from comc_sim.controllers.comc.guards import CHAIN_CLOSING_MPS, merge_gap_m
+from comc_sim.controllers.comc.guards import CHAIN_CLOSING_MPS, merge_gap_ahead_m, merge_gap_m
 from comc_sim.controllers.comc.state import Counters, Member, MemberPhase
 from comc_sim.planner import Plan
 from comc_sim.planner_inputs import PlannerParams
@@ -157,7 +157,7 @@ class Merging:
                 # W99's safe speed): a member that must be slower is handed back to W99 first.
                 to_safe_speed(sim, m)
                 sim.set_speed(m.veh, ahead_speed)
-            if ahead[1] < merge_gap_m(v, ahead_speed, m.missed_gap, self.params):
+            if ahead[1] < merge_gap_ahead_m(v, ahead_speed, m.missed_gap, self.params):
                 return False
         return behind is None or behind[1] >= merge_gap_m(
             sim.speed_mps(behind[0]), v, m.missed_gap, self.params
