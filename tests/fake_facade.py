@@ -27,6 +27,8 @@ class FakeVehicle:
     accel_until_s: float = -1.0
     lane_changes: LaneChanges = LaneChanges.DEFAULT
     safe_speed: bool = True
+    accel_now_mps2: float = 0.0
+    """Acceleration over the last step (set by the test to model a braking vehicle)."""
     calls: list[str] = field(default_factory=list)
 
 
@@ -114,6 +116,9 @@ class FakeFacade:
 
     def speed_mps(self, veh: str) -> float:
         return self.fleet[veh].speed_mps
+
+    def acceleration_mps2(self, veh: str) -> float:
+        return self.fleet[veh].accel_now_mps2
 
     def on_acceleration_lane(self, veh: str) -> bool:
         v = self.fleet[veh]

@@ -301,6 +301,10 @@ class Simulation:
         """Current speed (m/s)."""
         return float(self._sumo.vehicle.getSpeed(veh))
 
+    def acceleration_mps2(self, veh: str) -> float:
+        """Acceleration over the last simulation step (m/s^2)."""
+        return float(self._sumo.vehicle.getAcceleration(veh))
+
     def on_acceleration_lane(self, veh: str) -> bool:
         """True on the dead-end lane 0 of the acceleration-lane edge."""
         return bool(self._sumo.vehicle.getRoadID(veh) == ACC and self._sumo.vehicle.getLaneIndex(veh) == 0)

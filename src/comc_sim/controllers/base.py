@@ -102,6 +102,10 @@ class Facade(Protocol):
         """Current speed (m/s)."""
         ...
 
+    def acceleration_mps2(self, veh: str) -> float:
+        """Acceleration over the last simulation step (m/s^2; negative when braking)."""
+        ...
+
     def on_acceleration_lane(self, veh: str) -> bool:
         """True on the dead-end lane 0 of the acceleration-lane edge."""
         ...

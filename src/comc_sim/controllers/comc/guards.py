@@ -18,6 +18,12 @@ CHAIN_DECEL_MPS2 = 1.0
 handed back to W99 while the gap still exceeds CC0 + CC1 v by what it needs to shed the closing
 speed at this rate plus one second of it (m/s^2)."""
 
+LEADER_BRAKING_MPS2 = 1.0
+"""A member does not change lanes behind a through-lane vehicle braking harder than this (m/s^2):
+the gap rules assume a leader holding its speed. Behind a human-driven jam wave braking at 3-4
+m/s^2, CAV members (decel b = 2.75 m/s^2) that changed into the gap with the static gap rules were
+rear-ended by the members following them (2B, 80 % CAVs, seed 1, t = 381-390 s: 4 collisions)."""
+
 CHAIN_CLOSING_MPS = 0.1
 """Closing speeds below this count as following at the same speed (m/s)."""
 

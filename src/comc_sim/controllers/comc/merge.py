@@ -2,8 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 from comc_sim.controllers.base import Facade, LaneChanges
-from comc_sim.controllers.comc.guards import CHAIN_CLOSING_MPS, merge_gap_ahead_m, merge_gap_m
+from comc_sim.controllers.comc.guards import (
+    CHAIN_CLOSING_MPS,
+    LEADER_BRAKING_MPS2,
+    merge_gap_ahead_m,
+    merge_gap_m,
+)
 from comc_sim.controllers.comc.state import Counters, Member, MemberPhase
 from comc_sim.planner import Plan
 from comc_sim.planner_inputs import PlannerParams
@@ -42,6 +49,8 @@ class Merging:
         self.spacing_m = spacing_m
         self.dt_s = dt_s
         self._counters = counters
+        self._last_request_s = -math.inf
+        """When a member last asked to change lanes: one change per decision step (see :meth:`_gap_free`)."""
         self._end_holds: dict[str, float] = {}
         """Stops of late-merging members near the end of the acceleration lane (m from MP)."""
 
@@ -142,6 +151,7 @@ class Merging:
         """
         sim.change_lane(m.veh, 1, self.dt_s)
         m.merge_requested = True
+        self._last_request_s = sim.time_s()
 
     def _gap_free(self, sim: Facade, m: Member, v: float, neighbours: Neighbours) -> bool:
         """Whether the through lane has a free gap beside the member now (``neighbours`` read now).
@@ -150,15 +160,24 @@ class Merging:
         the gap ahead can open.
         """
         ahead, behind = neighbours
+        if sim.time_s() - self._last_request_s < 0.5 * self.dt_s:
+            # another member changes lanes in this step: the neighbours read here do not show it yet
+            # (two members changing at once into a braking stream, 2B, 80 % CAVs, seed 1, t = 378 s)
+            return False
         if ahead is not None:
             ahead_speed = sim.speed_mps(ahead[0])
-            if ahead_speed < self.plan.v_c_mps - CHAIN_CLOSING_MPS:
+            if ahead_speed < self.plan.v_c_mps - CHAIN_CLOSING_MPS and m.phase is not MemberPhase.LATE_MERGE:
                 # Every vehicle of the chain holds exactly v_C (that is what makes it safe without
-                # W99's safe speed): a member that must be slower is handed back to W99 first.
+                # W99's safe speed): a member that must be slower is handed back to W99 first. A
+                # member merging late drives to its stop instead: slowed to a jam's speed short of
+                # it, the members behind, braking for their own stops further on, ran into it (2B,
+                # 80 % CAVs, seed 1, t = 387 s).
                 to_safe_speed(sim, m)
                 sim.set_speed(m.veh, ahead_speed)
             if ahead[1] < merge_gap_ahead_m(v, ahead_speed, m.missed_gap, self.params):
                 return False
+            if sim.acceleration_mps2(ahead[0]) < -LEADER_BRAKING_MPS2:
+                return False  # a braking leader: the gap shrinks faster than the rules above assume
         return behind is None or behind[1] >= merge_gap_m(
             sim.speed_mps(behind[0]), v, m.missed_gap, self.params
         )
