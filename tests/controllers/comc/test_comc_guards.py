@@ -9,6 +9,7 @@ from comc_sim.controllers.comc.guards import (
     chain_gap_ok,
     classify_ahead,
     may_wait,
+    merge_gap_ahead_m,
     merge_gap_m,
     ramp_gap_ok,
 )
@@ -51,6 +52,18 @@ def test_ramp_gap_guard_keeps_cc0_plus_half_a_second(gap: float, ok: bool) -> No
 )
 def test_merge_gap(follower: float, leader: float, late: bool, expected: float) -> None:
     assert merge_gap_m(follower, leader, late, PARAMS) == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("member", "leader", "late", "expected"),
+    [
+        (20.0, 20.0, True, 1.5 + 0.9 * 20.0),  # no closing speed: as merge_gap_m
+        (20.0, 10.0, True, 1.5 + 0.9 * 20.0 + 100.0 / 5.5),  # late: closing shed at b, not 2 b
+        (20.0, 15.0, False, 1.5 + 0.45 * 20.0 + 25.0 / 5.5),  # planned: as merge_gap_m
+    ],
+)
+def test_merge_gap_ahead(member: float, leader: float, late: bool, expected: float) -> None:
+    assert merge_gap_ahead_m(member, leader, late, PARAMS) == pytest.approx(expected, rel=1e-12)
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,73 @@
+"""CoMC's lane changes on the acceleration lane (:mod:`comc_sim.controllers.comc.merge`), on the fake facade.
+
+The rules that keep a merge safe when the through lane brakes (mixed traffic: a human-driven jam
+wave): no change behind a braking leader, one change per decision step, and a late-merging member
+drives to its stop instead of slowing to the jam's speed short of it.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from comc_sim.controllers.comc.merge import Merging
+from comc_sim.controllers.comc.queue import place_spacing_m
+from comc_sim.controllers.comc.state import Counters, Member, MemberPhase
+from comc_sim.planner import plan_for
+from comc_sim.planner_inputs import default_params
+from fake_facade import FakeFacade
+
+PARAMS = default_params()
+PLAN = plan_for(PARAMS, 1800, 500)  # 2C
+V_C = PLAN.v_c_mps
+
+
+def _setup(leader_accel_mps2: float, leader_mps: float = V_C) -> tuple[FakeFacade, Merging, Member]:
+    """A member on the acceleration lane at 5 m, holding v_C; a through-lane vehicle 80 m ahead."""
+    sim = FakeFacade()
+    sim.add("ramp.0", "ramp", 5.0, speed_mps=V_C)
+    sim.add("main.0", "main", 85.0, speed_mps=leader_mps)
+    sim.fleet["main.0"].accel_now_mps2 = leader_accel_mps2
+    merging = Merging(PLAN, PARAMS, place_spacing_m(PARAMS.length, PARAMS.cc0), 0.1, Counters())
+    member = Member("ramp.0", 0, -30.0, 0.0, 1.0, 0.0, phase=MemberPhase.CRUISING, x_est_m=5.0)
+    return sim, merging, member
+
+
+def _changed(sim: FakeFacade, veh: str) -> bool:
+    return any(what == "change_lane" and who == veh for _, what, who in sim.log)
+
+
+def test_a_member_changes_behind_a_leader_holding_its_speed() -> None:
+    sim, merging, member = _setup(leader_accel_mps2=0.0)
+    merging.merge(sim, member)
+    assert _changed(sim, "ramp.0") and member.merge_requested
+
+
+@pytest.mark.parametrize("accel", [-1.5, -3.0])
+def test_no_change_behind_a_braking_leader(accel: float) -> None:
+    sim, merging, member = _setup(leader_accel_mps2=accel)
+    merging.merge(sim, member)
+    assert not _changed(sim, "ramp.0") and not member.merge_requested
+
+
+def test_one_change_per_decision_step() -> None:
+    """Two members with room beside them: the second waits a step (it cannot see the first's change yet)."""
+    sim, merging, first = _setup(leader_accel_mps2=0.0)
+    sim.add("ramp.1", "ramp", 40.0, speed_mps=V_C)  # ahead on the acceleration lane, room in front
+    sim.fleet["main.0"].x_m = 140.0
+    second = Member("ramp.1", 1, -20.0, 0.0, 1.0, 0.0, phase=MemberPhase.CRUISING, x_est_m=40.0)
+    merging.merge(sim, second)
+    merging.merge(sim, first)
+    assert _changed(sim, "ramp.1") and not _changed(sim, "ramp.0")
+    sim.now_s += 0.1  # the next decision step
+    merging.merge(sim, first)
+    assert _changed(sim, "ramp.0")
+
+
+def test_a_late_merging_member_is_not_slowed_to_the_jam_speed() -> None:
+    """A member waiting for a late merge beside a slow through lane keeps driving to its stop."""
+    sim, merging, member = _setup(leader_accel_mps2=0.0, leader_mps=3.0)
+    member.phase, member.missed_gap, member.safe_speed = MemberPhase.LATE_MERGE, True, True
+    merging.merge_late(sim, member)
+    assert sim.fleet["ramp.0"].hold_x_m is not None  # its stop near the lane's end
+    assert sim.fleet["ramp.0"].command_mps is None  # no speed command: it brakes for its stop
+    assert not _changed(sim, "ramp.0")
