@@ -12,12 +12,20 @@ import pytest
 
 from comc_sim.controller_specs import AlineaSpec
 from comc_sim.controllers import CONTROLLERS
-from comc_sim.controllers.alinea import LOOP_ID, AlineaController, alinea_rate, green_s
+from comc_sim.controllers.alinea import (
+    LINE_GAP_M,
+    LOOP_ID,
+    AlineaController,
+    alinea_rate,
+    clears_in_s,
+    discharge_count,
+    green_s,
+)
 from comc_sim.controllers.base import Signal
 from comc_sim.network import METER_NODE, RAMP_END, CorridorGeometry
 from comc_sim.run_scenario import load_scenario
 from comc_sim.sim import simulate
-from fake_facade import FakeFacade
+from fake_facade import FakeFacade, FakeVehicle
 
 SPEC = AlineaSpec()  # o* = 10 %, K_R = 70 veh/h/%, 240..1800 veh/h, cycle 60 s, saturation 1800 veh/h
 
@@ -63,9 +71,9 @@ def test_a_queue_near_the_ramp_entry_flushes_the_ramp() -> None:
     ctl.start(sim)
     sim.occupancy_pct[LOOP_ID] = 40.0
     geo = sim.geometry()
-    for i in range(3):  # standing from the stop line back to 40 m from the ramp entry
-        sim.add(f"ramp.{i}", "ramp", -geo.ramp_m + 40.0 + 20.0 * i, speed_mps=0.0)
-        sim.fleet[f"ramp.{i}"].hold_x_m = sim.fleet[f"ramp.{i}"].x_m
+    for i in range(3):  # standing (unregistered) from the stop line back to 40 m from the ramp entry
+        x = -geo.ramp_m + 40.0 + 20.0 * i
+        sim.fleet[f"ramp.{i}"] = FakeVehicle("ramp", x, 0.0, hold_x_m=x)
     sim.advance(ctl, 60.0)
     last = ctl.cycles[-1]
     assert last.override and last.rate_vph == SPEC.max_rate_vph
@@ -85,7 +93,11 @@ def test_alinea_on_the_real_sumo(tmp_path: Path) -> None:
     """2C, 900 s: the meter holds ramp vehicles at its stop line, the loop's occupancy is the regulator's."""
     scenario = load_scenario("2C").with_duration(900.0)
     summary = simulate(scenario, CONTROLLERS["alinea"](scenario, 1), 1, tmp_path)
-    assert summary["collisions"] == 0 and summary["teleports"] == 0
+    # the meter's own safety: no collision on the ramp (the mainline's stop-and-go in 2C may still
+    # bring W99's creeping contacts there, as in the base case: counted in summary.json)
+    collisions = pd.read_csv(tmp_path / "collisions.csv")
+    assert not collisions["lane"].str.startswith("ramp").any(), collisions
+    assert summary["teleports"] == 0 and summary["holds_refused"] == 0
     # no emergency brake on the ramp: the amber lets a vehicle too close to stop clear the line
     # (W99's own merge braking on the through lane, as in the base case, is counted but not the meter's)
     log = (tmp_path / "sumo.log").read_text()
@@ -97,10 +109,18 @@ def test_alinea_on_the_real_sumo(tmp_path: Path) -> None:
     meter = pd.read_parquet(tmp_path / "meter.parquet")
     assert len(meter) == 16  # cycles starting at 0, 60, ..., 900 s
     # the regulator read what SUMO's own loop output says for each finished cycle (the file rounds to
-    # 0.01 %; in an interval that ends with a vehicle standing on the loop the two differ by up to 0.15)
+    # 0.01 %). An interval that ends with a vehicle on the loop (nVehEntered != nVehContrib) is not
+    # compared: the file counts that vehicle's time on the loop in it, libsumo's last-interval value
+    # does not (32.02 against 21.17 % for a vehicle standing on the loop in a jam)
     loops = ET.parse(tmp_path / "sumo_control_loops.xml").getroot()
-    occupancy = {float(i.get("end", "nan")): float(i.get("occupancy", "nan")) for i in loops.iter("interval")}
-    for _, cycle in meter.iloc[1:].iterrows():
+    occupancy = {
+        float(i.get("end", "nan")): float(i.get("occupancy", "nan"))
+        for i in loops.iter("interval")
+        if i.get("nVehEntered") == i.get("nVehContrib")
+    }
+    compared = [c for _, c in meter.iloc[1:].iterrows() if c["start_s"] in occupancy]
+    assert len(compared) >= 10
+    for cycle in compared:
         assert cycle["occupancy_pct"] == pytest.approx(occupancy[cycle["start_s"]], abs=0.2)
     # red holds ramp vehicles standing just before the stop line
     traj = pd.read_parquet(tmp_path / "trajectories.parquet")
@@ -109,3 +129,41 @@ def test_alinea_on_the_real_sumo(tmp_path: Path) -> None:
     assert len(standing) > 0
     assert -SPEC.stop_line_m - 2.0 < standing["x_m"].max() <= -SPEC.stop_line_m  # SUMO halts ~1 m short
     assert not math.isnan(float(summary["mean_occupancy_pct"]))
+    # every queued vehicle stands at a stop of its own: never closer than CC0 + 2 m minus 0.5 m to the
+    # one ahead (left to W99 behind the red light they crept to 0.15 m, 3105 of 3507 standstills)
+    queued = traj[on_ramp & (traj["x_m"] < -SPEC.stop_line_m)].sort_values(["time_s", "x_m"])
+    gap = queued.groupby("time_s")["x_m"].shift(-1) - queued["x_m"] - 4.37
+    assert gap[queued["speed_mps"] < 0.05].min() > 1.5 + 2.0 - 0.5
+    # no cycle lets more go than its rate discharges
+    assert summary["meter_released"] <= sum(discharge_count(g, SPEC) for g in meter["green_s"])
+
+
+def test_the_queue_waits_at_its_places_and_green_lets_the_rate_go() -> None:
+    """Arrivals get a stop at their queue place; a green lets go as many as its rate discharges."""
+    sim, ctl = FakeFacade(), AlineaController(SPEC)
+    sim.occupancy_pct[LOOP_ID] = 20.0  # 10 % above the target: 1800, 1100, 400, 240 veh/h
+    ctl.start(sim)
+    sim.advance(ctl, 119.8)
+    places = [ctl.queue.place_x_m(k) for k in range(8)]
+    assert places[0] == pytest.approx(-SPEC.stop_line_m - LINE_GAP_M)
+    for k, x in enumerate(places):  # eight vehicles standing on the places, downstream-first
+        sim.add(f"ramp.{k}", "ramp", x, speed_mps=0.0)
+    sim.advance(ctl, 0.1)
+    assert [sim.fleet[f"ramp.{k}"].hold_x_m for k in range(8)] == pytest.approx(places)
+    assert ctl.released == 0  # red: nobody goes
+    sim.advance(ctl, 0.1)  # t = 120 s: the cycle at 400 veh/h, green 13.3 s, lets 7 go
+    assert ctl.cycles[-1].rate_vph == pytest.approx(400.0)
+    assert ctl.released == discharge_count(ctl.cycles[-1].green_s, SPEC) == 7
+    assert sim.fleet["ramp.7"].hold_x_m is not None and sim.fleet["ramp.6"].hold_x_m is None
+    sim.advance(ctl, 59.8)
+    assert ctl.released == 7  # the rest of the cycle: the last one waits for the next green
+    sim.advance(ctl, 0.2)  # t = 180 s: 240 veh/h, 4 may go; one is left
+    assert ctl.released == 8
+
+
+def test_clearing_the_stop_line() -> None:
+    assert clears_in_s(0.0, 0.0, 2.75, 16.67) == 0.0
+    assert clears_in_s(11.0, 0.0, 2.75, 16.67) == pytest.approx(math.sqrt(2 * 11.0 / 2.75))
+    # from the ramp speed: the distance at that speed
+    assert clears_in_s(100.0, 16.67, 2.75, 16.67) == pytest.approx(100.0 / 16.67)
+    assert discharge_count(8.0, SPEC) == 4 and discharge_count(2.0, SPEC) == 1
