@@ -101,8 +101,26 @@ class PlatoonDriver:
         m.phase = MemberPhase.ACCELERATING
 
     def _guard_ramp(self, sim: Facade, m: Member, ahead_x: float) -> None:
-        """On the ramp: hand a member to SUMO's safe car-following if it is closer than planned."""
-        if m.safe_speed or math.isinf(ahead_x):
+        """On the ramp: hand a member to SUMO's safe car-following if it is closer than planned.
+
+        Behind the member ahead, closer than CC0 + 0.5 s v. The front member of a platoon (none
+        ahead) behind a vehicle that is not of its platoon but still on the ramp: a human-driven
+        vehicle let go alone, or the self-driving part of the platoon before, slower than planned.
+        There the chain guard's rule applies (the closing speed counts): the CAV head of a 2B
+        platoon at 20 % CAVs ran into the self-driving tail of the one before on the ramp at 24
+        against 15 m/s (seed 1, t = 849.6 s).
+        """
+        if m.safe_speed:
+            return
+        if math.isinf(ahead_x):
+            found = sim.leader(m.veh)
+            if found is None or not sim.x_m(found[0]) < 0:
+                return  # nobody on the ramp ahead: past MP, the merge and chain rules watch
+            speed, leader_speed = sim.speed_mps(m.veh), sim.speed_mps(found[0])
+            if not chain_gap_ok(speed, leader_speed, found[1], self.params):
+                m.guarded = True
+                self._counters.guard_interventions += 1
+                to_safe_speed(sim, m)
             return
         gap = ahead_x - self.params.length - m.x_est_m
         if not ramp_gap_ok(gap, sim.speed_mps(m.veh), self.params):
