@@ -86,3 +86,28 @@ def test_comc_at_half_penetration_on_the_real_sumo(tmp_path: Path) -> None:
     both = collisions[collisions["collider"].isin(controlled) & collisions["victim"].isin(controlled)]
     assert len(both) == 0
     assert summary["teleports"] == 0
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize(
+    ("scenario", "share", "seed", "duration_s"),
+    [
+        # a human-driven jam wave in the merge area: members changed into the braking through lane
+        # and were rear-ended by the members behind them (4 collisions at t = 381-390 s before the fix)
+        ("2B", 0.8, 1, 420.0),
+        # a platoon's CAV head steered into the slower self-driving tail of the platoon before, on
+        # the ramp (t = 849.6 s before the fix)
+        ("2B", 0.2, 1, 900.0),
+    ],
+)
+def test_the_sweeps_collisions_among_cavs_are_gone(
+    tmp_path: Path, scenario: str, share: float, seed: int, duration_s: float
+) -> None:
+    """The failing runs of the penetration sweep, up to just past their first collision: none now."""
+    sc = load_scenario(scenario).with_duration(duration_s).with_cav_share(share)
+    summary = simulate(sc, CONTROLLERS["comc"](sc, seed), seed, tmp_path)
+    humans = {a.veh_id for a in arrivals(sc, seed) if not a.cav}
+    collisions = pd.read_csv(tmp_path / "collisions.csv")
+    cavs = collisions[~collisions["collider"].isin(humans) & ~collisions["victim"].isin(humans)]
+    assert len(cavs) == 0, cavs
+    assert summary["collisions"] == 0 and summary["teleports"] == 0
