@@ -167,3 +167,11 @@ def test_clearing_the_stop_line() -> None:
     # from the ramp speed: the distance at that speed
     assert clears_in_s(100.0, 16.67, 2.75, 16.67) == pytest.approx(100.0 / 16.67)
     assert discharge_count(8.0, SPEC) == 4 and discharge_count(2.0, SPEC) == 1
+
+
+def test_the_queue_tail_is_the_rearmost_standing_vehicle() -> None:
+    """A vehicle moving up inside the queue does not cut it short (the override must see the tail)."""
+    sim, ctl = FakeFacade(), AlineaController(SPEC)
+    for i, (x, v) in enumerate([(-160.0, 0.0), (-300.0, 3.0), (-640.0, 0.0)]):  # the middle one moves up
+        sim.fleet[f"ramp.{i}"] = FakeVehicle("ramp", x, v, hold_x_m=x)
+    assert ctl._queue_tail_m(sim) == pytest.approx(-640.0)

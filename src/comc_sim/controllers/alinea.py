@@ -196,16 +196,19 @@ class AlineaController:
             self._shown = signal
 
     def _queue_tail_m(self, sim: Facade) -> float:
-        """Position of the last queued ramp vehicle before the stop line (m from MP; inf if none)."""
+        """Position of the rearmost ramp vehicle standing (slower than 2 m/s) before the stop line.
+
+        m from MP; inf if none. Every vehicle counts, not only those up to the first moving one: in
+        a queue of stops, vehicles move up one at a time, and a tail cut at the first of them put the
+        queue at 330-360 m in 2C while it stood back to 631 m, 69 m from the ramp entry, and the
+        override never fired (ramp insertion delay 755 s).
+        """
         tail = math.inf
         stop_line = -self.spec.stop_line_m
-        for veh in sim.vehicles("ramp"):  # downstream-first
+        for veh in sim.vehicles("ramp"):
             x = sim.x_m(veh)
-            if x > stop_line:
-                continue
-            if sim.speed_mps(veh) >= QUEUED_MPS:
-                break  # the queue ends where traffic moves again
-            tail = x
+            if x < stop_line and sim.speed_mps(veh) < QUEUED_MPS:
+                tail = min(tail, x)
         return tail
 
     def tables(self) -> dict[str, pd.DataFrame]:
