@@ -54,7 +54,8 @@ def classify(run: Path) -> dict[str, object]:
 
 def main(batch_dir: Path) -> None:
     """Class the collisions of every CoMC run in ``batch_dir/runs``; print and write the totals."""
-    rows = [classify(run) for run in sorted((batch_dir / "runs").glob("*-comc-s*"))]
+    runs = sorted((batch_dir / "runs").glob("*-comc-s*"))
+    rows = [classify(run) for run in runs if (run / "summary.json").is_file()]  # complete runs only
     table = pd.DataFrame(rows).groupby("scenario").sum(numeric_only=True).drop(columns="seed")
     table.insert(0, "runs", pd.DataFrame(rows).groupby("scenario").size())
     table.to_csv(batch_dir / "mixed_safety.csv")
