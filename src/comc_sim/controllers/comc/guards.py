@@ -18,6 +18,12 @@ CHAIN_DECEL_MPS2 = 1.0
 handed back to W99 while the gap still exceeds CC0 + CC1 v by what it needs to shed the closing
 speed at this rate plus one second of it (m/s^2)."""
 
+LEADER_BRAKING_MPS2 = 1.0
+"""A member does not change lanes behind a through-lane vehicle braking harder than this (m/s^2):
+the gap rules assume a leader holding its speed. Behind a human-driven jam wave braking at 3-4
+m/s^2, CAV members (decel b = 2.75 m/s^2) that changed into the gap with the static gap rules were
+rear-ended by the members following them (2B, 80 % CAVs, seed 1, t = 381-390 s: 4 collisions)."""
+
 CHAIN_CLOSING_MPS = 0.1
 """Closing speeds below this count as following at the same speed (m/s)."""
 
@@ -76,3 +82,16 @@ def merge_gap_m(follower_mps: float, leader_mps: float, late: bool, params: Plan
     time_gap_s = params.cc1 if late else 0.5 * params.cc1
     shed = 2 * params.b if late else params.b
     return params.cc0 + time_gap_s * follower_mps + closing**2 / (2 * shed)
+
+
+def merge_gap_ahead_m(member_mps: float, leader_mps: float, late: bool, params: PlannerParams) -> float:
+    """Net gap a merging member needs to its new leader on the through lane (m).
+
+    As :func:`merge_gap_m`, but the member sheds any closing speed alone, at b: its new leader does
+    not accelerate for it, and in a jam it brakes. With the 2 b of the gap behind, late-merging CAVs
+    changed into a through lane braking into a human-driven jam at 24 m/s against 12 m/s and were
+    rear-ended by the members behind them (2B, 80 % CAVs, seed 1, t = 381-390 s: 4 collisions).
+    """
+    closing = max(0.0, member_mps - leader_mps)
+    time_gap_s = params.cc1 if late else 0.5 * params.cc1
+    return params.cc0 + time_gap_s * member_mps + closing**2 / (2 * params.b)
