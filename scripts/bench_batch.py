@@ -1,50 +1,102 @@
-"""Benchmark batch throughput: the same small grid with ``--jobs 1`` and with ``--jobs N``.
+"""Benchmark a batch's wall time against its physical limit, and (optionally) against ``--jobs 1``.
 
-Target (issue 5): near-linear in the cores. Prints wall times, runs per minute and the speed-up.
+The physical limit of a batch is the sum of the bare-``sumo`` replay times of its runs (each run
+folder's ``sumo.sumocfg``, replayed one after another) divided by the jobs: what the batch would
+take if the runner cost nothing beyond SUMO itself. Target (issue 13): the paper batch within 1.15x
+of it with ``--jobs 2``. The grid is a batch spec (``--spec``, e.g. ``scenarios/paper-batch.toml``,
+with ``--seeds K`` keeping its first K seeds and ``--controllers`` a subset) or, without one, the
+small built-in grid of 1A and 2C, base and CoMC.
 
-    .venv/bin/python scripts/bench_batch.py [--jobs N] [--seeds K] [--duration S]
+    .venv/bin/python scripts/bench_batch.py [--spec SPEC] [--seeds K] [--controllers base,comc]
+                                            [--duration S] [--jobs N] [--jobs1]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
+import shutil
+import subprocess
 import tempfile
 import time
 from pathlib import Path
 
-from comc_sim.batch import BatchSpec, run_batch
+from comc_sim.batch import RUNS_DIR, BatchSpec, load_spec, run_batch
+from comc_sim.sim import sumo_binary
+
+TARGET_RATIO = 1.15
+"""Target of the batch's wall time over its physical limit (issue 13)."""
+
+
+def replay_s(run_dir: Path, scratch: Path) -> float:
+    """Wall time (s) of the bare ``sumo`` replaying a run folder's ``sumo.sumocfg`` (in a copy)."""
+    shutil.rmtree(scratch, ignore_errors=True)
+    shutil.copytree(run_dir, scratch)
+    start = time.perf_counter()
+    subprocess.run([sumo_binary(), "-c", "sumo.sumocfg"], cwd=scratch, check=True, capture_output=True)
+    wall_s = time.perf_counter() - start
+    shutil.rmtree(scratch)
+    return wall_s
+
+
+def grid(args: argparse.Namespace) -> BatchSpec:
+    """The benchmarked grid: a spec file (its first ``--seeds``) or the small built-in one."""
+    if args.spec is None:
+        spec = BatchSpec(scenarios=("1A", "2C"), controllers=("base", "comc"), seeds=(1, 2, 3, 4))
+    else:
+        spec = load_spec(Path(args.spec))
+    if args.seeds is not None:
+        spec = dataclasses.replace(spec, seeds=spec.seeds[: args.seeds])
+    if args.controllers is not None:
+        spec = dataclasses.replace(spec, controllers=tuple(args.controllers.split(",")))
+    if args.duration is not None:
+        spec = dataclasses.replace(spec, duration_s=args.duration)
+    elif args.spec is None:
+        spec = dataclasses.replace(spec, duration_s=900.0)
+    return spec
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--seeds", type=int, default=4)
-    parser.add_argument("--duration", type=float, default=900.0)
+    parser.add_argument("--spec", help="batch spec TOML (default: 1A and 2C, base and comc, 4 seeds)")
+    parser.add_argument("--seeds", type=int, help="keep the spec's first K seeds")
+    parser.add_argument("--controllers", help="comma-separated subset of the spec's controllers")
+    parser.add_argument("--duration", type=float, help="horizon (s) of every run")
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument("--jobs1", action="store_true", help="also time the batch with --jobs 1")
     args = parser.parse_args()
-    spec = BatchSpec(
-        scenarios=("1A", "2C"),
-        controllers=("base", "comc"),
-        seeds=tuple(range(1, args.seeds + 1)),
-        duration_s=args.duration,
-    )
+    spec = grid(args)
     runs = len(spec.tasks())
     walls = {}
     with tempfile.TemporaryDirectory(prefix="comc-bench-batch-") as tmp:
-        for jobs in sorted({1, args.jobs}):
+        for jobs in sorted({args.jobs, *((1,) if args.jobs1 else ())}, reverse=True):
             start = time.perf_counter()
             result = run_batch(spec, Path(tmp) / f"jobs{jobs}", jobs=jobs, progress=False)
             walls[jobs] = time.perf_counter() - start
             assert result.ok, result.failed
+        run_dirs = sorted((Path(tmp) / f"jobs{args.jobs}" / RUNS_DIR).iterdir())
+        replays_s = [replay_s(run_dir, Path(tmp) / "replay") for run_dir in run_dirs]
+    limit_s = sum(replays_s) / args.jobs
     report = {
         "runs": runs,
-        "duration_s": args.duration,
-        **{f"wall_s_jobs{j}": round(w, 2) for j, w in walls.items()},
-        **{f"runs_per_min_jobs{j}": round(60 * runs / w, 2) for j, w in walls.items()},
-        "speedup": round(walls[1] / walls[args.jobs], 2),
+        "scenarios": list(spec.scenarios),
+        "controllers": list(spec.controllers),
+        "seeds": list(spec.seeds),
+        "duration_s": spec.duration_s,
+        "jobs": args.jobs,
+        f"wall_s_jobs{args.jobs}": round(walls[args.jobs], 2),
+        "sumo_replays_sum_s": round(sum(replays_s), 2),
+        "physical_limit_s": round(limit_s, 2),
+        "ratio_to_limit": round(walls[args.jobs] / limit_s, 3),
+        "target_ratio": TARGET_RATIO,
+        "runs_per_min": round(60 * runs / walls[args.jobs], 2),
         "cores": os.cpu_count(),
     }
+    if args.jobs1:
+        report["wall_s_jobs1"] = round(walls[1], 2)
+        report["speedup"] = round(walls[1] / walls[args.jobs], 2)
     print(json.dumps(report, indent=2))
 
 

@@ -1,8 +1,9 @@
 """Benchmark: wall time of ``comc run`` (libsumo + all recorders + tables) against plain ``sumo``.
 
 Both replay the same ``sumo.sumocfg`` (same demand, seed and SUMO outputs); the ratio is the cost of
-the Python runner, its controller hook and the derived tables. Target: at most 1.3 for the base case,
-1.5 for CoMC (``--controller comc``; the replay is the same uncontrolled demand). For reference it
+the Python runner, its controller hook and the derived tables. Targets (issue 13): the base case at
+most 1.15 on 7200 s and 1.3 on shorter runs, CoMC (``--controller comc``; the replay is the same
+uncontrolled demand) 1.3 on 7200 s; peak memory at most twice the bare ``sumo``'s. For reference it
 also times libsumo advancing the same configuration in one ``simulationStep`` call (no Python loop,
 no tables): the part of the ratio that is libsumo itself.
 
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import statistics
 import subprocess
@@ -28,12 +30,22 @@ LIBSUMO_ONLY = (
 )
 """libsumo alone on the same configuration, one call to the horizon."""
 
+LONG_RUN_S = 7200.0
+"""Horizon (s) from which a run counts as long (its fixed costs matter less)."""
+TARGETS = {("base", True): 1.15, ("base", False): 1.3, ("comc", True): 1.3, ("comc", False): 1.5}
+"""Target ratio (issue 13) by controller and whether the run is long."""
 
-def timed(cmd: list[str], cwd: Path | None = None) -> float:
-    """Wall time (s) of a subprocess that must succeed."""
+
+def timed(cmd: list[str], cwd: Path | None = None) -> tuple[float, float]:
+    """Wall time (s) and peak resident memory (MiB) of a subprocess that must succeed."""
     start = time.perf_counter()
-    subprocess.run(cmd, cwd=cwd, check=True, capture_output=True)
-    return time.perf_counter() - start
+    proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall_s = time.perf_counter() - start
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise subprocess.CalledProcessError(proc.returncode, cmd)
+    return wall_s, usage.ru_maxrss / 1024.0  # Linux reports KiB
 
 
 def main() -> None:
@@ -46,16 +58,15 @@ def main() -> None:
         "--controller",
         default="base",
         choices=("base", "comc"),
-        help="controller of the timed run (target 1.3x for base, 1.5x for comc)",
+        help="controller of the timed run (targets: TARGETS)",
     )
     args = parser.parse_args()
     comc = str(Path(sys.executable).parent / "comc")
-    runner_s, sumo_s, floor_s = [], [], []
+    runner_s, sumo_s, floor_s, runner_mib, sumo_mib = [], [], [], [], []
     with tempfile.TemporaryDirectory(prefix="comc-bench-") as tmp:
         for i in range(args.repeat):
             run_dir = Path(tmp) / f"run{i}"
-            runner_s.append(
-                timed(
+            wall_s, mib = timed(
                     [
                         comc,
                         "run",
@@ -71,18 +82,22 @@ def main() -> None:
                         "--no-progress",
                     ]
                 )
-            )
+            runner_s.append(wall_s)
+            runner_mib.append(mib)
             replay = Path(tmp) / f"replay{i}"
             shutil.copytree(run_dir, replay)
-            sumo_s.append(timed([sumo_binary(), "-c", "sumo.sumocfg"], cwd=replay))
+            wall_s, mib = timed([sumo_binary(), "-c", "sumo.sumocfg"], cwd=replay)
+            sumo_s.append(wall_s)
+            sumo_mib.append(mib)
             floor = Path(tmp) / f"floor{i}"
             shutil.copytree(run_dir, floor)
             floor_s.append(
                 timed(
                     [sys.executable, "-c", LIBSUMO_ONLY.format(cfg=floor / "sumo.sumocfg", end=args.duration)]
-                )
+                )[0]
             )
         summary = json.loads((Path(tmp) / "run0" / "summary.json").read_text())
+    target = TARGETS[(args.controller, args.duration >= LONG_RUN_S)]
     runner, bare, floor_wall = (
         statistics.median(runner_s),
         statistics.median(sumo_s),
@@ -101,7 +116,11 @@ def main() -> None:
                 "ratio": round(runner / bare, 3),
                 "libsumo_only_wall_s": round(floor_wall, 3),
                 "libsumo_only_ratio": round(floor_wall / bare, 3),
-                "target": 1.3 if args.controller == "base" else 1.5,
+                "target": target,
+                "comc_run_peak_mib": round(max(runner_mib)),
+                "sumo_replay_peak_mib": round(max(sumo_mib)),
+                "memory_ratio": round(max(runner_mib) / max(sumo_mib), 2),
+                "memory_target": 2.0,
                 "runner_inner_wall_s": summary["wall_s"],
                 "vehicles_completed": summary["vehicles_completed"],
             },
