@@ -25,7 +25,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from comc_sim.config import ConfigError, from_mapping, read_toml
+from comc_sim.config import SEED_MAX, ConfigError, from_mapping, read_toml
 from comc_sim.planner_inputs import builtin_scenario_dir
 
 RUNS_DIR = "runs"
@@ -33,9 +33,6 @@ RUNS_DIR = "runs"
 
 FAILED_DIR = "failed"
 """Sub-folder of a batch with one JSON record per failed run."""
-
-SEED_MAX = 2**31 - 1
-"""Largest seed SUMO accepts (a 32-bit signed integer)."""
 
 DASK_CONNECT_TIMEOUT_S = 5.0
 """How long (s) a batch waits for a Dask scheduler to answer before it gives up."""

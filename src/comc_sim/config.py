@@ -18,6 +18,9 @@ from typing import Any, TypeVar
 
 T = TypeVar("T")
 
+SEED_MAX = 2**31 - 1
+"""Largest seed SUMO accepts (a 32-bit signed integer)."""
+
 
 class ConfigError(ValueError):
     """A configuration value is missing, unknown, mistyped or out of range."""

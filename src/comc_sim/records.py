@@ -11,6 +11,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
+import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from comc_sim.demand import stream_of
@@ -115,32 +117,59 @@ def read_passages(path: Path) -> pd.DataFrame:
 
 
 def read_fcd(path: Path, geometry: CorridorGeometry) -> pd.DataFrame:
-    """FCD samples with each vehicle's signed position relative to MP."""
-    raw = _read_parquet(
-        path, ["timestep_time", "vehicle_id", "vehicle_lane", "vehicle_pos", "vehicle_speed"]
-    ).dropna(subset=["vehicle_id"])
-    # few distinct lanes and vehicles: map their categories, not every row
-    lane = raw["vehicle_lane"].astype("category")
-    lanes = pd.Series(lane.cat.categories.astype(str))
+    """FCD samples with each vehicle's signed position relative to MP.
+
+    Ids and lanes are read as Arrow dictionaries and their few thousand distinct values mapped, not
+    a million strings per column; the string columns are built in Arrow (time and memory).
+    """
+    columns = ["timestep_time", "vehicle_id", "vehicle_lane", "vehicle_pos", "vehicle_speed"]
+    if not set(columns) <= set(pq.read_schema(path).names):  # SUMO wrote no columns: no vehicle
+        return pd.DataFrame(
+            {
+                **{name: pd.Series(dtype=object) for name in ("time_s", "veh", "stream", "edge")},
+                "lane_index": pd.Series(dtype=int),
+                **{name: pd.Series(dtype=float) for name in ("x_m", "speed_mps")},
+            }
+        )
+    table = pq.read_table(path, columns=columns, read_dictionary=["vehicle_id", "vehicle_lane"])
+    table = table.filter(pc.is_valid(table["vehicle_id"])).unify_dictionaries().combine_chunks()
+    veh, lane = (_dictionary(table[name]) for name in ("vehicle_id", "vehicle_lane"))
+    lanes = pd.Series(lane.dictionary.to_pylist(), dtype=object)
     edge_of = lanes.str.rsplit("_", n=1).str[0]
     index_of = lanes.str.rsplit("_", n=1).str[1].astype(int)
     start_of = edge_of.map({e: geometry.edge_start_x_m(e) for e in geometry.edge_lengths_m()})
-    codes = lane.cat.codes.to_numpy()
-    veh = raw["vehicle_id"].astype("category")
-    vehs = pd.Series(veh.cat.categories.astype(str))
-    stream_of_veh = vehs.str.split(".", n=1).str[0].to_numpy()
-    veh_codes = veh.cat.codes.to_numpy()
+    codes = lane.indices.to_numpy(zero_copy_only=False)
+    vehs = veh.dictionary.to_pylist()
     return pd.DataFrame(
         {
-            "time_s": raw["timestep_time"].to_numpy(),
-            "veh": vehs.to_numpy()[veh_codes],
-            "stream": stream_of_veh[veh_codes],
-            "edge": edge_of.to_numpy()[codes],
+            "time_s": table["timestep_time"].to_numpy(),
+            "veh": _strings(vehs, veh.indices),
+            "stream": _strings([v.split(".", 1)[0] for v in vehs], veh.indices),
+            "edge": _strings(edge_of.to_list(), lane.indices),
             "lane_index": index_of.to_numpy()[codes],
-            "x_m": start_of.to_numpy()[codes] + raw["vehicle_pos"].to_numpy(dtype=float),
-            "speed_mps": raw["vehicle_speed"].to_numpy(dtype=float),
+            "x_m": start_of.to_numpy(dtype=float)[codes] + table["vehicle_pos"].to_numpy().astype(float),
+            "speed_mps": table["vehicle_speed"].to_numpy().astype(float),
         }
     )
+
+
+STRING_DTYPE = pd.Series(["x"]).dtype
+"""The dtype pandas gives a column of strings (pandas 3: its Arrow-backed ``str``; pandas 2: object)."""
+
+
+def _dictionary(column: pa.ChunkedArray) -> pa.DictionaryArray:
+    """The one chunk of a combined dictionary column (an empty one if it has none)."""
+    if column.num_chunks:
+        return column.chunk(0)
+    return pa.array([], column.type)
+
+
+def _strings(distinct: list[str], indices: pa.Array) -> object:
+    """The column of ``distinct[i]`` for every ``i`` of ``indices``, in pandas' own string dtype."""
+    taken = pa.array(distinct, pa.string()).take(indices)
+    if STRING_DTYPE.kind == "O":  # pandas 2: strings are Python objects
+        return taken.to_numpy(zero_copy_only=False)
+    return pd.array(taken, dtype=STRING_DTYPE)
 
 
 def read_cross_sections(path: Path) -> pd.DataFrame:

@@ -12,13 +12,15 @@ import math
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 
-from comc_sim.batch import SEED_MAX
 from comc_sim.cli.app import fail
-from comc_sim.config import ConfigError, check_range
-from comc_sim.run_scenario import RunScenario, RunSpec
+from comc_sim.config import SEED_MAX, ConfigError, check_range
+
+if TYPE_CHECKING:
+    from comc_sim.run_scenario import RunScenario
 
 IMAGE_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg", "tif", "tiff", "webp", "eps", "ps")
 """Image formats the plot commands write (matplotlib's Agg, PDF, SVG and PS backends)."""
@@ -26,6 +28,8 @@ IMAGE_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg", "tif", "tiff", "webp", "eps
 
 
 def _duration_field() -> dataclasses.Field[float]:
+    from comc_sim.run_scenario import RunSpec
+
     return next(f for f in dataclasses.fields(RunSpec) if f.name == "duration_s")
 
 

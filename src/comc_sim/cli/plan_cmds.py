@@ -11,7 +11,7 @@ import typer
 from comc_sim.cli.app import app, fail, plot_app
 from comc_sim.cli.checks import check_finite, check_image
 from comc_sim.config import ConfigError, read_toml
-from comc_sim.planner import VARIANTS, Plan, Variant, plan_for
+from comc_sim.plan import VARIANTS, Plan, Variant
 from comc_sim.planner_inputs import PlannerParams, load_paper, mps_to_kmh, parse_params
 
 ParamsOption = Annotated[
@@ -80,6 +80,8 @@ def format_plan(plan: Plan) -> str:
 
 def table4_text(variant: Variant, params_path: Path | None) -> str:
     """Our plans for the six scenarios of Table IV beside the paper's, with the differences."""
+    from comc_sim.planner import plan_for
+
     spec = load_paper()
     params = load_params(params_path)
     header = (
@@ -116,6 +118,8 @@ def plan(
     params: ParamsOption = None,
 ) -> None:
     """Compute the optimal CoMC plan (n, v_C, d) for a demand pair; exit 2 if none is feasible."""
+    from comc_sim.planner import plan_for
+
     chosen = check_variant(variant)
     try:
         if table4:
