@@ -1,4 +1,4 @@
-"""Experiment batches: a grid of scenarios x controllers x seeds, one worker process per SUMO run.
+"""Experiment batches: a grid of scenarios x controllers x seeds, on long-lived worker processes.
 
 Nothing is lost when a batch is interrupted: each run works in a hidden ``.KEY.partial`` folder
 that is renamed to ``runs/KEY`` (an atomic rename) only after every file has been written, so a
@@ -10,14 +10,12 @@ error and the batch goes on.
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import shutil
 import signal
 import threading
 import traceback
-from collections.abc import Generator, Iterable, Iterator
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from collections.abc import Generator
 from contextlib import closing
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -27,6 +25,7 @@ from tqdm import tqdm
 
 from comc_sim.config import SEED_MAX, ConfigError, from_mapping, read_toml
 from comc_sim.planner_inputs import builtin_scenario_dir
+from comc_sim.worker_pool import WorkerDied, imap_unordered
 
 RUNS_DIR = "runs"
 """Sub-folder of a batch with one folder per completed run."""
@@ -229,7 +228,13 @@ def run_task(task: RunTask, batch_dir: str, verbose: bool = False) -> dict[str, 
         os.replace(partial, final)
         failed_record.unlink(missing_ok=True)
         warnings = summary.get("sumo_warnings", {})
-        return {"key": task.key, "status": "done", "wall_s": summary.get("wall_s"), "warnings": warnings}
+        return {
+            "key": task.key,
+            "status": "done",
+            "wall_s": summary.get("wall_s"),
+            "warnings": warnings,
+            "worker_pid": os.getpid(),
+        }
     except Exception as err:  # a failed run is a result: record it, let the batch go on
         shutil.rmtree(partial, ignore_errors=True)
         failed_record.parent.mkdir(parents=True, exist_ok=True)
@@ -319,7 +324,7 @@ def _run_tasks(
     outcomes = (
         _on_dask(todo, batch_dir, scheduler, verbose)
         if scheduler is not None
-        else _on_processes(todo, batch_dir, jobs or os.cpu_count() or 1, verbose)
+        else run_on_processes(todo, batch_dir, jobs or os.cpu_count() or 1, verbose)
     )
     bar = tqdm(total=len(tasks), initial=len(result.skipped), unit="run", disable=not progress)
     with closing(outcomes), bar:
@@ -350,45 +355,34 @@ def _init_worker() -> None:
     tqdm.set_lock(threading.RLock())
 
 
-def _on_processes(
+def run_on_processes(
     tasks: list[RunTask], batch_dir: Path, jobs: int, verbose: bool = False
 ) -> Generator[dict[str, Any]]:
-    """One spawned worker process per concurrent run (libsumo allows one simulation per process)."""
+    """Run the tasks on ``jobs`` long-lived worker processes (libsumo allows one simulation per process).
+
+    A worker runs one task at a time and many in turn (:mod:`comc_sim.worker_pool`); libsumo is
+    started and closed within each run, so no SUMO state passes from one run to the next. A run whose
+    worker dies is recorded in ``failed/KEY.json`` and a fresh worker takes the next run.
+    """
     if not tasks:
         return
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(
-        max_workers=min(jobs, len(tasks)), mp_context=context, initializer=_init_worker
-    ) as pool:
-        futures = [pool.submit(run_task, task, str(batch_dir), verbose) for task in tasks]
-        try:
-            yield from _results(futures, tasks)
-        except BaseException:  # Ctrl-C, or the consumer stopped: stop the workers, start nothing more
-            _stop_workers(pool)
-            raise
+    calls = [(task, str(batch_dir), verbose) for task in tasks]
+    for index, outcome in imap_unordered(run_task, calls, min(jobs, len(tasks)), _init_worker):
+        if isinstance(outcome, WorkerDied):
+            yield _record_death(batch_dir, tasks[index], outcome)
+        else:
+            yield outcome
 
 
-def _stop_workers(pool: ProcessPoolExecutor) -> None:
-    """Terminate the pool's worker processes now (Python 3.11's executor can only wait for them).
-
-    The pool cancels the runs not yet started itself (a future cancelled from outside makes its
-    manager thread fail when it marks the pool broken).
-    """
-    workers = list((pool._processes or {}).values())
-    for worker in workers:
-        worker.terminate()
-    pool.shutdown(wait=False, cancel_futures=True)
-    for worker in workers:
-        worker.join(timeout=5.0)
-
-
-def _results(futures: Iterable[Future[dict[str, Any]]], tasks: list[RunTask]) -> Iterator[dict[str, Any]]:
-    keys = {id(f): t.key for f, t in zip(futures, tasks, strict=True)}
-    for future in as_completed(list(futures)):
-        try:
-            yield future.result()
-        except Exception as err:  # the worker process itself died
-            yield {"key": keys[id(future)], "status": "failed", "error": f"worker died: {err}"}
+def _record_death(batch_dir: Path, task: RunTask, death: WorkerDied) -> dict[str, Any]:
+    """Record a run whose worker process died in ``failed/KEY.json``, removing its partial folder."""
+    shutil.rmtree(batch_dir / RUNS_DIR / f".{task.key}.partial-{death.pid}", ignore_errors=True)
+    error = f"worker died: {death}"
+    record = {"key": task.key, "task": asdict(task), "error": error}
+    failed_record = batch_dir / FAILED_DIR / f"{task.key}.json"
+    failed_record.parent.mkdir(parents=True, exist_ok=True)
+    failed_record.write_text(json.dumps(record, indent=2) + "\n")
+    return {"key": task.key, "status": "failed", "error": error}
 
 
 def _on_dask(
