@@ -36,8 +36,11 @@ TARGETS = {("base", True): 1.15, ("base", False): 1.3, ("comc", True): 1.3, ("co
 """Target ratio (issue 13) by controller and whether the run is long."""
 
 
-def timed(cmd: list[str], cwd: Path | None = None) -> tuple[float, float]:
-    """Wall time (s) and peak resident memory (MiB) of a subprocess that must succeed."""
+def timed(cmd: list[str], cwd: Path | None = None) -> tuple[float, float, float]:
+    """Wall time (s), CPU time (s, user + system) and peak resident memory (MiB) of a subprocess.
+
+    The subprocess must succeed. CPU time is what a loaded machine disturbs least.
+    """
     start = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     _, status, usage = os.wait4(proc.pid, 0)
@@ -45,7 +48,7 @@ def timed(cmd: list[str], cwd: Path | None = None) -> tuple[float, float]:
     proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
         raise subprocess.CalledProcessError(proc.returncode, cmd)
-    return wall_s, usage.ru_maxrss / 1024.0  # Linux reports KiB
+    return wall_s, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0  # Linux reports KiB
 
 
 def main() -> None:
@@ -62,11 +65,11 @@ def main() -> None:
     )
     args = parser.parse_args()
     comc = str(Path(sys.executable).parent / "comc")
-    runner_s, sumo_s, floor_s, runner_mib, sumo_mib = [], [], [], [], []
+    runner_s, sumo_s, floor_s, runner_mib, sumo_mib, runner_cpu, sumo_cpu = [], [], [], [], [], [], []
     with tempfile.TemporaryDirectory(prefix="comc-bench-") as tmp:
         for i in range(args.repeat):
             run_dir = Path(tmp) / f"run{i}"
-            wall_s, mib = timed(
+            wall_s, cpu_s, mib = timed(
                     [
                         comc,
                         "run",
@@ -83,11 +86,13 @@ def main() -> None:
                     ]
                 )
             runner_s.append(wall_s)
+            runner_cpu.append(cpu_s)
             runner_mib.append(mib)
             replay = Path(tmp) / f"replay{i}"
             shutil.copytree(run_dir, replay)
-            wall_s, mib = timed([sumo_binary(), "-c", "sumo.sumocfg"], cwd=replay)
+            wall_s, cpu_s, mib = timed([sumo_binary(), "-c", "sumo.sumocfg"], cwd=replay)
             sumo_s.append(wall_s)
+            sumo_cpu.append(cpu_s)
             sumo_mib.append(mib)
             floor = Path(tmp) / f"floor{i}"
             shutil.copytree(run_dir, floor)
@@ -114,6 +119,9 @@ def main() -> None:
                 "comc_run_wall_s": round(runner, 3),
                 "sumo_replay_wall_s": round(bare, 3),
                 "ratio": round(runner / bare, 3),
+                "comc_run_cpu_s": round(statistics.median(runner_cpu), 3),
+                "sumo_replay_cpu_s": round(statistics.median(sumo_cpu), 3),
+                "cpu_ratio": round(statistics.median(runner_cpu) / statistics.median(sumo_cpu), 3),
                 "libsumo_only_wall_s": round(floor_wall, 3),
                 "libsumo_only_ratio": round(floor_wall / bare, 3),
                 "target": target,
