@@ -209,9 +209,9 @@ class Controller(Protocol):
 
 
 class BaseController:
-    """The base case: no upper-level control; the runner lets SUMO run in 1 s chunks."""
+    """The base case: no upper-level control; the runner lets SUMO run in 60 s chunks."""
 
-    decision_period_s: float = 1.0
+    decision_period_s: float = 60.0
     needs: SumoNeeds = NO_NEEDS
 
     def start(self, sim: Facade) -> None:
