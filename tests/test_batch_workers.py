@@ -33,7 +33,8 @@ def _summary(run: Path) -> dict[str, object]:
 def test_consecutive_runs_in_one_worker_equal_the_same_runs_in_fresh_processes(tmp_path: Path) -> None:
     # CoMC first (it holds, releases and re-modes vehicles), then base and CoMC again: any SUMO or
     # controller state left in the worker would show in the later runs
-    tasks = [RunTask("2C", "comc", 1, 240.0), RunTask("2C", "base", 2, 240.0), RunTask("2C", "comc", 2, 240.0)]
+    order = (("comc", 1), ("base", 2), ("comc", 2))
+    tasks = [RunTask("2C", controller, seed, 240.0) for controller, seed in order]
     batch = tmp_path / "batch"
     (batch / "runs").mkdir(parents=True)
     outcomes = list(run_on_processes(tasks, batch, jobs=1))
@@ -41,9 +42,9 @@ def test_consecutive_runs_in_one_worker_equal_the_same_runs_in_fresh_processes(t
     assert len({o["worker_pid"] for o in outcomes}) == 1, "the runs did not share one worker"
     for task in tasks:
         fresh = tmp_path / "fresh" / task.key
+        options = ["--controller", task.controller, "--seed", str(task.seed), "--out", str(fresh)]
         subprocess.run(
-            [COMC, "run", task.scenario, "--controller", task.controller, "--seed", str(task.seed)]
-            + ["--duration", str(task.duration_s), "--out", str(fresh), "--no-progress"],
+            [COMC, "run", task.scenario, *options, "--duration", str(task.duration_s), "--no-progress"],
             check=True,
             capture_output=True,
         )

@@ -166,10 +166,10 @@ def _dictionary(column: pa.ChunkedArray) -> pa.DictionaryArray:
 
 def _strings(distinct: list[str], indices: pa.Array) -> object:
     """The column of ``distinct[i]`` for every ``i`` of ``indices``, in pandas' own string dtype."""
-    taken = pa.array(distinct, pa.string()).take(indices)
-    if STRING_DTYPE.kind == "O":  # pandas 2: strings are Python objects
-        return taken.to_numpy(zero_copy_only=False)
-    return pd.array(taken, dtype=STRING_DTYPE)
+    taken = pa.array(distinct, pa.large_string()).take(indices)  # the type pandas keeps its strings in
+    if isinstance(STRING_DTYPE, pd.StringDtype):
+        return pd.array(taken, dtype=STRING_DTYPE)
+    return taken.to_numpy(zero_copy_only=False)  # pandas 2: strings are Python objects
 
 
 def read_cross_sections(path: Path) -> pd.DataFrame:
