@@ -3,7 +3,9 @@
 The physical limit of a batch is the sum of the bare-``sumo`` replay times of its runs (each run
 folder's ``sumo.sumocfg``, replayed one after another) divided by the jobs: what the batch would
 take if the runner cost nothing beyond SUMO itself. Target (issue 13): the paper batch within 1.15x
-of it with ``--jobs 2``. The grid is a batch spec (``--spec``, e.g. ``scenarios/paper-batch.toml``,
+of it with ``--jobs 2``. On a shared machine the replays also run as a batch of their own
+(``--jobs`` at a time, wall time beside it), and CPU times (batch: this process and its workers;
+replays: the ``sumo`` processes) give a ratio that other users' load disturbs least. The grid is a batch spec (``--spec``, e.g. ``scenarios/paper-batch.toml``,
 with ``--seeds K`` keeping its first K seeds and ``--controllers`` a subset) or, without one, the
 small built-in grid of 1A and 2C, base and CoMC.
 
@@ -17,10 +19,12 @@ import argparse
 import dataclasses
 import json
 import os
+import resource
 import shutil
 import subprocess
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from comc_sim.batch import RUNS_DIR, BatchSpec, load_spec, run_batch
@@ -30,15 +34,27 @@ TARGET_RATIO = 1.15
 """Target of the batch's wall time over its physical limit (issue 13)."""
 
 
-def replay_s(run_dir: Path, scratch: Path) -> float:
-    """Wall time (s) of the bare ``sumo`` replaying a run folder's ``sumo.sumocfg`` (in a copy)."""
+def replay(run_dir: Path, scratch: Path) -> tuple[float, float]:
+    """Wall and CPU time (s) of the bare ``sumo`` replaying a run folder's ``sumo.sumocfg`` (in a copy)."""
     shutil.rmtree(scratch, ignore_errors=True)
     shutil.copytree(run_dir, scratch)
     start = time.perf_counter()
-    subprocess.run([sumo_binary(), "-c", "sumo.sumocfg"], cwd=scratch, check=True, capture_output=True)
+    proc = subprocess.Popen(
+        [sumo_binary(), "-c", "sumo.sumocfg"], cwd=scratch, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    _, status, usage = os.wait4(proc.pid, 0)
     wall_s = time.perf_counter() - start
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise subprocess.CalledProcessError(proc.returncode, proc.args)
     shutil.rmtree(scratch)
-    return wall_s
+    return wall_s, usage.ru_utime + usage.ru_stime
+
+
+def cpu_s() -> float:
+    """CPU time (s, user + system) of this process and its finished children (the batch's workers)."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
 def grid(args: argparse.Namespace) -> BatchSpec:
@@ -72,12 +88,19 @@ def main() -> None:
     walls = {}
     with tempfile.TemporaryDirectory(prefix="comc-bench-batch-") as tmp:
         for jobs in sorted({args.jobs, *((1,) if args.jobs1 else ())}, reverse=True):
-            start = time.perf_counter()
+            start, cpu_start_s = time.perf_counter(), cpu_s()
             result = run_batch(spec, Path(tmp) / f"jobs{jobs}", jobs=jobs, progress=False)
             walls[jobs] = time.perf_counter() - start
+            if jobs == args.jobs:
+                batch_cpu_s = cpu_s() - cpu_start_s
             assert result.ok, result.failed
         run_dirs = sorted((Path(tmp) / f"jobs{args.jobs}" / RUNS_DIR).iterdir())
-        replays_s = [replay_s(run_dir, Path(tmp) / "replay") for run_dir in run_dirs]
+        start = time.perf_counter()
+        with ThreadPoolExecutor(args.jobs) as pool:  # the replays as a batch of their own, same jobs
+            scratch = [Path(tmp) / f"replay-{i}" for i in range(len(run_dirs))]
+            replays = list(pool.map(replay, run_dirs, scratch))
+        replays_wall_s = time.perf_counter() - start
+    replays_s = [wall for wall, _ in replays]
     limit_s = sum(replays_s) / args.jobs
     report = {
         "runs": runs,
@@ -90,6 +113,11 @@ def main() -> None:
         "sumo_replays_sum_s": round(sum(replays_s), 2),
         "physical_limit_s": round(limit_s, 2),
         "ratio_to_limit": round(walls[args.jobs] / limit_s, 3),
+        f"sumo_replays_wall_s_jobs{args.jobs}": round(replays_wall_s, 2),
+        "ratio_to_replays_wall": round(walls[args.jobs] / replays_wall_s, 3),
+        "batch_cpu_s": round(batch_cpu_s, 2),
+        "sumo_replays_cpu_s": round(sum(cpu for _, cpu in replays), 2),
+        "cpu_ratio": round(batch_cpu_s / sum(cpu for _, cpu in replays), 3),
         "target_ratio": TARGET_RATIO,
         "runs_per_min": round(60 * runs / walls[args.jobs], 2),
         "cores": os.cpu_count(),
