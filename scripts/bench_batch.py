@@ -1,13 +1,13 @@
 """Benchmark a batch's wall time against its physical limit, and (optionally) against ``--jobs 1``.
 
 The physical limit of a batch is the sum of the bare-``sumo`` replay times of its runs (each run
-folder's ``sumo.sumocfg``, replayed one after another) divided by the jobs: what the batch would
-take if the runner cost nothing beyond SUMO itself. Target (issue 13): the paper batch within 1.15x
-of it with ``--jobs 2``. On a shared machine the replays also run as a batch of their own
-(``--jobs`` at a time, wall time beside it), and CPU times (batch: this process and its workers;
-replays: the ``sumo`` processes) give a ratio that other users' load disturbs least. The grid is a batch spec (``--spec``, e.g. ``scenarios/paper-batch.toml``,
-with ``--seeds K`` keeping its first K seeds and ``--controllers`` a subset) or, without one, the
-small built-in grid of 1A and 2C, base and CoMC.
+folder's ``sumo.sumocfg``) divided by the jobs: what the batch would take if the runner cost nothing
+beyond SUMO itself. Target (issue 13): the paper batch within 1.15x of it with ``--jobs 2``. The
+replays run as a batch of their own, ``--jobs`` at a time like the runs (their wall time is printed
+too); on a shared machine the CPU times (the batch: this process and its workers; the replays: the
+``sumo`` processes) give the ratio other users' load disturbs least. The grid is a batch spec
+(``--spec``, e.g. ``scenarios/paper-batch.toml``, ``--seeds K`` keeping its first K seeds,
+``--controllers`` a subset) or, without one, the small built-in grid of 1A and 2C, base and CoMC.
 
     .venv/bin/python scripts/bench_batch.py [--spec SPEC] [--seeds K] [--controllers base,comc]
                                             [--duration S] [--jobs N] [--jobs1]
@@ -39,9 +39,8 @@ def replay(run_dir: Path, scratch: Path) -> tuple[float, float]:
     shutil.rmtree(scratch, ignore_errors=True)
     shutil.copytree(run_dir, scratch)
     start = time.perf_counter()
-    proc = subprocess.Popen(
-        [sumo_binary(), "-c", "sumo.sumocfg"], cwd=scratch, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
-    )
+    command = [sumo_binary(), "-c", "sumo.sumocfg"]
+    proc = subprocess.Popen(command, cwd=scratch, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     _, status, usage = os.wait4(proc.pid, 0)
     wall_s = time.perf_counter() - start
     proc.returncode = os.waitstatus_to_exitcode(status)
