@@ -114,7 +114,10 @@ def imap_unordered(
                 worker.process.join()
                 yield index, WorkerDied(worker.process.pid or 0, worker.process.exitcode)
                 worker.conn.close()
-                workers[workers.index(worker)] = start()
+                if todo:
+                    workers[workers.index(worker)] = start()
+                else:
+                    workers.remove(worker)
         for worker in workers:
             worker.conn.send(None)
         for worker in workers:
