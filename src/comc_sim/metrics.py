@@ -277,9 +277,10 @@ def trajectories(rec: RunRecords) -> pd.DataFrame:
     run = rec.scenario.run
     f = rec.fcd
     keep = (f["x_m"] >= run.trajectory_from_m) & (f["x_m"] <= run.trajectory_to_m)
-    return f.loc[keep, ["time_s", "veh", "stream", "x_m", "speed_mps", "edge", "lane_index"]].reset_index(
-        drop=True
-    )
+    columns = ["time_s", "veh", "stream", "x_m", "speed_mps", "edge", "lane_index"]
+    if keep.all():  # records read back within the window already: no copy
+        return f[columns].reset_index(drop=True)
+    return f.loc[keep, columns].reset_index(drop=True)
 
 
 def cross_section_speeds(rec: RunRecords, period_s: float | None = None) -> pd.DataFrame:

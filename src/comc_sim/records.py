@@ -53,7 +53,8 @@ class RunRecords:
     passages: pd.DataFrame
     """detector, veh, time_s: front bumper crossing a measured-section end."""
     fcd: pd.DataFrame
-    """time_s, veh, stream, edge, lane_index, x_m, speed_mps over the whole network."""
+    """time_s, veh, stream, edge, lane_index, x_m, speed_mps between ``trajectory_from_m`` and
+    ``trajectory_to_m`` of MP (the samples :func:`comc_sim.metrics.trajectories` keeps)."""
     cross_sections: pd.DataFrame
     """begin_s, end_s, dist_m, vehicles, flow_vph, speed_mps, harmonic_speed_mps."""
     collisions: pd.DataFrame
@@ -116,11 +117,13 @@ def read_passages(path: Path) -> pd.DataFrame:
     )
 
 
-def read_fcd(path: Path, geometry: CorridorGeometry) -> pd.DataFrame:
-    """FCD samples with each vehicle's signed position relative to MP.
+def read_fcd(
+    path: Path, geometry: CorridorGeometry, x_range_m: tuple[float, float] | None = None
+) -> pd.DataFrame:
+    """FCD samples with each vehicle's signed position relative to MP (within ``x_range_m``, ends included).
 
     Ids and lanes are read as Arrow dictionaries and their few thousand distinct values mapped, not
-    a million strings per column; the string columns are built in Arrow (time and memory).
+    a million strings per column; the string columns are built in Arrow, for the kept rows only.
     """
     columns = ["timestep_time", "vehicle_id", "vehicle_lane", "vehicle_pos", "vehicle_speed"]
     if not set(columns) <= set(pq.read_schema(path).names):  # SUMO wrote no columns: no vehicle
@@ -133,12 +136,17 @@ def read_fcd(path: Path, geometry: CorridorGeometry) -> pd.DataFrame:
         )
     table = pq.read_table(path, columns=columns, read_dictionary=["vehicle_id", "vehicle_lane"])
     table = table.filter(pc.is_valid(table["vehicle_id"])).unify_dictionaries().combine_chunks()
-    veh, lane = (_dictionary(table[name]) for name in ("vehicle_id", "vehicle_lane"))
+    lane = _dictionary(table["vehicle_lane"])
     lanes = pd.Series(lane.dictionary.to_pylist(), dtype=object)
     edge_of = lanes.str.rsplit("_", n=1).str[0]
     index_of = lanes.str.rsplit("_", n=1).str[1].astype(int)
     start_of = edge_of.map({e: geometry.edge_start_x_m(e) for e in geometry.edge_lengths_m()})
-    codes = lane.indices.to_numpy(zero_copy_only=False)
+    x_m = start_of.to_numpy(dtype=float)[lane.indices.to_numpy(zero_copy_only=False)]
+    x_m += table["vehicle_pos"].to_numpy().astype(float)
+    if x_range_m is not None:
+        keep = (x_m >= x_range_m[0]) & (x_m <= x_range_m[1])
+        table, x_m = table.filter(pa.array(keep)), x_m[keep]
+    veh, lane = (_dictionary(table[name]) for name in ("vehicle_id", "vehicle_lane"))
     vehs = veh.dictionary.to_pylist()
     return pd.DataFrame(
         {
@@ -146,8 +154,8 @@ def read_fcd(path: Path, geometry: CorridorGeometry) -> pd.DataFrame:
             "veh": _strings(vehs, veh.indices),
             "stream": _strings([v.split(".", 1)[0] for v in vehs], veh.indices),
             "edge": _strings(edge_of.to_list(), lane.indices),
-            "lane_index": index_of.to_numpy()[codes],
-            "x_m": start_of.to_numpy(dtype=float)[codes] + table["vehicle_pos"].to_numpy().astype(float),
+            "lane_index": index_of.to_numpy()[lane.indices.to_numpy(zero_copy_only=False)],
+            "x_m": x_m,
             "speed_mps": table["vehicle_speed"].to_numpy().astype(float),
         }
     )
@@ -243,7 +251,7 @@ def read_run(out_dir: Path, scenario: RunScenario, seed: int, sumo_version: str,
         demand=read_demand(out_dir / ROUTES),
         trips=read_trips(out_dir / TRIPINFO),
         passages=read_passages(out_dir / PASSAGES),
-        fcd=read_fcd(out_dir / FCD, geometry),
+        fcd=read_fcd(out_dir / FCD, geometry, (scenario.run.trajectory_from_m, scenario.run.trajectory_to_m)),
         cross_sections=read_cross_sections(out_dir / CROSS_SECTIONS),
         collisions=read_collisions(out_dir / COLLISIONS),
         statistics=read_statistics(out_dir / STATISTICS),
