@@ -103,7 +103,7 @@ def imap_unordered(
                 if worker.conn in ready:
                     try:
                         outcome: Any = worker.conn.recv()
-                    except EOFError:  # it died before it could answer
+                    except (EOFError, OSError):  # it died before it could answer (or mid-answer)
                         outcome = None
                     if outcome is not None:
                         worker.index = None
