@@ -1,50 +1,129 @@
-"""Benchmark batch throughput: the same small grid with ``--jobs 1`` and with ``--jobs N``.
+"""Benchmark a batch's wall time against its physical limit, and (optionally) against ``--jobs 1``.
 
-Target (issue 5): near-linear in the cores. Prints wall times, runs per minute and the speed-up.
+The physical limit of a batch is the sum of the bare-``sumo`` replay times of its runs (each run
+folder's ``sumo.sumocfg``) divided by the jobs: what the batch would take if the runner cost nothing
+beyond SUMO itself. Target (issue 13): the paper batch within 1.15x of it with ``--jobs 2``. The
+replays run as a batch of their own, ``--jobs`` at a time like the runs (their wall time is printed
+too); on a shared machine the CPU times (the batch: this process and its workers; the replays: the
+``sumo`` processes) give the ratio other users' load disturbs least. The grid is a batch spec
+(``--spec``, e.g. ``scenarios/paper-batch.toml``, ``--seeds K`` keeping its first K seeds,
+``--controllers`` a subset) or, without one, the small built-in grid of 1A and 2C, base and CoMC.
 
-    .venv/bin/python scripts/bench_batch.py [--jobs N] [--seeds K] [--duration S]
+    .venv/bin/python scripts/bench_batch.py [--spec SPEC] [--seeds K] [--controllers base,comc]
+                                            [--duration S] [--jobs N] [--jobs1]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
+import resource
+import shutil
+import subprocess
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from comc_sim.batch import BatchSpec, run_batch
+from comc_sim.batch import RUNS_DIR, BatchSpec, load_spec, run_batch
+from comc_sim.sim import sumo_binary
+
+TARGET_RATIO = 1.15
+"""Target of the batch's wall time over its physical limit (issue 13)."""
+
+
+def replay(run_dir: Path, scratch: Path) -> tuple[float, float]:
+    """Wall and CPU time (s) of the bare ``sumo`` replaying a run folder's ``sumo.sumocfg`` (in a copy)."""
+    shutil.rmtree(scratch, ignore_errors=True)
+    shutil.copytree(run_dir, scratch)
+    start = time.perf_counter()
+    command = [sumo_binary(), "-c", "sumo.sumocfg"]
+    proc = subprocess.Popen(command, cwd=scratch, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall_s = time.perf_counter() - start
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise subprocess.CalledProcessError(proc.returncode, proc.args)
+    shutil.rmtree(scratch)
+    return wall_s, usage.ru_utime + usage.ru_stime
+
+
+def cpu_s() -> float:
+    """CPU time (s, user + system) of this process and its finished children (the batch's workers)."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def grid(args: argparse.Namespace) -> BatchSpec:
+    """The benchmarked grid: a spec file (its first ``--seeds``) or the small built-in one."""
+    if args.spec is None:
+        spec = BatchSpec(scenarios=("1A", "2C"), controllers=("base", "comc"), seeds=(1, 2, 3, 4))
+    else:
+        spec = load_spec(Path(args.spec))
+    if args.seeds is not None:
+        spec = dataclasses.replace(spec, seeds=spec.seeds[: args.seeds])
+    if args.controllers is not None:
+        spec = dataclasses.replace(spec, controllers=tuple(args.controllers.split(",")))
+    if args.duration is not None:
+        spec = dataclasses.replace(spec, duration_s=args.duration)
+    elif args.spec is None:
+        spec = dataclasses.replace(spec, duration_s=900.0)
+    return spec
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--seeds", type=int, default=4)
-    parser.add_argument("--duration", type=float, default=900.0)
+    parser.add_argument("--spec", help="batch spec TOML (default: 1A and 2C, base and comc, 4 seeds)")
+    parser.add_argument("--seeds", type=int, help="keep the spec's first K seeds")
+    parser.add_argument("--controllers", help="comma-separated subset of the spec's controllers")
+    parser.add_argument("--duration", type=float, help="horizon (s) of every run")
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument("--jobs1", action="store_true", help="also time the batch with --jobs 1")
     args = parser.parse_args()
-    spec = BatchSpec(
-        scenarios=("1A", "2C"),
-        controllers=("base", "comc"),
-        seeds=tuple(range(1, args.seeds + 1)),
-        duration_s=args.duration,
-    )
+    spec = grid(args)
     runs = len(spec.tasks())
     walls = {}
     with tempfile.TemporaryDirectory(prefix="comc-bench-batch-") as tmp:
-        for jobs in sorted({1, args.jobs}):
-            start = time.perf_counter()
+        for jobs in sorted({args.jobs, *((1,) if args.jobs1 else ())}, reverse=True):
+            start, cpu_start_s = time.perf_counter(), cpu_s()
             result = run_batch(spec, Path(tmp) / f"jobs{jobs}", jobs=jobs, progress=False)
             walls[jobs] = time.perf_counter() - start
+            if jobs == args.jobs:
+                batch_cpu_s = cpu_s() - cpu_start_s
             assert result.ok, result.failed
+        run_dirs = sorted((Path(tmp) / f"jobs{args.jobs}" / RUNS_DIR).iterdir())
+        start = time.perf_counter()
+        with ThreadPoolExecutor(args.jobs) as pool:  # the replays as a batch of their own, same jobs
+            scratch = [Path(tmp) / f"replay-{i}" for i in range(len(run_dirs))]
+            replays = list(pool.map(replay, run_dirs, scratch))
+        replays_wall_s = time.perf_counter() - start
+    replays_s = [wall for wall, _ in replays]
+    limit_s = sum(replays_s) / args.jobs
     report = {
         "runs": runs,
-        "duration_s": args.duration,
-        **{f"wall_s_jobs{j}": round(w, 2) for j, w in walls.items()},
-        **{f"runs_per_min_jobs{j}": round(60 * runs / w, 2) for j, w in walls.items()},
-        "speedup": round(walls[1] / walls[args.jobs], 2),
+        "scenarios": list(spec.scenarios),
+        "controllers": list(spec.controllers),
+        "seeds": list(spec.seeds),
+        "duration_s": spec.duration_s,
+        "jobs": args.jobs,
+        f"wall_s_jobs{args.jobs}": round(walls[args.jobs], 2),
+        "sumo_replays_sum_s": round(sum(replays_s), 2),
+        "physical_limit_s": round(limit_s, 2),
+        "ratio_to_limit": round(walls[args.jobs] / limit_s, 3),
+        f"sumo_replays_wall_s_jobs{args.jobs}": round(replays_wall_s, 2),
+        "ratio_to_replays_wall": round(walls[args.jobs] / replays_wall_s, 3),
+        "batch_cpu_s": round(batch_cpu_s, 2),
+        "sumo_replays_cpu_s": round(sum(cpu for _, cpu in replays), 2),
+        "cpu_ratio": round(batch_cpu_s / sum(cpu for _, cpu in replays), 3),
+        "target_ratio": TARGET_RATIO,
+        "runs_per_min": round(60 * runs / walls[args.jobs], 2),
         "cores": os.cpu_count(),
     }
+    if args.jobs1:
+        report["wall_s_jobs1"] = round(walls[1], 2)
+        report["speedup"] = round(walls[1] / walls[args.jobs], 2)
     print(json.dumps(report, indent=2))
 
 
