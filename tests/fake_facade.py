@@ -47,6 +47,10 @@ class FakeFacade:
         """Every change of the ramp meter's signal: (time, what it shows)."""
         self.occupancy_pct: dict[str, float] = {}
         """What each controller loop reads (set by the test)."""
+        self.loop_counts: dict[str, int] = {}
+        """Vehicles each controller loop counted in its last interval (set by the test)."""
+        self.loop_speeds_mps: dict[str, float] = {}
+        """Mean speed at each controller loop in its last interval (set by the test)."""
 
     # ---- test set-up -------------------------------------------------------------------------
     def add(self, veh: str, stream: str, x_m: float, speed_mps: float | None = None) -> None:
@@ -192,3 +196,9 @@ class FakeFacade:
 
     def loop_occupancy_pct(self, loop_id: str) -> float:
         return self.occupancy_pct.get(loop_id, 0.0)
+
+    def loop_vehicles(self, loop_id: str) -> int:
+        return self.loop_counts.get(loop_id, 0)
+
+    def loop_speed_mps(self, loop_id: str) -> float:
+        return self.loop_speeds_mps.get(loop_id, float("nan"))

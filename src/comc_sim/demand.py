@@ -1,7 +1,8 @@
 """Poisson demand (exponential headways) and the SUMO route file that carries it.
 
 One seed in: the mainline and ramp arrival streams come from ``SeedSequence(seed).spawn(2)``, so
-changing one stream's flow leaves the other's arrival times unchanged.
+changing one stream's flow leaves the other's arrival times unchanged. A stream with a profile
+(``[demand] main_profile``) draws its pieces in turn (:mod:`comc_sim.demand_profile`).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from comc_sim.demand_profile import piecewise_times_s
 from comc_sim.network import CorridorGeometry
 from comc_sim.planner_inputs import SECONDS_PER_HOUR
 from comc_sim.run_scenario import RunScenario, W99Spec
@@ -70,11 +72,16 @@ def arrivals(scenario: RunScenario, seed: int) -> list[Arrival]:
     duration_s = scenario.run.duration_s
     share = scenario.demand.cav_share
     out: list[Arrival] = []
-    for stream, ss, kind_ss, flow in (
-        ("main", main_ss, main_kind_ss, scenario.demand.main_vph),
-        ("ramp", ramp_ss, ramp_kind_ss, scenario.demand.ramp_vph),
+    d = scenario.demand
+    for stream, ss, kind_ss, flow, profile in (
+        ("main", main_ss, main_kind_ss, d.main_vph, d.main_profile),
+        ("ramp", ramp_ss, ramp_kind_ss, d.ramp_vph, d.ramp_profile),
     ):
-        times = poisson_times_s(flow, duration_s, np.random.default_rng(ss))
+        rng = np.random.default_rng(ss)
+        if profile:  # pieces drawn in turn from the stream's generator (docs/adaptive.md)
+            times = piecewise_times_s(profile, duration_s, rng, poisson_times_s)
+        else:
+            times = poisson_times_s(flow, duration_s, rng)
         cav = np.random.default_rng(kind_ss).random(len(times)) < share
         out.extend(
             Arrival(f"{stream}.{i}", stream, float(t), bool(c))

@@ -12,15 +12,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from comc_sim.adaptive_spec import AdaptiveSpec
 from comc_sim.behaviour import DEFAULT_BEHAVIOUR, Behaviour, load_behaviour
 from comc_sim.config import ConfigError, from_mapping, read_toml
 from comc_sim.controller_specs import AlineaSpec
+from comc_sim.demand_profile import Profile, check_profile
 from comc_sim.network import CorridorGeometry
 from comc_sim.planner_inputs import PlannerParams, PlannerSpec, VehicleSpec, builtin_scenario_dir, mps_to_kmh
 
 TABLES = (
     "planner", "vehicle", "w99", "hdv", "lane_change", "network", "control", "comc", "alinea", "demand",
-    "run", "sumo",
+    "run", "sumo", "adaptive",
 )  # fmt: skip
 """Tables a scenario file may hold (besides the top-level ``extends`` and ``name``)."""
 
@@ -156,9 +158,16 @@ class DemandSpec:
     """SUMO departSpeed: "desired" inserts at the design speed only when that is safe (else it waits)."""
     cav_share: float = field(default=1.0, metadata={"range": (0.0, 1.0), "unit": ""})
     """Share of CAVs in both streams; the others are human-driven (``[hdv]``), drawn per vehicle."""
+    main_profile: Profile = ()
+    """Time-varying mainline demand, ``[[start_s, flow_vph], ...]`` (:mod:`comc_sim.demand_profile`);
+    empty: constant ``main_vph``, which stays the nominal demand a fixed plan is made for."""
+    ramp_profile: Profile = ()
+    """Time-varying ramp demand, as ``main_profile``."""
 
     def validate(self) -> None:
-        """Known departSpeed keywords only."""
+        """Known departSpeed keywords only; well-formed profiles."""
+        check_profile("main_profile", self.main_profile)
+        check_profile("ramp_profile", self.ramp_profile)
         allowed = ("desired", "max", "avg", "speedLimit", "last", "random")
         if self.depart_speed not in allowed:
             raise ConfigError(f"depart_speed = {self.depart_speed!r}; allowed {', '.join(allowed)}")
@@ -229,6 +238,8 @@ class RunScenario:
     sumo: SumoSpec
     behaviour: str = "sumo-default"
     """Driver-behaviour profile applied over [lane_change] and [w99] (comc_sim.behaviour)."""
+    adaptive: AdaptiveSpec = field(default_factory=AdaptiveSpec)
+    """The adaptive CoMC controller's estimator, re-planning and activation rule (docs/adaptive.md)."""
 
     def planner_params(self) -> PlannerParams:
         """The planner's SI parameters from this scenario's ``[planner]`` and ``[vehicle]`` tables."""
@@ -393,6 +404,7 @@ def load_scenario(name_or_path: str | Path, behaviour: str | None = None) -> Run
         run=run,
         sumo=from_mapping(SumoSpec, data.get("sumo", {}), f"{where} [sumo]"),
         behaviour=profile.name,
+        adaptive=from_mapping(AdaptiveSpec, data.get("adaptive", {}), f"{where} [adaptive]"),
     )
     if abs(mps_to_kmh(network.main_speed_mps) - planner.v_o_kmh) > 1e-9:
         raise ConfigError(

@@ -35,6 +35,7 @@ from comc_sim.controllers.base import Controller, LaneChanges, Role, Signal
 from comc_sim.demand import Arrival, routes_xml, stream_of, write_routes
 from comc_sim.network import ACC, MAIN_DOWN, METER_NODE, CorridorGeometry, network_for, sumo_tool
 from comc_sim.run_scenario import RunScenario
+from comc_sim.sim_loops import LoopReadings
 
 HOLD_DURATION_S = 1e5
 """Duration of a hold (s): until released."""
@@ -98,7 +99,7 @@ def sumo_binary() -> str:
     return sumo_tool("sumo")
 
 
-class Simulation:
+class Simulation(LoopReadings):
     """One SUMO run through libsumo; implements the controller :class:`~comc_sim.controllers.base.Facade`."""
 
     def __init__(

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from comc_sim.controllers.base import BaseController, Controller, Facade, LaneChanges, Role
+from comc_sim.plan import Variant
 from comc_sim.run_scenario import RunScenario
 
 ControllerFactory = Callable[[RunScenario, int], Controller]
@@ -16,15 +17,36 @@ def _base(scenario: RunScenario, seed: int) -> Controller:
     return BaseController()
 
 
-def _comc(scenario: RunScenario, seed: int) -> Controller:
-    """CoMC with the planner's optimum for the scenario's demand (the base case if infeasible)."""
+def _comc_oracle(scenario: RunScenario, seed: int) -> Controller:
+    """CoMC with one fixed plan: the planner's optimum for the file's nominal demand (base if infeasible).
+
+    The paper's controller, which knows the demand beforehand.
+    """
     from comc_sim.controllers.comc import CoMCController
-    from comc_sim.planner import Variant, plan_for
+    from comc_sim.planner import plan_for
 
     params = scenario.planner_params()
     variant: Variant = "printed" if scenario.comc.variant == "printed" else "tabulated"
     plan = plan_for(params, scenario.demand.main_vph, scenario.demand.ramp_vph, variant)
     return CoMCController(plan, params, seed, scenario.comc, border_m=scenario.run.border_m)
+
+
+def _comc(scenario: RunScenario, seed: int) -> Controller:
+    """Adaptive CoMC: the plan from loop estimates, re-planned as demand changes (docs/adaptive.md)."""
+    from comc_sim.controllers.adaptive import AdaptiveCoMCController
+    from comc_sim.demand_profile import mean_flow_vph
+
+    d = scenario.demand
+
+    def demanded(t0: float, t1: float) -> tuple[float, float]:
+        main = mean_flow_vph(d.main_profile, d.main_vph, t0, t1)
+        return main, mean_flow_vph(d.ramp_profile, d.ramp_vph, t0, t1)
+
+    variant: Variant = "printed" if scenario.comc.variant == "printed" else "tabulated"
+    params = scenario.planner_params()
+    return AdaptiveCoMCController(
+        params, seed, scenario.comc, scenario.adaptive, variant, scenario.run.border_m, demanded
+    )
 
 
 def _alinea(scenario: RunScenario, seed: int) -> Controller:
@@ -34,7 +56,12 @@ def _alinea(scenario: RunScenario, seed: int) -> Controller:
     return AlineaController(scenario.alinea)
 
 
-CONTROLLERS: dict[str, ControllerFactory] = {"base": _base, "comc": _comc, "alinea": _alinea}
+CONTROLLERS: dict[str, ControllerFactory] = {
+    "base": _base,
+    "comc": _comc,
+    "comc-oracle": _comc_oracle,
+    "alinea": _alinea,
+}
 """Registered controllers by name."""
 
 __all__ = [

@@ -42,11 +42,15 @@ class Role(Enum):
 
 @dataclass(frozen=True)
 class ControlLoop:
-    """An induction loop a controller reads: on the through lane, ``x_m`` from MP, ``period_s`` intervals."""
+    """An induction loop a controller reads: ``x_m`` from MP, ``period_s`` intervals.
+
+    On the through lane (``stream`` "main") or on the on-ramp (``stream`` "ramp", x_m < 0).
+    """
 
     loop_id: str
     x_m: float
     period_s: float
+    stream: str = "main"
 
 
 @dataclass(frozen=True)
@@ -181,6 +185,14 @@ class Facade(Protocol):
 
     def loop_occupancy_pct(self, loop_id: str) -> float:
         """Occupancy (%) of one of the controller's loops over its last completed interval."""
+        ...
+
+    def loop_vehicles(self, loop_id: str) -> int:
+        """Vehicles that passed one of the controller's loops in its last completed interval."""
+        ...
+
+    def loop_speed_mps(self, loop_id: str) -> float:
+        """Mean speed (m/s) at one of the controller's loops over its last completed interval (NaN: none)."""
         ...
 
 

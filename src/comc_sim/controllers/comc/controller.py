@@ -84,6 +84,9 @@ class CoMCController:
         """
         self.plan = plan
         self.params = params
+        self.seed = seed
+        self.appointing = True
+        """False: no new cycle is begun (the adaptive controller's re-plan or hand-back, docs/adaptive.md)."""
         self.settings = settings or CoMCSpec()
         self.decision_period_s = decision_period_s
         self.needs = NO_NEEDS
@@ -133,6 +136,11 @@ class CoMCController:
         if self.params.d_prime > geo.acc_lane_m + geo.downstream_m:
             raise ConfigError(f"EM at d' = {self.params.d_prime:.1f} m lies beyond the end of the corridor")
 
+    @property
+    def idle(self) -> bool:
+        """No cycle open: the plan may be swapped (:func:`.replan.swap_plan`)."""
+        return not self._open
+
     def place_x_m(self, k: int) -> float:
         """Front-bumper position of queue place k (:meth:`RampQueue.place_x_m`)."""
         return self.queue.place_x_m(k)
@@ -161,7 +169,8 @@ class CoMCController:
             if not appointed:
                 if self.queue.release_human_head(sim) is not None:
                     self.counters.humans_released += 1
-                self._maybe_appoint(sim, now, waiting)
+                if self.appointing:
+                    self._maybe_appoint(sim, now, waiting)
             self.trips.watch(sim, now)
         for cycle in self._open:
             self._drive(sim, now, cycle, slow)

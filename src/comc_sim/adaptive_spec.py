@@ -1,0 +1,71 @@
+"""Settings of the adaptive CoMC controller (``[adaptive]`` in a scenario).
+
+Detectors, estimator windows, re-planning and the activation rule (docs/adaptive.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from comc_sim.config import ConfigError
+
+
+@dataclass(frozen=True)
+class AdaptiveSpec:
+    """Where the loops are, how their counts are smoothed, when the plan changes, when CoMC runs."""
+
+    loop_period_s: float = field(default=60.0, metadata={"range": (1.0, 900.0), "unit": "s"})
+    """Interval of the estimator's induction loops (each interval's count and mean speed is read once)."""
+    main_loop_x_m: float = field(default=-1500.0, metadata={"range": (-20000.0, -100.0), "unit": "m"})
+    """Mainline loop, upstream of MP (m from MP, negative): beyond F's braking and the merge's queue."""
+    ramp_loop_x_m: float = field(default=-690.0, metadata={"range": (-5000.0, -10.0), "unit": "m"})
+    """Ramp loop just after the ramp entry (m from MP, negative): upstream of any queue at WP (a queue
+    over a loop counts in bursts; the queue is kept off the ramp's first metres, :mod:`.gate`)."""
+    plan_window_s: float = field(default=300.0, metadata={"range": (60.0, 3600.0), "unit": "s"})
+    """Rolling window of the flow estimates a change of demand is detected from (and of the trace's
+    estimates)."""
+    regime_window_s: float = field(default=900.0, metadata={"range": (60.0, 7200.0), "unit": "s"})
+    """Longest window of the plan's input flows: after a detected change they are estimated from the
+    data since the change, a window that grows to this."""
+    activation_window_s: float = field(default=600.0, metadata={"range": (60.0, 7200.0), "unit": "s"})
+    """Rolling window of the flow estimates the activation rule reads (longer: less noise)."""
+    min_coverage_s: float = field(default=120.0, metadata={"range": (1.0, 3600.0), "unit": "s"})
+    """No decision before the loops have counted this long (their uncertainty is in the rule)."""
+    replan_period_s: float = field(default=60.0, metadata={"range": (1.0, 3600.0), "unit": "s"})
+    """How often the plan and the activation are re-evaluated."""
+    replan_rel_band: float = field(default=0.10, metadata={"range": (0.0, 1.0), "unit": ""})
+    """Hysteresis: the plan's input flows change only when an estimate differs from them by more than
+    this fraction ..."""
+    replan_se_band: float = field(default=2.0, metadata={"range": (0.0, 10.0), "unit": "standard errors"})
+    """... and by more than this many standard errors of the estimate (a detected change); within a
+    regime the inputs follow the growing window's estimate when it leaves the relative band alone."""
+    min_plan_dwell_s: float = field(default=180.0, metadata={"range": (0.0, 7200.0), "unit": "s"})
+    """Shortest time between two plan changes."""
+    activation_z: float = field(default=0.5, metadata={"range": (0.0, 5.0), "unit": "standard errors"})
+    """The rule reads the predicted benefit at the flows this many standard errors below the estimates
+    to switch on, above them to switch off."""
+    on_benefit_s: float = field(default=1.0, metadata={"range": (-1000.0, 1000.0), "unit": "s"})
+    """Switch on when the predicted overall-delay benefit over uncontrolled merging exceeds this."""
+    off_benefit_s: float = field(default=0.0, metadata={"range": (-1000.0, 1000.0), "unit": "s"})
+    """Switch off (hand the corridor back) when it falls below this."""
+    min_switch_dwell_s: float = field(default=300.0, metadata={"range": (0.0, 7200.0), "unit": "s"})
+    """Shortest time between switching CoMC on and off."""
+
+    def validate(self) -> None:
+        """Hysteresis the right way round; windows that hold at least one loop interval."""
+        if self.off_benefit_s > self.on_benefit_s:
+            raise ConfigError(
+                f"off_benefit_s = {self.off_benefit_s:g} s is above on_benefit_s = {self.on_benefit_s:g} s; "
+                "allowed off_benefit_s <= on_benefit_s"
+            )
+        windows = (
+            ("plan_window_s", self.plan_window_s),
+            ("activation_window_s", self.activation_window_s),
+            ("regime_window_s", self.regime_window_s),
+        )
+        for key, value in windows:
+            if value < self.loop_period_s:
+                raise ConfigError(
+                    f"{key} = {value:g} s is shorter than loop_period_s = {self.loop_period_s:g} s; "
+                    f"allowed [{self.loop_period_s:g}, 7200] s"
+                )

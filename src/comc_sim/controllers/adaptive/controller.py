@@ -1,0 +1,294 @@
+"""The adaptive CoMC controller: estimate the traffic state, re-plan, switch CoMC on and off.
+
+Every ``loop_period_s`` it reads two induction loops (upstream on the mainline, at the ramp entry)
+and every ``replan_period_s`` it
+
+1. estimates mainline flow and ramp rate over ``plan_window_s`` and ``activation_window_s``
+   (:mod:`.estimator`), with their Poisson standard errors;
+2. re-plans from the plan-window estimates (:func:`comc_sim.planner.plan_for`), keeping the plan's
+   input flows unless an estimate left them by more than the hysteresis band, at most once per
+   ``min_plan_dwell_s``;
+3. decides whether CoMC runs (:mod:`.activation`): the predicted benefit over uncontrolled merging
+   at the cautious flows must exceed ``on_benefit_s`` to switch on, at the generous ones fall below
+   ``off_benefit_s`` to switch off, and the plan must be feasible on the corridor.
+
+CoMC itself is :class:`~comc_sim.controllers.comc.CoMCController`, created at the first switch-on. A
+new plan is swapped in only between cycles (no new cycle is begun while one is pending); switching
+off, the running cycles finish, then the ramp queue is handed back (:mod:`.replan`). It reads only
+the loops and what the CoMC controller itself reads.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from enum import Enum
+
+import pandas as pd
+
+from comc_sim.adaptive_spec import AdaptiveSpec
+from comc_sim.controllers.adaptive.activation import decide, predicted_benefit_s
+from comc_sim.controllers.adaptive.estimator import Estimate, Interval, LoopEstimator
+from comc_sim.controllers.adaptive.gate import RampGate
+from comc_sim.controllers.adaptive.regime import Regime
+from comc_sim.controllers.adaptive.trace import TraceRow, trace_table
+from comc_sim.controllers.base import ControlLoop, Facade, SumoNeeds
+from comc_sim.controllers.comc import CoMCController
+from comc_sim.controllers.comc.replan import (
+    fits_corridor,
+    hand_back_queue,
+    queue_fits,
+    settle_wait_position,
+    swap_plan,
+)
+from comc_sim.plan import Plan, Variant
+from comc_sim.planner import plan_for
+from comc_sim.planner_inputs import PlannerParams
+from comc_sim.run_scenario import CoMCSpec
+
+MAIN_LOOP = "adaptive_main"
+"""The estimator's mainline loop."""
+
+RAMP_LOOP = "adaptive_ramp"
+"""The estimator's ramp loop."""
+
+READ_LAG_S = 0.5
+"""A loop interval is read this long after it ends (s), once SUMO has closed it."""
+
+V_C_CHANGE_KMH = 1.0
+"""A new plan whose n is the same, v_C within this (km/h) and d within ``D_CHANGE`` is not swapped in."""
+
+D_CHANGE = 0.05
+"""Relative change of d below which a plan with the same n and v_C is kept (see ``V_C_CHANGE_KMH``)."""
+
+
+class Mode(Enum):
+    """Whether CoMC runs (the plan trace's ``mode`` column)."""
+
+    INACTIVE = "inactive"
+    """Uncontrolled merging: nobody is held, no F is appointed."""
+    ACTIVE = "active"
+    HANDING_BACK = "handing_back"
+    """Switched off: running cycles finish, then the ramp queue is released."""
+
+
+def differs(new: Plan, old: Plan) -> bool:
+    """Whether ``new`` is worth swapping in for ``old`` (another n, v_C or d beyond the tolerances)."""
+    if new.n != old.n:
+        return True
+    v_c_moved = abs(new.v_c_mps - old.v_c_mps) * 3.6 > V_C_CHANGE_KMH
+    return v_c_moved or abs(new.d_m - old.d_m) > D_CHANGE * old.d_m
+
+
+class AdaptiveCoMCController:
+    """CoMC with its plan from loop estimates, re-planned on a period, active only where it pays."""
+
+    def __init__(
+        self,
+        params: PlannerParams,
+        seed: int,
+        settings: CoMCSpec,
+        spec: AdaptiveSpec,
+        variant: Variant = "tabulated",
+        border_m: float = 100.0,
+        demand_vph: Callable[[float, float], tuple[float, float]] | None = None,
+    ) -> None:
+        """``demand_vph(t0, t1)``: the demanded (main, ramp) flows over [t0, t1), for the trace only.
+
+        They are written to the plan trace beside the estimates and never read by a decision.
+        """
+        self.params, self.seed, self.settings, self.spec = params, seed, settings, spec
+        self.variant: Variant = variant
+        self.border_m = border_m
+        self.decision_period_s = 0.1
+        period = spec.loop_period_s
+        self.needs = SumoNeeds(
+            loops=(
+                ControlLoop(MAIN_LOOP, spec.main_loop_x_m, period),
+                ControlLoop(RAMP_LOOP, spec.ramp_loop_x_m, period, stream="ramp"),
+            )
+        )
+        history = max(spec.plan_window_s, spec.activation_window_s, spec.regime_window_s)
+        self.main = LoopEstimator(history)
+        self.ramp = LoopEstimator(history)
+        self.regimes = (Regime(spec), Regime(spec))
+        """The plan's input flows, mainline and ramp (:mod:`.regime`)."""
+        self._demand_vph = demand_vph
+        self.mode = Mode.INACTIVE
+        self.comc: CoMCController | None = None
+        self._gate: RampGate | None = None
+        self.inputs_vph: tuple[float, float] | None = None
+        """Flows the plan in force was made from."""
+        self.plan: Plan | None = None
+        self.pending: Plan | None = None
+        """A new plan waiting for the running cycles to end."""
+        self.trace: list[TraceRow] = []
+        self.swaps = self.switches = self.handed_back = 0
+        self._next_read_s = math.inf
+        self._next_decision_s = math.inf
+        self._last_plan_change_s = -math.inf
+        self._last_switch_s = -math.inf
+
+    def start(self, sim: Facade) -> None:
+        """The loops close their first interval one period in."""
+        now = sim.time_s()
+        self._next_read_s = now + self.spec.loop_period_s + READ_LAG_S
+        self._next_decision_s = now + self.spec.replan_period_s + READ_LAG_S
+
+    def step(self, sim: Facade) -> None:
+        """Read the loops when an interval has closed, re-plan on the period, run CoMC while it is on."""
+        now = sim.time_s()
+        if now >= self._next_read_s - 1e-9:
+            self._read(sim, now)
+        if now >= self._next_decision_s - 1e-9:
+            self._next_decision_s += self.spec.replan_period_s
+            self._decide(sim, now)
+        if self.comc is None or self.mode is Mode.INACTIVE:
+            return
+        settle_wait_position(self.comc)
+        self.comc.step(self._gate.facade() if self._gate is not None else sim)
+        if self.comc.idle:
+            self._between_cycles(sim, now)
+
+    # ---- estimation and decisions --------------------------------------------------------------
+    def _read(self, sim: Facade, now: float) -> None:
+        period = self.spec.loop_period_s
+        end = self._next_read_s - READ_LAG_S
+        self._next_read_s += period
+        for loop_id, est in ((MAIN_LOOP, self.main), (RAMP_LOOP, self.ramp)):
+            est.add(Interval(end, period, sim.loop_vehicles(loop_id), sim.loop_speed_mps(loop_id)))
+
+    def _decide(self, sim: Facade, now: float) -> None:
+        spec = self.spec
+        main, ramp = self.main.estimate(spec.plan_window_s), self.ramp.estimate(spec.plan_window_s)
+        window = spec.activation_window_s
+        main_a, ramp_a = self.main.estimate(window), self.ramp.estimate(window)
+        if main is None or ramp is None or main_a is None or ramp_a is None:
+            return
+        if main.covered_s < spec.min_coverage_s - 1e-9:
+            return
+        candidate = self._replan(sim, now)
+        z = spec.activation_z
+        low = predicted_benefit_s(main_a.shifted(-z), ramp_a.shifted(-z))
+        high = predicted_benefit_s(main_a.shifted(z), ramp_a.shifted(z))
+        # an infeasible new plan while CoMC runs keeps the running one (switching off at a demand
+        # beyond the plan's reach would leave the merge to break down)
+        feasible = (candidate is not None and candidate.feasible) or self.mode is Mode.ACTIVE
+        want = feasible and decide(self.mode is Mode.ACTIVE, low, high, spec.on_benefit_s, spec.off_benefit_s)
+        on_now = self.mode is Mode.ACTIVE
+        if want != on_now and now - self._last_switch_s >= spec.min_switch_dwell_s - 1e-9:
+            if want and self.mode is Mode.INACTIVE and candidate is not None:
+                self._switch_on(sim, now, candidate)
+            elif not want and on_now:
+                self._switch_off(now)
+        self.trace.append(self._row(now, main, ramp, main_a, ramp_a, low, high))
+
+    def _replan(self, sim: Facade, now: float) -> Plan | None:
+        """The plan for the estimated state, its inputs held by :mod:`.regime`; None before any data."""
+        end_s = self._next_read_s - self.spec.loop_period_s - READ_LAG_S  # the last interval's end
+        loops = (self.main, self.ramp)
+        proposals = [reg.proposal(loop, end_s) for reg, loop in zip(self.regimes, loops, strict=True)]
+        dwelt = now - self._last_plan_change_s >= self.spec.min_plan_dwell_s - 1e-9
+        if self.plan is not None and (not dwelt or all(p is None for p in proposals)):
+            return self.plan
+        for reg, proposed in zip(self.regimes, proposals, strict=True):
+            if proposed is not None:
+                reg.input_vph = proposed
+        if self.regimes[0].input_vph is None or self.regimes[1].input_vph is None:
+            return self.plan
+        self.inputs_vph = (self.regimes[0].input_vph, self.regimes[1].input_vph)
+        self._last_plan_change_s = now
+        plan = plan_for(self.params, *self.inputs_vph, self.variant)
+        if plan.feasible:
+            reason = fits_corridor(plan, sim.geometry(), self.settings.facilitator_decel_mps2)
+            if reason:
+                plan = Plan(False, reason, plan.variant, plan.main_vph, plan.ramp_vph)
+        running = self.comc.plan if self.comc is not None else None
+        if self.mode is Mode.ACTIVE and plan.feasible and running is not None and differs(plan, running):
+            self.pending = plan
+            assert self.comc is not None
+            self.comc.appointing = False  # the running cycles finish under their plan
+        self.plan = plan
+        return plan
+
+    # ---- switching and swapping ------------------------------------------------------------------
+    def _switch_on(self, sim: Facade, now: float, plan: Plan) -> None:
+        self.mode = Mode.ACTIVE
+        self._last_switch_s = now
+        self.switches += 1
+        self.pending = None
+        if self.comc is None:
+            self.comc = CoMCController(plan, self.params, self.seed, self.settings, border_m=self.border_m)
+            self._gate = RampGate(sim, self.comc)
+            self.comc.start(self._gate.facade())
+        elif differs(plan, self.comc.plan):
+            self.swaps += 1
+            swap_plan(self.comc, sim, plan, self.swaps)
+        self.comc.appointing = True
+
+    def _switch_off(self, now: float) -> None:
+        self.mode = Mode.HANDING_BACK
+        self._last_switch_s = now
+        self.switches += 1
+        self.pending = None
+        if self.comc is not None:
+            self.comc.appointing = False
+
+    def _between_cycles(self, sim: Facade, now: float) -> None:
+        """No cycle open: finish a hand-back, or swap in a pending plan."""
+        assert self.comc is not None
+        if self.mode is Mode.HANDING_BACK:
+            self.handed_back += hand_back_queue(self.comc, sim)
+            self.mode = Mode.INACTIVE
+            return
+        if self.pending is None:
+            return
+        if not queue_fits(self.comc, sim, self.pending):
+            self.handed_back += hand_back_queue(self.comc, sim)
+        self.swaps += 1
+        swap_plan(self.comc, sim, self.pending, self.swaps)
+        self.pending = None
+        self.comc.appointing = True
+
+    # ---- results -----------------------------------------------------------------------------------
+    def _row(
+        self,
+        now: float,
+        main: Estimate,
+        ramp: Estimate,
+        main_a: Estimate,
+        ramp_a: Estimate,
+        low: float,
+        high: float,
+    ) -> TraceRow:
+        demand = (math.nan, math.nan)
+        if self._demand_vph is not None:
+            demand = self._demand_vph(now - main.covered_s, now)
+        running = self.comc.plan if self.comc is not None and self.mode is not Mode.INACTIVE else None
+        return TraceRow(
+            now, main, ramp, main_a, ramp_a, demand, self.inputs_vph, self.plan, running, low, high,
+            self.mode.value, self.pending is not None,
+        )  # fmt: skip
+
+    def tables(self) -> dict[str, pd.DataFrame]:
+        """The plan trace, and the CoMC controller's ``cycles`` and ``ramp_delays`` once it ran."""
+        out = {"plan_trace": trace_table(self.trace)}
+        if self.comc is not None:
+            out.update(self.comc.tables())
+        return out
+
+    def summary(self) -> dict[str, object]:
+        """CoMC's figures (once it ran) and the adaptive controller's own."""
+        out: dict[str, object] = dict(self.comc.summary()) if self.comc is not None else {}
+        active_s = sum(self.spec.replan_period_s for row in self.trace if row.mode == Mode.ACTIVE.value)
+        out.update(
+            controller="comc",
+            adaptive=True,
+            comc_active=bool(active_s),
+            adaptive_active_s=active_s,
+            adaptive_switches=self.switches,
+            adaptive_plan_swaps=self.swaps,
+            adaptive_handed_back=self.handed_back,
+            adaptive_gated=len(self._gate.gated) if self._gate is not None else 0,
+        )
+        return out

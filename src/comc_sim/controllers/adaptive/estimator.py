@@ -1,0 +1,84 @@
+"""Traffic-state estimation from induction-loop interval counts: rolling flows with their uncertainty.
+
+Pure functions and a small accumulator, no facade: each loop interval gives a count and a mean speed;
+an estimate over a window is the flow q = N / T (veh/h) of the last intervals covering at most the
+window, with its Poisson standard error sqrt(N) / T (the counts of a stationary Poisson stream), and
+the count-weighted mean speed. Tested against hand-computed values.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+from comc_sim.planner_inputs import SECONDS_PER_HOUR
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A flow estimate over a window: flow and its standard error (veh/h), mean speed, time covered."""
+
+    flow_vph: float
+    se_vph: float
+    """Poisson standard error, sqrt(max(N, 1)) / T: an empty window is not taken as certainly empty."""
+    speed_mps: float
+    """Count-weighted mean of the intervals' mean speeds (NaN when nobody passed)."""
+    covered_s: float
+    """Time the estimate covers (the window, or less early in the run)."""
+
+    def shifted(self, z: float) -> float:
+        """The flow ``z`` standard errors above the estimate (below for negative ``z``), not below 0."""
+        return max(0.0, self.flow_vph + z * self.se_vph)
+
+
+@dataclass(frozen=True)
+class Interval:
+    """One completed loop interval: its end (s), its length (s), the vehicles counted, their mean speed."""
+
+    end_s: float
+    length_s: float
+    count: int
+    speed_mps: float
+
+
+def estimate(intervals: list[Interval], window_s: float) -> Estimate | None:
+    """Flow, standard error and mean speed over the last intervals that fit into ``window_s``.
+
+    None without a completed interval.
+    """
+    used: list[Interval] = []
+    covered = 0.0
+    for interval in reversed(intervals):
+        if covered + interval.length_s > window_s + 1e-9:
+            break
+        used.append(interval)
+        covered += interval.length_s
+    if not used:
+        return None
+    count = sum(i.count for i in used)
+    flow = count / covered * SECONDS_PER_HOUR
+    se = math.sqrt(max(count, 1)) / covered * SECONDS_PER_HOUR
+    timed = [(i.count, i.speed_mps) for i in used if i.count > 0 and math.isfinite(i.speed_mps)]
+    weight = sum(c for c, _ in timed)
+    speed = sum(c * v for c, v in timed) / weight if weight else math.nan
+    return Estimate(flow, se, speed, covered)
+
+
+class LoopEstimator:
+    """The interval history of one loop (as long as the longest window), and estimates over it."""
+
+    def __init__(self, history_s: float) -> None:
+        """``history_s``: the longest window any estimate will ask for."""
+        self.history_s = history_s
+        self._intervals: deque[Interval] = deque()
+
+    def add(self, interval: Interval) -> None:
+        """Record a completed interval, forgetting those beyond the history."""
+        self._intervals.append(interval)
+        while self._intervals and self._intervals[-1].end_s - self._intervals[0].end_s >= self.history_s:
+            self._intervals.popleft()
+
+    def estimate(self, window_s: float) -> Estimate | None:
+        """:func:`estimate` over the recorded intervals."""
+        return estimate(list(self._intervals), window_s)

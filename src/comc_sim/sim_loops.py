@@ -1,0 +1,25 @@
+"""Interval readings of a controller's induction loops, for :class:`comc_sim.sim.Simulation`.
+
+A mixin over the SUMO handle the simulation holds (libsumo or traci): it imports neither, so
+``sim`` stays the only module that imports libsumo.
+"""
+
+from __future__ import annotations
+
+import math
+from types import ModuleType
+
+
+class LoopReadings:
+    """Counts and mean speeds of E1 loops over their last completed interval (the facade's loop reads)."""
+
+    _sumo: ModuleType
+
+    def loop_vehicles(self, loop_id: str) -> int:
+        """Vehicles that passed the loop in its last completed interval."""
+        return int(self._sumo.inductionloop.getLastIntervalVehicleNumber(loop_id))
+
+    def loop_speed_mps(self, loop_id: str) -> float:
+        """Mean speed (m/s) at the loop over its last completed interval; NaN when nobody passed."""
+        speed = float(self._sumo.inductionloop.getLastIntervalMeanSpeed(loop_id))
+        return speed if speed >= 0 else math.nan
