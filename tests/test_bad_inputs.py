@@ -29,7 +29,10 @@ DEFAULTS = builtin_scenario_dir() / "defaults.toml"
 IS_ROOT = hasattr(os, "geteuid") and os.geteuid() == 0
 
 
-def scenario(body: str, demand: str = "main_vph = 1800.0\nramp_vph = 500.0\n") -> str:
+FLOWS = "main_vph = 1800.0\nramp_vph = 500.0\n"
+
+
+def scenario(body: str, demand: str = FLOWS) -> str:
     """A scenario file extending the shipped defaults, with ``body`` added."""
     return f'extends = "{DEFAULTS}"\n{body}\n[demand]\n{demand}'
 
@@ -48,6 +51,15 @@ TEXT_FILES = {
     "inputs/no_demand.toml": f'extends = "{DEFAULTS}"\n',
     "inputs/nan_planner.toml": "[planner]\nv_o_kmh = nan\n",
     "inputs/inf_cc1.toml": "[vehicle]\ncc1_s = inf\n",
+    "inputs/profile_start.toml": scenario("", FLOWS + "main_profile = [[10.0, 1600.0]]\n"),
+    "inputs/profile_order.toml": scenario(
+        "", FLOWS + "ramp_profile = [[0.0, 300.0], [3600.0, 500.0], [1800.0, 1.0]]\n"
+    ),
+    "inputs/profile_flow.toml": scenario("", FLOWS + "main_profile = [[0.0, 6000.0]]\n"),
+    "inputs/profile_shape.toml": scenario("", FLOWS + "main_profile = [[0.0, 1.0, 5.0]]\n"),
+    "inputs/profile_type.toml": scenario("", FLOWS + 'ramp_profile = [[0.0, "x"]]\n'),
+    "inputs/adaptive_hysteresis.toml": scenario("[adaptive]\non_benefit_s = 1.0\noff_benefit_s = 5.0"),
+    "inputs/adaptive_window.toml": scenario("[adaptive]\nloop_period_s = 120.0\nplan_window_s = 60.0"),
     "specs/ok.toml": 'scenarios = ["1A"]\ncontrollers = ["base"]\nseeds = 1\nduration_s = 10.0\n',
     "specs/unknown_scenario.toml": 'scenarios = ["1A", "XY"]\n',
     "specs/unknown_controller.toml": 'scenarios = ["1A"]\ncontrollers = ["bse"]\n',
@@ -163,6 +175,30 @@ CATALOGUE: dict[str, Bad] = {
     "run-extends-missing": bad("run", "inputs/extends_missing.toml", names="nowhere.toml"),
     "run-extends-folder": bad("run", "inputs/extends_folder.toml", names=("folder.toml", "is a folder")),
     "run-no-demand": bad("run", "inputs/no_demand.toml", names=("no_demand.toml", "[demand]")),
+    # ---- comc run: time-varying demand and the adaptive controller's settings
+    "run-profile-late-start": bad(
+        "run", "inputs/profile_start.toml", names=("profile_start.toml", "main_profile[0]", "10", "0 s")
+    ),
+    "run-profile-unordered": bad(
+        "run", "inputs/profile_order.toml", names=("ramp_profile[2]", "1800", "(3600, 86400] s")
+    ),
+    "run-profile-flow-range": bad(
+        "run", "inputs/profile_flow.toml", names=("main_profile[0]", "6000", "[0.0, 5000] veh/h")
+    ),
+    "run-profile-shape": bad("run", "inputs/profile_shape.toml", names=("main_profile[0]", "two numbers")),
+    "run-profile-type": bad(
+        "run", "inputs/profile_type.toml", names=("ramp_profile[0][1]", "'x'", "a number")
+    ),
+    "run-adaptive-hysteresis": bad(
+        "run",
+        "inputs/adaptive_hysteresis.toml",
+        names=("[adaptive]", "off_benefit_s = 5", "on_benefit_s = 1"),
+    ),
+    "run-adaptive-window": bad(
+        "run",
+        "inputs/adaptive_window.toml",
+        names=("[adaptive]", "plan_window_s = 60", "loop_period_s = 120"),
+    ),
     # ---- comc run: options against the same limits as the file keys
     "run-duration-nan": bad(
         "run", "2C", "--duration", "nan", names=("--duration", "nan", "(0.0, 86400.0] s")

@@ -39,6 +39,9 @@ class AdaptiveSpec:
     replan_se_band: float = field(default=2.0, metadata={"range": (0.0, 10.0), "unit": "standard errors"})
     """... and by more than this many standard errors of the estimate (a detected change); within a
     regime the inputs follow the growing window's estimate when it leaves the relative band alone."""
+    swap_gain: float = field(default=0.10, metadata={"range": (0.0, 10.0), "unit": ""})
+    """A new plan replaces the running one only if, by the planner's objective at the new demand, it
+    cuts the running plan's delay by more than this fraction (or the running one is infeasible there)."""
     min_plan_dwell_s: float = field(default=180.0, metadata={"range": (0.0, 7200.0), "unit": "s"})
     """Shortest time between two plan changes."""
     activation_z: float = field(default=0.5, metadata={"range": (0.0, 5.0), "unit": "standard errors"})

@@ -31,6 +31,7 @@ from comc_sim.controllers.adaptive.activation import decide, predicted_benefit_s
 from comc_sim.controllers.adaptive.estimator import Estimate, Interval, LoopEstimator
 from comc_sim.controllers.adaptive.gate import RampGate
 from comc_sim.controllers.adaptive.regime import Regime
+from comc_sim.controllers.adaptive.swap_rule import worth_swapping
 from comc_sim.controllers.adaptive.trace import TraceRow, trace_table
 from comc_sim.controllers.base import ControlLoop, Facade, SumoNeeds
 from comc_sim.controllers.comc import CoMCController
@@ -55,12 +56,6 @@ RAMP_LOOP = "adaptive_ramp"
 READ_LAG_S = 0.5
 """A loop interval is read this long after it ends (s), once SUMO has closed it."""
 
-V_C_CHANGE_KMH = 1.0
-"""A new plan whose n is the same, v_C within this (km/h) and d within ``D_CHANGE`` is not swapped in."""
-
-D_CHANGE = 0.05
-"""Relative change of d below which a plan with the same n and v_C is kept (see ``V_C_CHANGE_KMH``)."""
-
 
 class Mode(Enum):
     """Whether CoMC runs (the plan trace's ``mode`` column)."""
@@ -70,14 +65,6 @@ class Mode(Enum):
     ACTIVE = "active"
     HANDING_BACK = "handing_back"
     """Switched off: running cycles finish, then the ramp queue is released."""
-
-
-def differs(new: Plan, old: Plan) -> bool:
-    """Whether ``new`` is worth swapping in for ``old`` (another n, v_C or d beyond the tolerances)."""
-    if new.n != old.n:
-        return True
-    v_c_moved = abs(new.v_c_mps - old.v_c_mps) * 3.6 > V_C_CHANGE_KMH
-    return v_c_moved or abs(new.d_m - old.d_m) > D_CHANGE * old.d_m
 
 
 class AdaptiveCoMCController:
@@ -204,7 +191,8 @@ class AdaptiveCoMCController:
             if reason:
                 plan = Plan(False, reason, plan.variant, plan.main_vph, plan.ramp_vph)
         running = self.comc.plan if self.comc is not None else None
-        if self.mode is Mode.ACTIVE and plan.feasible and running is not None and differs(plan, running):
+        swap = running is not None and worth_swapping(running, plan, self.params, self.spec.swap_gain)
+        if self.mode is Mode.ACTIVE and swap:
             self.pending = plan
             assert self.comc is not None
             self.comc.appointing = False  # the running cycles finish under their plan
@@ -221,7 +209,7 @@ class AdaptiveCoMCController:
             self.comc = CoMCController(plan, self.params, self.seed, self.settings, border_m=self.border_m)
             self._gate = RampGate(sim, self.comc)
             self.comc.start(self._gate.facade())
-        elif differs(plan, self.comc.plan):
+        elif plan != self.comc.plan:
             self.swaps += 1
             swap_plan(self.comc, sim, plan, self.swaps)
         self.comc.appointing = True

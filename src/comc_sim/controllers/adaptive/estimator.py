@@ -79,6 +79,11 @@ class LoopEstimator:
         while self._intervals and self._intervals[-1].end_s - self._intervals[0].end_s >= self.history_s:
             self._intervals.popleft()
 
+    @property
+    def intervals(self) -> list[Interval]:
+        """The recorded intervals, oldest first."""
+        return list(self._intervals)
+
     def estimate(self, window_s: float) -> Estimate | None:
         """:func:`estimate` over the recorded intervals."""
         return estimate(list(self._intervals), window_s)

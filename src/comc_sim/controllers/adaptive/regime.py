@@ -2,8 +2,8 @@
 
 One :class:`Regime` per stream. A change is detected when the plan-window estimate lies beyond the
 hysteresis band around the input (both a relative band and a number of standard errors); the change
-is placed at the start of the window ending now whose estimate lies the most standard errors from
-the input (the shortest clearly new window), and from then on the input is estimated from the data
+is placed where a split of the recent counts into two Poisson rates is most likely (the largest
+likelihood ratio against one rate), and from then on the input is estimated from the data
 since the change, a window that grows up to ``regime_window_s``. Within a regime the input follows
 that estimate only when it leaves the relative band. Pure (no facade), tested by hand.
 """
@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 from comc_sim.adaptive_spec import AdaptiveSpec
-from comc_sim.controllers.adaptive.estimator import Estimate, LoopEstimator
+from comc_sim.controllers.adaptive.estimator import Estimate, Interval, LoopEstimator
 
 
 def outside_band(estimate: Estimate, input_vph: float, rel_band: float, se_band: float) -> bool:
@@ -22,20 +22,37 @@ def outside_band(estimate: Estimate, input_vph: float, rel_band: float, se_band:
     return gap > rel_band * input_vph and gap > se_band * estimate.se_vph
 
 
-def change_window_s(loop: LoopEstimator, input_vph: float, longest_s: float, step_s: float) -> float:
-    """The window ending now (a multiple of ``step_s``) whose estimate lies the most standard errors off.
+def _xlogx_rate(count: int, length_s: float) -> float:
+    """The term n log(n / T) of one segment's Poisson log-likelihood (the rest cancels in the ratio)."""
+    return count * math.log(count / length_s) if count > 0 else 0.0
 
-    Up to ``longest_s``; "off" is from ``input_vph``.
+
+def change_window_s(intervals: list[Interval], longest_s: float) -> float:
+    """Time since the most likely change of rate within the last ``longest_s`` (s).
+
+    The split of the intervals into an older and a newer segment, each at its own Poisson rate, with
+    the largest likelihood ratio against one rate for both; ``longest_s`` without a split.
     """
-    best_s, best_z = longest_s, -math.inf
-    k = 1
-    while k * step_s <= longest_s + 1e-9:
-        est = loop.estimate(k * step_s)
-        if est is not None and est.covered_s >= k * step_s - 1e-9:
-            z = abs(est.flow_vph - input_vph) / est.se_vph
-            if z > best_z:
-                best_s, best_z = k * step_s, z
-        k += 1
+    used: list[Interval] = []
+    covered = 0.0
+    for interval in reversed(intervals):
+        if covered + interval.length_s > longest_s + 1e-9:
+            break
+        used.append(interval)
+        covered += interval.length_s
+    total = sum(i.count for i in used)
+    best_s, best_gain = covered, 0.0
+    newer_n, newer_s = 0, 0.0
+    for interval in used[:-1]:
+        newer_n += interval.count
+        newer_s += interval.length_s
+        gain = (
+            _xlogx_rate(newer_n, newer_s)
+            + _xlogx_rate(total - newer_n, covered - newer_s)
+            - _xlogx_rate(total, covered)
+        )
+        if gain > best_gain + 1e-12:
+            best_s, best_gain = newer_s, gain
     return best_s
 
 
@@ -60,8 +77,7 @@ class Regime:
             recent, self.input_vph, spec.replan_rel_band, spec.replan_se_band
         ):
             detected = True
-            back_s = change_window_s(loop, self.input_vph, spec.plan_window_s, spec.loop_period_s)
-            self.start_s = now_s - back_s
+            self.start_s = now_s - change_window_s(loop.intervals, spec.regime_window_s)
         window = min(max(now_s - self.start_s, spec.plan_window_s), spec.regime_window_s)
         est = loop.estimate(window)
         if est is None:

@@ -1,0 +1,39 @@
+"""Whether a new plan is worth a swap: the running plan's predicted delay at the new demand.
+
+A swap costs a cycle (no new cycle begins until the running ones end, :mod:`.controller`), so the
+running plan is kept while it stays feasible at the newly estimated demand (eq. 29's range of d
+still holds it) and its delay, by the planner's own objective (1) at that demand, is within
+``min_gain`` of the new optimum's.
+"""
+
+from __future__ import annotations
+
+import math
+
+from comc_sim.plan import Plan, Variant
+from comc_sim.planner import Model
+from comc_sim.planner_inputs import SECONDS_PER_HOUR, PlannerParams
+
+D_TOLERANCE_M = 1.0
+"""The running d may lie this far outside the new demand's range of eq. (29) (m)."""
+
+
+def running_delay(
+    plan: Plan, params: PlannerParams, main_vph: float, ramp_vph: float, variant: Variant
+) -> float:
+    """Objective (1) of the running (n, d, v_C) at another demand (veh s / h); inf where infeasible there."""
+    model = Model(params, main_vph / SECONDS_PER_HOUR, ramp_vph / SECONDS_PER_HOUR, variant)
+    lb, ub = model.d_bounds(float(plan.n), plan.v_c_mps)
+    if not float(lb) - D_TOLERANCE_M <= plan.d_m <= float(ub) + D_TOLERANCE_M:
+        return math.inf
+    return float(model.objective(float(plan.n), plan.d_m, plan.v_c_mps))
+
+
+def worth_swapping(running: Plan, new: Plan, params: PlannerParams, min_gain: float) -> bool:
+    """Whether ``new`` (optimal at its demand) cuts the running plan's delay there by over ``min_gain``."""
+    if not new.feasible:
+        return False
+    if (running.n, running.v_c_mps, running.d_m) == (new.n, new.v_c_mps, new.d_m):
+        return False
+    old = running_delay(running, params, new.main_vph, new.ramp_vph, new.variant)
+    return old > (1.0 + min_gain) * new.delay_veh_s_per_h

@@ -1,0 +1,117 @@
+"""The adaptive controller's pure parts against hand-computed values: estimator, activation, regime."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from comc_sim.adaptive_spec import AdaptiveSpec
+from comc_sim.controllers.adaptive.activation import BENEFIT_S, decide, predicted_benefit_s
+from comc_sim.controllers.adaptive.estimator import Interval, LoopEstimator, estimate
+from comc_sim.controllers.adaptive.regime import Regime, change_window_s, outside_band
+
+
+def intervals(counts: list[int], speeds: list[float] | None = None, period: float = 60.0) -> list[Interval]:
+    speeds = speeds or [30.0] * len(counts)
+    return [Interval((i + 1) * period, period, c, v) for i, (c, v) in enumerate(zip(counts, speeds, strict=True))]
+
+
+# ---- estimator -------------------------------------------------------------------------------------
+def test_flow_se_and_speed_over_the_last_intervals_that_fit() -> None:
+    est = estimate(intervals([10, 20, 30], [30.0, 20.0, 25.0]), window_s=120.0)
+    assert est is not None
+    assert est.flow_vph == pytest.approx(50 / 120 * 3600)  # 1500 veh/h
+    assert est.se_vph == pytest.approx(math.sqrt(50) / 120 * 3600)  # 212.1 veh/h
+    assert est.speed_mps == pytest.approx((20 * 20 + 30 * 25) / 50)  # 23.0 m/s, count-weighted
+    assert est.covered_s == 120.0
+
+
+def test_a_window_longer_than_the_data_covers_what_there_is() -> None:
+    est = estimate(intervals([10, 20, 30]), window_s=300.0)
+    assert est is not None
+    assert (est.flow_vph, est.covered_s) == (pytest.approx(1200.0), 180.0)
+
+
+def test_an_empty_window_is_uncertain_not_certain() -> None:
+    est = estimate(intervals([0]), window_s=60.0)
+    assert est is not None
+    assert est.flow_vph == 0.0
+    assert est.se_vph == pytest.approx(60.0)  # sqrt(max(0, 1)) / 60 s
+    assert math.isnan(est.speed_mps)
+    assert est.shifted(-2.0) == 0.0
+    assert est.shifted(1.0) == pytest.approx(60.0)
+
+
+def test_no_estimate_without_an_interval_that_fits() -> None:
+    assert estimate([], 300.0) is None
+    assert estimate(intervals([5]), 30.0) is None
+
+
+def test_the_history_forgets_old_intervals() -> None:
+    loop = LoopEstimator(history_s=180.0)
+    for interval in intervals([100, 1, 1, 1]):
+        loop.add(interval)
+    assert [i.count for i in loop.intervals] == [1, 1, 1]
+
+
+# ---- activation --------------------------------------------------------------------------------------
+def test_the_benefit_map_returns_the_measurements_at_the_grid_points() -> None:
+    assert predicted_benefit_s(1600, 300) == pytest.approx(5.180 - 10.438)
+    assert predicted_benefit_s(1800, 500) == pytest.approx(263.276 - 27.021)
+    assert predicted_benefit_s(1800, 400) == pytest.approx(BENEFIT_S[1][1])
+
+
+def test_the_benefit_map_is_bilinear_and_held_at_the_edges() -> None:
+    corners = (BENEFIT_S[0][0], BENEFIT_S[0][1], BENEFIT_S[1][0], BENEFIT_S[1][1])
+    assert predicted_benefit_s(1700, 350) == pytest.approx(sum(corners) / 4)  # 10.20 s
+    assert predicted_benefit_s(1000, 100) == pytest.approx(BENEFIT_S[0][0])
+    assert predicted_benefit_s(3000, 900) == pytest.approx(BENEFIT_S[1][2])
+
+
+@pytest.mark.parametrize(
+    ("active", "low", "high", "expected"),
+    [
+        (False, 1.5, 9.0, True),  # on: the cautious benefit above on_s
+        (False, 0.5, 9.0, False),  # off stays off inside the band
+        (True, -3.0, 0.5, True),  # on stays on inside the band
+        (True, -3.0, -0.5, False),  # off: the generous benefit below off_s
+    ],
+)
+def test_the_rule_switches_with_hysteresis(active: bool, low: float, high: float, expected: bool) -> None:
+    assert decide(active, low, high, on_s=1.0, off_s=0.0) is expected
+
+
+# ---- regime ------------------------------------------------------------------------------------------
+def test_the_band_needs_both_the_relative_and_the_standard_error_margin() -> None:
+    est = estimate(intervals([5, 5, 5, 5, 8]), 300.0)  # 336 veh/h, se 69.4
+    assert est is not None
+    assert not outside_band(est, 300.0, 0.1, 2.0)  # 36 > 30 but < 138.8
+    assert outside_band(est, 300.0, 0.1, 0.5)
+
+
+def test_the_change_is_placed_where_two_rates_are_most_likely() -> None:
+    data = intervals([5] * 10 + [10] * 3)
+    assert change_window_s(data, 900.0) == 180.0
+    assert change_window_s(intervals([5] * 10), 900.0) == 600.0  # no split: all of it
+
+
+def test_a_step_is_followed_within_five_minutes() -> None:
+    """300 veh/h for 10 min, then 600 (5 then 10 per minute).
+
+    2 min in, the regime's growing window (720 s, 70 veh) reads 350, beyond the 10 % band: the input
+    follows. 3 min in the 300 s window reads 480, within 2 se (2 x 75.9) of 350; 4 min in 540 (45
+    veh), 190 above, beyond 2 se (2 x 80.5): a change, placed at 600 s (the likelihood split); the
+    input is the 300 s estimate, 540, then 600 once the window holds only the new rate.
+    """
+    spec = AdaptiveSpec()
+    regime, loop = Regime(spec), LoopEstimator(900.0)
+    proposals = []
+    for interval in intervals([5] * 10 + [10] * 6):
+        loop.add(interval)
+        proposed = regime.proposal(loop, interval.end_s)
+        if proposed is not None:
+            regime.input_vph = proposed
+            proposals.append((interval.end_s, round(proposed, 6)))
+    assert proposals == [(60.0, 300.0), (720.0, 350.0), (840.0, 540.0), (900.0, 600.0)]
+    assert regime.start_s == 600.0
