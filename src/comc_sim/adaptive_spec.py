@@ -29,6 +29,9 @@ class AdaptiveSpec:
     data since the change, a window that grows to this."""
     activation_window_s: float = field(default=600.0, metadata={"range": (60.0, 7200.0), "unit": "s"})
     """Rolling window of the flow estimates the activation rule reads (longer: less noise)."""
+    warmup_s: float = field(default=60.0, metadata={"range": (0.0, 3600.0), "unit": "s"})
+    """Loop intervals ending by then are not counted (the corridor fills: the first vehicles reach the
+    mainline loop after about 15 s)."""
     min_coverage_s: float = field(default=120.0, metadata={"range": (1.0, 3600.0), "unit": "s"})
     """No decision before the loops have counted this long (their uncertainty is in the rule)."""
     replan_period_s: float = field(default=60.0, metadata={"range": (1.0, 3600.0), "unit": "s"})
@@ -36,9 +39,10 @@ class AdaptiveSpec:
     replan_rel_band: float = field(default=0.10, metadata={"range": (0.0, 1.0), "unit": ""})
     """Hysteresis: the plan's input flows change only when an estimate differs from them by more than
     this fraction ..."""
-    replan_se_band: float = field(default=2.0, metadata={"range": (0.0, 10.0), "unit": "standard errors"})
-    """... and by more than this many standard errors of the estimate (a detected change); within a
-    regime the inputs follow the growing window's estimate when it leaves the relative band alone."""
+    replan_se_band: float = field(default=2.5, metadata={"range": (0.0, 10.0), "unit": "standard errors"})
+    """... and by more than this many standard errors of the estimate (a detected change, placed by a
+    likelihood split; the inputs then wait for a plan window of new data). Within a regime the inputs
+    follow the growing window's estimate whenever it leaves the relative band."""
     swap_gain: float = field(default=0.10, metadata={"range": (0.0, 10.0), "unit": ""})
     """A new plan replaces the running one only if, by the planner's objective at the new demand, it
     cuts the running plan's delay by more than this fraction (or the running one is infeasible there)."""

@@ -26,6 +26,7 @@ from typing import Any
 from tqdm import tqdm
 
 from comc_sim.config import ConfigError, from_mapping, read_toml
+from comc_sim.controller_names import PAPER_COMC
 from comc_sim.planner_inputs import builtin_scenario_dir
 
 RUNS_DIR = "runs"
@@ -51,7 +52,7 @@ class BatchSpec:
 
     scenarios: tuple[str, ...]
     """Scenario names (built-in) or TOML paths (relative to the spec file)."""
-    controllers: tuple[str, ...] = ("base", "comc")
+    controllers: tuple[str, ...] = ("base", PAPER_COMC)
     seeds: tuple[int, ...] = (1,)
     duration_s: float = field(default=0.0, metadata={"range": (0.0, 86400.0), "unit": "s"})
     """Horizon of every run; 0 keeps each scenario's own."""

@@ -29,6 +29,7 @@ import pandas as pd
 
 from comc_sim.batch import BatchSpec, run_batch
 from comc_sim.config import ConfigError, from_mapping, read_toml
+from comc_sim.controller_names import PAPER_COMC
 from comc_sim.planner_inputs import builtin_scenario_dir
 
 MAP_CSV = "map.csv"
@@ -155,7 +156,7 @@ def map_batches(spec: MapSpec, cells: list[Path]) -> list[BatchSpec]:
     batches = []
     if feasible:
         batches.append(
-            BatchSpec(tuple(str(p) for p in feasible), ("base", "comc"), spec.seeds, spec.duration_s,
+            BatchSpec(tuple(str(p) for p in feasible), ("base", PAPER_COMC), spec.seeds, spec.duration_s,
                       behaviours=spec.behaviours)
         )  # fmt: skip
     if infeasible:
@@ -164,7 +165,7 @@ def map_batches(spec: MapSpec, cells: list[Path]) -> list[BatchSpec]:
                       behaviours=spec.behaviours)
         )  # fmt: skip
         batches.append(
-            BatchSpec((str(infeasible[0]),), ("comc",), spec.seeds[:1], spec.duration_s,
+            BatchSpec((str(infeasible[0]),), (PAPER_COMC,), spec.seeds[:1], spec.duration_s,
                       behaviours=spec.behaviours[:1])
         )  # fmt: skip
     return batches
@@ -177,7 +178,7 @@ def with_fallback_runs(runs: pd.DataFrame) -> pd.DataFrame:
     of a cell and seed is never replaced.
     """
     key = ["behaviour", "main_vph", "ramp_vph", "seed"]
-    comc = runs[runs["controller"] == "comc"]
+    comc = runs[runs["controller"] == PAPER_COMC]
     have = set(map(tuple, comc[key].itertuples(index=False)))
     cells_with_comc = set(map(tuple, comc[key[:3]].itertuples(index=False)))
     inactive = comc[~comc["comc_active"].astype(bool)]
@@ -191,14 +192,14 @@ def with_fallback_runs(runs: pd.DataFrame) -> pd.DataFrame:
         if cell in cells_with_comc and (r["main_vph"], r["ramp_vph"]) not in inactive_cells:
             continue
         rows.append(
-            {**r.to_dict(), "controller": "comc", "comc_active": False, "run": f"{r['run']} (as base)"}
+            {**r.to_dict(), "controller": PAPER_COMC, "comc_active": False, "run": f"{r['run']} (as base)"}
         )
     return pd.concat([runs, pd.DataFrame(rows)], ignore_index=True) if rows else runs
 
 
 def fallback_check(runs: pd.DataFrame) -> str:
     """The CoMC check run of an infeasible cell against the base run of the same seed."""
-    comc = runs[(runs["controller"] == "comc") & ~runs["comc_active"].astype(bool)]
+    comc = runs[(runs["controller"] == PAPER_COMC) & ~runs["comc_active"].astype(bool)]
     if comc.empty:
         return "no infeasible cell"
     r = comc.iloc[0]
@@ -230,7 +231,7 @@ def aggregate_map(runs: pd.DataFrame, v_o_kmh: float, v_crit_kmh: float) -> pd.D
     rows = []
     for (behaviour, main, ramp), cell in runs.groupby(["behaviour", "main_vph", "ramp_vph"], sort=True):
         base = cell[cell["controller"] == "base"].set_index("seed")
-        comc = cell[cell["controller"] == "comc"].set_index("seed")
+        comc = cell[cell["controller"] == PAPER_COMC].set_index("seed")
         seeds = sorted(set(base.index) & set(comc.index))
         if not seeds:
             continue
@@ -262,7 +263,7 @@ def aggregate_map(runs: pd.DataFrame, v_o_kmh: float, v_crit_kmh: float) -> pd.D
             "base_ramp_served": _served(base),
             "comc_stalls": bool(_served(comc) < STALL_SERVED_SHARE),
         }
-        for who, frame in (("base", base), ("comc", comc)):
+        for who, frame in (("base", base), (PAPER_COMC, comc)):
             for col in ("collisions", "teleports", "emergency_brakes"):
                 row[f"{who}_{col}"] = int(frame[col].sum())
         rows.append(row)

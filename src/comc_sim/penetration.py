@@ -10,6 +10,7 @@ import math
 
 import pandas as pd
 
+from comc_sim.controller_names import PAPER_COMC
 from comc_sim.planner_inputs import load_paper
 from comc_sim.report import ci_halfwidth
 
@@ -51,7 +52,7 @@ def penetration_table(runs: pd.DataFrame) -> pd.DataFrame:
 
 
 def break_even(
-    table: pd.DataFrame, controller: str = "comc", measure: str = "overall_delay_s"
+    table: pd.DataFrame, controller: str = PAPER_COMC, measure: str = "overall_delay_s"
 ) -> dict[str, float]:
     """Per demand: the lowest CAV share from which ``controller`` beats base at every higher share.
 

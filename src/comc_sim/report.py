@@ -18,6 +18,7 @@ from scipy import stats
 
 from comc_sim.batch import FAILED_DIR, RUNS_DIR
 from comc_sim.config import read_toml
+from comc_sim.controller_names import ADAPTIVE_COMC, PAPER_COMC, paper_key
 from comc_sim.metrics import COMC_METRICS, SAFETY_METRICS, STREAMS, TRAVEL_METRICS
 from comc_sim.planner_inputs import builtin_scenario_dir
 from comc_sim.run_files import check_tables, read_json_object
@@ -87,14 +88,14 @@ class PaperResults:
 
     def get(self, measure: str, controller: str, scenario: str, stream: str) -> float:
         """One published number, NaN where the paper has none."""
-        row = self.values.get(f"{measure}_s", {}).get(controller, {}).get(scenario)
+        row = self.values.get(f"{measure}_s", {}).get(paper_key(controller), {}).get(scenario)
         if row is None:
             return math.nan
         return float(row[STREAMS.index(stream)])
 
     def throughput(self, controller: str, scenario: str) -> float:
         """The published throughput (veh/h), NaN where the paper gives none."""
-        value = self.values.get("throughput_vph", {}).get(controller, {}).get(scenario)
+        value = self.values.get("throughput_vph", {}).get(paper_key(controller), {}).get(scenario)
         return math.nan if value is None else float(value)
 
 
@@ -117,10 +118,10 @@ def results_table(agg: pd.DataFrame, paper: PaperResults, measure: str) -> pd.Da
     return pd.DataFrame(rows)
 
 
-COMPARED = ("comc", "alinea")
+COMPARED = (PAPER_COMC, ADAPTIVE_COMC, "alinea")
 """Controllers compared with base in Fig. 8 (the paper has CoMC only: its changes are NaN for others)."""
 
-CASE_NAMES = {"base": "base", "comc": "CoMC", "alinea": "ALINEA"}
+CASE_NAMES = {"base": "base", PAPER_COMC: "CoMC", ADAPTIVE_COMC: "CoMC adaptive", "alinea": "ALINEA"}
 """How the report names the controllers."""
 
 
@@ -161,9 +162,8 @@ def sign_agreement(changes: pd.DataFrame, streams: tuple[str, ...] = ("ramp", "o
     """How many delay-change signs (CoMC against base) agree with the paper's: (agreeing, compared)."""
     if changes.empty:
         return 0, 0
-    cells = changes[
-        (changes["measure"] == "delay") & changes["stream"].isin(streams) & (changes["controller"] == "comc")
-    ]
+    ours = (changes["controller"] == PAPER_COMC) & changes["stream"].isin(streams)
+    cells = changes[(changes["measure"] == "delay") & ours]
     cells = cells.dropna(subset=["change_pct", "paper_change_pct"])
     agree = int((np.sign(cells["change_pct"]) == np.sign(cells["paper_change_pct"])).sum())
     return agree, len(cells)
@@ -256,7 +256,7 @@ def safety_table(runs: pd.DataFrame) -> pd.DataFrame:
 
 def comc_table(runs: pd.DataFrame) -> pd.DataFrame:
     """CoMC's execution figures (cycles, platoon size, arrival error, merge failures) per scenario."""
-    comc = runs[runs["controller"] == "comc"]
+    comc = runs[runs["controller"] == PAPER_COMC]
     present = [c for c in COMC_COLUMNS if c in comc]
     if comc.empty or not present:
         return pd.DataFrame(columns=["scenario", *present])
@@ -314,7 +314,7 @@ SPLIT_PARTS = ("approach", "formation", "wait_f", "release", "merge", "downstrea
 
 def ramp_split_table(runs: pd.DataFrame) -> pd.DataFrame:
     """Per CoMC scenario: the measured ramp delay, the mean of each part, the model's parts, ratios."""
-    comc = runs[runs["controller"] == "comc"]
+    comc = runs[runs["controller"] == PAPER_COMC]
     needed = [f"ramp_delay_{p}_s" for p in SPLIT_PARTS] + [f"model_ramp_delay_{p}_s" for p in SPLIT_PARTS]
     if comc.empty or not all(c in comc for c in needed):
         return pd.DataFrame()

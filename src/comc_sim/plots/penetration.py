@@ -10,12 +10,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import pandas as pd
 
+from comc_sim.controller_names import PAPER_COMC
 from comc_sim.plots.planner import PAPER_RC
 
 CONTROLLER_STYLE = {
     "base": ("0.2", "o", "base"),
     "alinea": ("C1", "s", "ALINEA"),
-    "comc": ("C0", "^", "CoMC"),
+    PAPER_COMC: ("C0", "^", "CoMC"),
 }
 """Colour, marker and label per controller."""
 

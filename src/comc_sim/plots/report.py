@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
 
+from comc_sim.controller_names import ADAPTIVE_COMC, PAPER_COMC
 from comc_sim.planner_inputs import load_paper
 from comc_sim.plots.planner import PAPER_RC, plot_capacity, plot_vc_curve
 from comc_sim.plots.runs import (
@@ -28,7 +29,7 @@ from comc_sim.timespace import CELL_M, CELL_S, Grid, edie_cells, mainline_sample
 WINDOW_S = 300.0
 """Length of the Fig. 7 trajectory window (five minutes, as in the paper)."""
 
-CASE_LABEL = {"base": "base", "comc": "CoMC"}
+CASE_LABEL = {"base": "base", PAPER_COMC: "CoMC", ADAPTIVE_COMC: "CoMC adaptive"}
 """How the controllers are named in figures."""
 
 STREAM_STYLE = {"mainline": "0.2", "ramp": "C3", "overall": "C0"}
@@ -59,7 +60,7 @@ def plot_trajectory_pair(batch_dir: Path, scenario: str, seed: int, duration_s: 
     window = trajectory_window(duration_s)
     with plt.rc_context(PAPER_RC):
         fig, axes = plt.subplots(2, 1, figsize=(7.0, 5.6), sharex=True, sharey=True)
-        for ax, controller in zip(axes, ("base", "comc"), strict=True):
+        for ax, controller in zip(axes, ("base", PAPER_COMC), strict=True):
             run_dir = _run_dir(batch_dir, scenario, controller, seed)
             traj = pd.read_parquet(run_dir / "trajectories.parquet")
             draw_timespace(ax, traj, window, run_marks(run_dir))
@@ -91,7 +92,7 @@ def _change_bars(ax: Axes, part: pd.DataFrame, scenarios: list[str], controllers
                 pos, rows["change_pct"], width, color=STREAM_STYLE[stream], hatch="////" if hatched else None,
                 alpha=0.55 if hatched else 1.0, label=f"{stream} (ALINEA)" if hatched else stream,
             )  # fmt: skip
-            if controller == "comc":
+            if controller == PAPER_COMC:
                 ax.scatter(pos, rows["paper_change_pct"], marker="_", s=90, color="k", zorder=3, lw=1.5)
     ax.axhline(0, color="k", lw=0.6)
     ax.set_xticks(x, scenarios)
@@ -104,7 +105,7 @@ def plot_delay_change(changes: pd.DataFrame, out: Path) -> Path:
     paper's changes with CoMC.
     """
     scenarios = sorted(changes["scenario"].unique())
-    controllers = [c for c in ("comc", "alinea") if c in set(changes["controller"])]
+    controllers = [c for c in (PAPER_COMC, ADAPTIVE_COMC, "alinea") if c in set(changes["controller"])]
     with plt.rc_context(PAPER_RC):
         fig, axes = plt.subplots(1, 2, figsize=(7.2, 2.8), sharey=False)
         for ax, measure, title in zip(axes, ("travel_time", "delay"), ("travel time", "delay"), strict=True):
@@ -149,7 +150,7 @@ def plot_contour_grid(batch_dir: Path, scenarios: list[str], seed: int, out: Pat
         )
         mesh = None
         for row, scenario in enumerate(scenarios):
-            for col, controller in enumerate(("base", "comc")):
+            for col, controller in enumerate(("base", PAPER_COMC)):
                 ax = axes[row][col]
                 run_dir = _run_dir(batch_dir, scenario, controller, seed)
                 mesh = draw_speed_contour(ax, *edie_grid(run_dir))
@@ -217,7 +218,7 @@ def report_figures(
     pairs = sorted(
         (str(scenario), int(str(seed)))
         for (scenario, seed), group in runs.groupby(["scenario", "seed"])
-        if {"base", "comc"} <= set(group["controller"])
+        if {"base", PAPER_COMC} <= set(group["controller"])
     )
     first_seed: dict[str, int] = {}
     for scenario, seed in pairs:

@@ -99,10 +99,10 @@ def test_the_change_is_placed_where_two_rates_are_most_likely() -> None:
 def test_a_step_is_followed_within_five_minutes() -> None:
     """300 veh/h for 10 min, then 600 (5 then 10 per minute).
 
-    2 min in, the regime's growing window (720 s, 70 veh) reads 350, beyond the 10 % band: the input
-    follows. 3 min in the 300 s window reads 480, within 2 se (2 x 75.9) of 350; 4 min in 540 (45
-    veh), 190 above, beyond 2 se (2 x 80.5): a change, placed at 600 s (the likelihood split); the
-    input is the 300 s estimate, 540, then 600 once the window holds only the new rate.
+    Within the first regime the input follows the growing window (up to 900 s) beyond the 10 % band:
+    2 min in, 70 veh in 720 s read 350 (> 330); 4 min in, 90 veh in 840 s read 385.7 (> 385). 5 min
+    in, the 300 s window reads 600, 214.3 above 385.7, beyond 2.5 se (2.5 x 84.9 = 212.1): a change,
+    placed at 600 s by the likelihood split, with a plan window of new data already: the input is 600.
     """
     spec = AdaptiveSpec()
     regime, loop = Regime(spec), LoopEstimator(900.0)
@@ -113,5 +113,26 @@ def test_a_step_is_followed_within_five_minutes() -> None:
         if proposed is not None:
             regime.input_vph = proposed
             proposals.append((interval.end_s, round(proposed, 6)))
-    assert proposals == [(60.0, 300.0), (720.0, 350.0), (840.0, 540.0), (900.0, 600.0)]
+    assert proposals == [(60.0, 300.0), (720.0, 350.0), (840.0, 385.714286), (900.0, 600.0)]
+    assert regime.start_s == 600.0
+
+
+def test_after_a_change_the_input_waits_for_a_plan_window_of_new_data() -> None:
+    """300 then 1200 veh/h (5 then 20 per minute).
+
+    1 min in, the growing window (70 veh in 660 s) reads 381.8, beyond 10 %: the input follows. 2 min
+    in, the 300 s window reads 660, 278 above, beyond 2.5 se (2.5 x 89.0): a change, placed at 600 s;
+    the input waits (no move at 780 and 840 s) for 300 s of new data, then takes their 1200.
+    """
+    spec = AdaptiveSpec()
+    regime, loop = Regime(spec), LoopEstimator(900.0)
+    regime.input_vph = 300.0
+    moves = []
+    for interval in intervals([5] * 10 + [20] * 5):
+        loop.add(interval)
+        proposed = regime.proposal(loop, interval.end_s)
+        if proposed is not None:
+            regime.input_vph = proposed
+            moves.append((interval.end_s, round(proposed, 6)))
+    assert moves == [(660.0, 381.818182), (900.0, 1200.0)]
     assert regime.start_s == 600.0

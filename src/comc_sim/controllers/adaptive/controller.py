@@ -143,6 +143,8 @@ class AdaptiveCoMCController:
         end = self._next_read_s - READ_LAG_S
         self._next_read_s += period
         for loop_id, est in ((MAIN_LOOP, self.main), (RAMP_LOOP, self.ramp)):
+            if end <= self.spec.warmup_s + 1e-9:
+                continue
             est.add(Interval(end, period, sim.loop_vehicles(loop_id), sim.loop_speed_mps(loop_id)))
 
     def _decide(self, sim: Facade, now: float) -> None:

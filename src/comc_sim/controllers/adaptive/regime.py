@@ -67,23 +67,24 @@ class Regime:
         """Data from this time on belong to the present regime."""
 
     def proposal(self, loop: LoopEstimator, now_s: float) -> float | None:
-        """A new input flow (veh/h) for the plan, or None to keep it (None also without data)."""
+        """A new input flow (veh/h) for the plan, or None to keep it (None also without data).
+
+        The first estimate is taken as it comes; after a detected change the input waits until the
+        new regime's data cover ``plan_window_s``, then follows their estimate (a window that grows
+        to ``regime_window_s``) whenever it leaves the relative band.
+        """
         spec = self.spec
         recent = loop.estimate(spec.plan_window_s)
         if recent is None:
             return None
-        detected = False
-        if self.input_vph is not None and outside_band(
-            recent, self.input_vph, spec.replan_rel_band, spec.replan_se_band
-        ):
-            detected = True
+        if self.input_vph is None:
+            return recent.flow_vph
+        if outside_band(recent, self.input_vph, spec.replan_rel_band, spec.replan_se_band):
             self.start_s = now_s - change_window_s(loop.intervals, spec.regime_window_s)
-        window = min(max(now_s - self.start_s, spec.plan_window_s), spec.regime_window_s)
-        est = loop.estimate(window)
-        if est is None:
+        since_s = now_s - self.start_s
+        if since_s < spec.plan_window_s - 1e-9:
+            return None  # a change detected: wait for a plan window of the new regime's data
+        est = loop.estimate(min(since_s, spec.regime_window_s))
+        if est is None or abs(est.flow_vph - self.input_vph) <= spec.replan_rel_band * self.input_vph:
             return None
-        if self.input_vph is None or detected:
-            return est.flow_vph
-        if abs(est.flow_vph - self.input_vph) > spec.replan_rel_band * self.input_vph:
-            return est.flow_vph
-        return None
+        return est.flow_vph
