@@ -24,10 +24,10 @@ class AdaptiveSpec:
     plan_window_s: float = field(default=300.0, metadata={"range": (60.0, 3600.0), "unit": "s"})
     """Rolling window of the flow estimates a change of demand is detected from (and of the trace's
     estimates)."""
-    regime_window_s: float = field(default=900.0, metadata={"range": (60.0, 7200.0), "unit": "s"})
+    regime_window_s: float = field(default=1800.0, metadata={"range": (60.0, 7200.0), "unit": "s"})
     """Longest window of the plan's input flows: after a detected change they are estimated from the
     data since the change, a window that grows to this."""
-    activation_window_s: float = field(default=600.0, metadata={"range": (60.0, 7200.0), "unit": "s"})
+    activation_window_s: float = field(default=900.0, metadata={"range": (60.0, 7200.0), "unit": "s"})
     """Rolling window of the flow estimates the activation rule reads (longer: less noise)."""
     warmup_s: float = field(default=60.0, metadata={"range": (0.0, 3600.0), "unit": "s"})
     """Loop intervals ending by then are not counted (the corridor fills: the first vehicles reach the
@@ -48,11 +48,14 @@ class AdaptiveSpec:
     cuts the running plan's delay by more than this fraction (or the running one is infeasible there)."""
     min_plan_dwell_s: float = field(default=180.0, metadata={"range": (0.0, 7200.0), "unit": "s"})
     """Shortest time between two plan changes."""
-    activation_z: float = field(default=0.5, metadata={"range": (0.0, 5.0), "unit": "standard errors"})
+    activation_z: float = field(default=0.75, metadata={"range": (0.0, 5.0), "unit": "standard errors"})
     """The rule reads the predicted benefit at the flows this many standard errors below the estimates
     to switch on, above them to switch off."""
     on_benefit_s: float = field(default=1.0, metadata={"range": (-1000.0, 1000.0), "unit": "s"})
     """Switch on when the predicted overall-delay benefit over uncontrolled merging exceeds this."""
+    fast_on_benefit_s: float = field(default=20.0, metadata={"range": (-1000.0, 1000.0), "unit": "s"})
+    """Switch on sooner, from the plan window's estimates (at the same cautious flows), where the
+    predicted benefit is this large (a demand surge towards breakdown: the activation window lags)."""
     off_benefit_s: float = field(default=0.0, metadata={"range": (-1000.0, 1000.0), "unit": "s"})
     """Switch off (hand the corridor back) when it falls below this."""
     min_switch_dwell_s: float = field(default=300.0, metadata={"range": (0.0, 7200.0), "unit": "s"})
@@ -60,6 +63,11 @@ class AdaptiveSpec:
 
     def validate(self) -> None:
         """Hysteresis the right way round; windows that hold at least one loop interval."""
+        if self.fast_on_benefit_s < self.on_benefit_s:
+            raise ConfigError(
+                f"fast_on_benefit_s = {self.fast_on_benefit_s:g} s is below on_benefit_s = "
+                f"{self.on_benefit_s:g} s; allowed fast_on_benefit_s >= on_benefit_s"
+            )
         if self.off_benefit_s > self.on_benefit_s:
             raise ConfigError(
                 f"off_benefit_s = {self.off_benefit_s:g} s is above on_benefit_s = {self.on_benefit_s:g} s; "

@@ -14,7 +14,8 @@ from comc_sim.controllers.adaptive.regime import Regime, change_window_s, outsid
 
 def intervals(counts: list[int], speeds: list[float] | None = None, period: float = 60.0) -> list[Interval]:
     speeds = speeds or [30.0] * len(counts)
-    return [Interval((i + 1) * period, period, c, v) for i, (c, v) in enumerate(zip(counts, speeds, strict=True))]
+    pairs = enumerate(zip(counts, speeds, strict=True))
+    return [Interval((i + 1) * period, period, c, v) for i, (c, v) in pairs]
 
 
 # ---- estimator -------------------------------------------------------------------------------------

@@ -160,6 +160,8 @@ class AdaptiveCoMCController:
         z = spec.activation_z
         low = predicted_benefit_s(main_a.shifted(-z), ramp_a.shifted(-z))
         high = predicted_benefit_s(main_a.shifted(z), ramp_a.shifted(z))
+        if predicted_benefit_s(main.shifted(-z), ramp.shifted(-z)) > spec.fast_on_benefit_s:
+            low = max(low, spec.fast_on_benefit_s)  # a surge: the plan window alone is convincing
         # an infeasible new plan while CoMC runs keeps the running one (switching off at a demand
         # beyond the plan's reach would leave the merge to break down)
         feasible = (candidate is not None and candidate.feasible) or self.mode is Mode.ACTIVE

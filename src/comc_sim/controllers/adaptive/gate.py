@@ -33,19 +33,33 @@ class RampGate:
         self._sim = sim
         self._ctrl = ctrl
         self.gated: list[str] = []
+        """Every ramp vehicle hidden from CoMC."""
+        self._on_ramp: list[str] = []
+        """Hidden vehicles still upstream of MP."""
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._sim, name)
 
     def departed(self) -> list[str]:
-        """The departures of this step, without the ramp vehicles the queue has no place for."""
+        """The departures of this step, without the ramp vehicles the queue has no place for.
+
+        Once one is hidden, so are those after it until it has left the ramp: a queued vehicle never
+        stands behind one that CoMC does not drive.
+        """
+        departed = self._sim.departed()
+        if not departed:
+            return departed
         places = ramp_places(self._ctrl, self._sim.geometry().ramp_m)
         queued = len(self._ctrl.queue.vehicles)
+        if self._on_ramp:
+            present = set(self._sim.vehicles("ramp"))
+            self._on_ramp = [v for v in self._on_ramp if v in present and self._sim.x_m(v) < 0]
         out = []
-        for veh in self._sim.departed():
+        for veh in departed:
             if self._sim.stream(veh) == "ramp":
-                if queued >= places:
+                if queued >= places or self._on_ramp:
                     self.gated.append(veh)
+                    self._on_ramp.append(veh)
                     continue
                 queued += 1
             out.append(veh)

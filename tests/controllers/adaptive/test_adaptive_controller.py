@@ -1,0 +1,133 @@
+"""The adaptive controller against the fake facade: off at 1A's demand, on at 2C's, hand-back, swaps."""
+
+from __future__ import annotations
+
+import pytest
+
+from comc_sim.adaptive_spec import AdaptiveSpec
+from comc_sim.controllers.adaptive import AdaptiveCoMCController
+from comc_sim.controllers.adaptive.controller import MAIN_LOOP, RAMP_LOOP, Mode
+from comc_sim.controllers.adaptive.gate import RampGate, ramp_places
+from comc_sim.controllers.base import LaneChanges
+from comc_sim.controllers.comc import CoMCController
+from comc_sim.controllers.comc.replan import hand_back_queue, settle_wait_position, swap_plan
+from comc_sim.planner import plan_for
+from comc_sim.planner_inputs import default_params
+from comc_sim.run_scenario import CoMCSpec
+from fake_facade import FakeFacade
+
+PARAMS = default_params()
+
+
+def adaptive(**spec: float) -> AdaptiveCoMCController:
+    return AdaptiveCoMCController(PARAMS, 3, CoMCSpec(), AdaptiveSpec(**spec))  # type: ignore[arg-type]
+
+
+def counting(sim: FakeFacade, main_per_min: int, ramp_per_min: int) -> None:
+    sim.loop_counts = {MAIN_LOOP: main_per_min, RAMP_LOOP: ramp_per_min}
+    sim.loop_speeds_mps = {MAIN_LOOP: 33.3, RAMP_LOOP: 16.7}
+
+
+def test_the_loops_are_upstream_on_the_mainline_and_at_the_ramp_entry() -> None:
+    loops = {loop.loop_id: loop for loop in adaptive().needs.loops}
+    assert (loops[MAIN_LOOP].stream, loops[MAIN_LOOP].x_m) == ("main", -1500.0)
+    assert (loops[RAMP_LOOP].stream, loops[RAMP_LOOP].x_m) == ("ramp", -690.0)
+    assert {loop.period_s for loop in loops.values()} == {60.0}
+
+
+def test_at_1a_demand_comc_stays_off_and_nobody_is_held() -> None:
+    sim, ctl = FakeFacade(), adaptive()
+    counting(sim, 27, 5)  # 1620 + 300 veh/h: 1A, where CoMC costs delay
+    ctl.start(sim)
+    sim.advance(ctl, 900.0)
+    sim.add("ramp.0", "ramp", -650.0)
+    sim.advance(ctl, 60.0)
+    assert ctl.mode is Mode.INACTIVE and ctl.comc is None
+    assert not [e for e in sim.log if e[1] == "hold"]
+    trace = ctl.tables()["plan_trace"]
+    assert len(trace) == 13  # a decision a minute from 180.5 s to 900.5 s (the warm-up minute not counted)
+    assert trace["main_est_vph"].iloc[-1] == pytest.approx(1620.0)
+    assert trace["ramp_est_vph"].iloc[-1] == pytest.approx(300.0)
+    assert (trace["mode"] == "inactive").all()
+    assert (trace["benefit_low_s"] < 1.0).all()
+
+
+def test_at_2c_demand_comc_switches_on_with_the_estimated_plan() -> None:
+    sim, ctl = FakeFacade(), adaptive()
+    counting(sim, 30, 8)  # 1800 + 480 veh/h
+    ctl.start(sim)
+    sim.advance(ctl, 200.0)  # first decision at 180.5 s: 120 s of counts, too uncertain
+    assert ctl.mode is Mode.INACTIVE
+    sim.advance(ctl, 50.0)  # at 240.5 s, 180 s of counts: benefit 13 s at the cautious flows
+    assert ctl.mode is Mode.ACTIVE and ctl.comc is not None
+    assert ctl.comc.plan == plan_for(PARAMS, 1800.0, 480.0)
+    sim.add("ramp.0", "ramp", -650.0)
+    sim.advance(ctl, 1.0)
+    assert ("hold" in {e[1] for e in sim.log if e[2] == "ramp.0"})
+
+
+def test_switching_off_releases_the_queue_and_leaves_new_arrivals_alone() -> None:
+    sim, ctl = FakeFacade(), adaptive(min_switch_dwell_s=0.0)
+    counting(sim, 30, 8)
+    ctl.start(sim)
+    sim.advance(ctl, 250.0)
+    for i in range(3):  # fewer than n: they queue and wait
+        sim.add(f"ramp.{i}", "ramp", -650.0 - 40.0 * i)
+    sim.advance(ctl, 60.0)
+    assert ctl.comc is not None and len(ctl.comc.queue.vehicles) == 3
+    counting(sim, 20, 2)  # 1200 + 120 veh/h: no benefit
+    sim.advance(ctl, 900.0)
+    assert ctl.mode is Mode.INACTIVE and ctl.handed_back == 3
+    assert ctl.comc.queue.vehicles == []
+    for i in range(3):
+        v = sim.fleet.get(f"ramp.{i}")
+        assert v is None or (v.hold_x_m is None and v.lane_changes is LaneChanges.DEFAULT)
+    sim.add("ramp.9", "ramp", -650.0)
+    sim.advance(ctl, 5.0)
+    assert not [e for e in sim.log if e[1] == "hold" and e[2] == "ramp.9"]
+
+
+def idle_comc(sim: FakeFacade, plan_main: float, plan_ramp: float, queued: int) -> CoMCController:
+    ctl = CoMCController(plan_for(PARAMS, plan_main, plan_ramp), PARAMS, 3, CoMCSpec())
+    ctl.start(sim)
+    ctl.appointing = False
+    for i in range(queued):
+        sim.add(f"ramp.{i}", "ramp", -ctl.plan.wait_position_m - 20.0 - 30.0 * i)
+    sim.advance(ctl, 60.0)
+    return ctl
+
+
+def test_a_swap_moves_wp_up_at_once_and_back_only_once_the_queue_is_empty() -> None:
+    sim = FakeFacade()
+    ctl = idle_comc(sim, 1800.0, 500.0, queued=2)  # S = 448 m
+    small = plan_for(PARAMS, 1800.0, 300.0)  # S = 382 m
+    swap_plan(ctl, sim, small, 1)
+    assert ctl.plan == small and ctl.facilitation.plan == small and ctl.platoons.plan == small
+    assert ctl.queue.place_x_m(0) == pytest.approx(-small.wait_position_m)
+    large = plan_for(PARAMS, 1800.0, 500.0)
+    swap_plan(ctl, sim, large, 2)
+    assert ctl.queue.place_x_m(0) == pytest.approx(-small.wait_position_m)  # the queue keeps its places
+    assert hand_back_queue(ctl, sim) == 2
+    settle_wait_position(ctl)
+    assert ctl.queue.place_x_m(0) == pytest.approx(-large.wait_position_m)
+
+
+def test_a_swap_needs_an_idle_controller() -> None:
+    sim = FakeFacade()
+    ctl = idle_comc(sim, 1800.0, 500.0, queued=0)
+    ctl._open.append(object())  # type: ignore[arg-type]
+    with pytest.raises(RuntimeError, match="between cycles"):
+        swap_plan(ctl, sim, plan_for(PARAMS, 1800.0, 300.0), 1)
+
+
+def test_the_gate_hides_ramp_departures_once_the_ramp_is_full() -> None:
+    sim = FakeFacade()
+    ctl = idle_comc(sim, 1800.0, 500.0, queued=0)
+    places = ramp_places(ctl, sim.geometry().ramp_m)
+    # 700 m ramp - 50.5 m braking - 447.7 m to WP = 201.8 m, 7.87 m a place: 25, minus 2 kept free
+    assert places == 23
+    gate = RampGate(sim, ctl)
+    ctl.queue.vehicles = [f"q{i}" for i in range(places)]
+    sim.add("ramp.x", "ramp", -690.0)
+    sim.add("main.x", "main", -1900.0)
+    assert gate.departed() == ["main.x"] and gate.gated == ["ramp.x"]
