@@ -42,7 +42,7 @@ def test_spec_errors_name_file_and_key(tmp_path: Path) -> None:
 def test_paper_batch_is_the_paper_experiment() -> None:
     spec = load_spec(builtin_scenario_dir() / "paper-batch.toml")
     assert spec.scenarios == ("1A", "1B", "1C", "2A", "2B", "2C")
-    assert spec.controllers == ("base", "comc", "alinea") and len(spec.seeds) == 10
+    assert spec.controllers == ("base", "comc-oracle", "alinea") and len(spec.seeds) == 10
     assert spec.duration_s == 7200.0 and len(spec.tasks()) == 180
 
 

@@ -111,8 +111,9 @@ def test_batch_behaviours_axis_is_in_the_run_key(tmp_path: Path) -> None:
     )
     keys = [t.key for t in spec.tasks()]
     assert len(keys) == 8 and len(set(keys)) == 8
-    assert "1A-sumo-default-base-s1" in keys and "1A-calibrated-comc-s2" in keys
-    assert [t.key for t in BatchSpec(scenarios=("2C",), seeds=(3,)).tasks()] == ["2C-base-s3", "2C-comc-s3"]
+    assert "1A-sumo-default-base-s1" in keys and "1A-calibrated-comc-oracle-s2" in keys
+    default = BatchSpec(scenarios=("2C",), seeds=(3,))
+    assert [t.key for t in default.tasks()] == ["2C-base-s3", "2C-comc-oracle-s3"]
     assert RunTask("x/1B.toml", "base", 4, behaviour="/a/shy.toml").key == "1B-shy-base-s4"
     with pytest.raises(ConfigError, match=r"b2\.toml: behaviours: behaviour 'nope': no such profile"):
         load_spec(write(tmp_path / "b2.toml", 'scenarios = ["1A"]\nbehaviours = ["nope"]\n'))

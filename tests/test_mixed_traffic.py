@@ -70,7 +70,7 @@ def test_a_human_at_the_queue_head_is_let_go_alone_and_only_cavs_facilitate() ->
 def test_comc_at_half_penetration_on_the_real_sumo(tmp_path: Path) -> None:
     """2C, 900 s, half the vehicles human-driven: CAV leaders and F; no collision among the CAVs."""
     sc = load_scenario("2C").with_duration(900.0).with_cav_share(0.5)
-    summary = simulate(sc, CONTROLLERS["comc"](sc, 2), 2, tmp_path)
+    summary = simulate(sc, CONTROLLERS["comc-oracle"](sc, 2), 2, tmp_path)
     demand = arrivals(sc, 2)
     humans = {a.veh_id for a in demand if not a.cav}
     assert summary["realised_cav_share"] == pytest.approx(1 - len(humans) / len(demand))

@@ -14,7 +14,7 @@ from comc_sim.cli import app
 pytestmark = pytest.mark.integration
 
 
-@pytest.mark.parametrize("controller", ["base", "comc"])
+@pytest.mark.parametrize("controller", ["base", "comc-oracle", "comc"])
 def test_a_run_shorter_than_the_first_insertion_writes_its_tables(controller: str, tmp_path: Path) -> None:
     out = tmp_path / "run"
     result = CliRunner().invoke(

@@ -20,7 +20,7 @@ def test_traci_and_libsumo_runs_of_2c_comc_are_identical(tmp_path: Path) -> None
     scenario = load_scenario("2C").with_duration(900.0)
     summaries = {}
     for backend in (Backend.LIBSUMO, Backend.TRACI):
-        controller = CONTROLLERS["comc"](scenario, 1)
+        controller = CONTROLLERS["comc-oracle"](scenario, 1)
         summary = simulate(scenario, controller, 1, tmp_path / backend.value, backend=backend)
         summaries[backend] = {k: v for k, v in summary.items() if k != "wall_s"}
     assert summaries[Backend.LIBSUMO]["cycles"] > 0  # the controller did act
@@ -40,7 +40,7 @@ def test_the_gui_run_is_the_same_run(tmp_path: Path, monkeypatch: pytest.MonkeyP
     scenario = load_scenario("2C").with_duration(300.0)
     summaries = {}
     for backend in (Backend.LIBSUMO, Backend.GUI):
-        controller = CONTROLLERS["comc"](scenario, 1)
+        controller = CONTROLLERS["comc-oracle"](scenario, 1)
         summary = simulate(scenario, controller, 1, tmp_path / backend.value, backend=backend)
         summaries[backend] = {k: v for k, v in summary.items() if k != "wall_s"}
     assert summaries[Backend.GUI] == summaries[Backend.LIBSUMO]

@@ -53,7 +53,7 @@ class AdaptiveSpec:
     to switch on, above them to switch off."""
     on_benefit_s: float = field(default=1.0, metadata={"range": (-1000.0, 1000.0), "unit": "s"})
     """Switch on when the predicted overall-delay benefit over uncontrolled merging exceeds this."""
-    fast_on_benefit_s: float = field(default=20.0, metadata={"range": (-1000.0, 1000.0), "unit": "s"})
+    fast_on_benefit_s: float = field(default=10.0, metadata={"range": (-1000.0, 1000.0), "unit": "s"})
     """Switch on sooner, from the plan window's estimates (at the same cautious flows), where the
     predicted benefit is this large (a demand surge towards breakdown: the activation window lags)."""
     off_benefit_s: float = field(default=0.0, metadata={"range": (-1000.0, 1000.0), "unit": "s"})

@@ -28,7 +28,7 @@ HORIZON_S = 900.0
 def run_2c(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, object], pd.DataFrame, Path]:
     out = tmp_path_factory.mktemp("comc-2c")
     sc = load_scenario("2C").with_duration(HORIZON_S)
-    summary = simulate(sc, CONTROLLERS["comc"](sc, 3), 3, out)
+    summary = simulate(sc, CONTROLLERS["comc-oracle"](sc, 3), 3, out)
     return summary, pd.read_parquet(out / "cycles.parquet"), out
 
 
@@ -149,7 +149,7 @@ def test_comc_run_writes_base_outputs_plus_cycles(
 
 def test_infeasible_plan_runs_as_base_and_says_so(tmp_path: Path) -> None:
     sc = load_scenario("2C").with_duration(120.0).with_demand(1800.0, 1500.0)
-    summary = simulate(sc, CONTROLLERS["comc"](sc, 1), 1, tmp_path)
+    summary = simulate(sc, CONTROLLERS["comc-oracle"](sc, 1), 1, tmp_path)
     assert summary["comc_active"] is False
     assert "more than CoMC can serve" in str(summary["comc_inactive_reason"])
     assert summary["cycles"] == 0 and summary["vehicles_completed"] > 0
@@ -158,7 +158,10 @@ def test_infeasible_plan_runs_as_base_and_says_so(tmp_path: Path) -> None:
 def test_cli_runs_comc(tmp_path: Path) -> None:
     result = CliRunner().invoke(
         app,
-        ["run", "1A", "--controller", "comc", "--duration", "200", "--out", str(tmp_path), "--no-progress"],
+        [
+            *("run", "1A", "--controller", "comc-oracle"),
+            *("--duration", "200", "--out", str(tmp_path), "--no-progress"),
+        ],
     )
     assert result.exit_code == 0, result.output
     assert json.loads((tmp_path / "summary.json").read_text())["controller"] == "comc"

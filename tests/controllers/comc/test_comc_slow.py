@@ -22,7 +22,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.integration]
 @pytest.mark.parametrize("name", ["1A", "1B", "1C", "2A", "2B", "2C"])
 def test_comc_full_run_is_safe_and_merges_every_member(name: str, seed: int, tmp_path: Path) -> None:
     scenario = load_scenario(name)
-    summary = simulate(scenario, CONTROLLERS["comc"](scenario, seed), seed, tmp_path)
+    summary = simulate(scenario, CONTROLLERS["comc-oracle"](scenario, seed), seed, tmp_path)
     assert summary["comc_active"] is True
     assert summary["collisions"] == 0
     assert summary["teleports"] == 0

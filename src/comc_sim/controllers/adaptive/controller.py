@@ -20,6 +20,7 @@ the loops and what the CoMC controller itself reads.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from enum import Enum
@@ -29,12 +30,13 @@ import pandas as pd
 from comc_sim.adaptive_spec import AdaptiveSpec
 from comc_sim.controllers.adaptive.activation import decide, predicted_benefit_s
 from comc_sim.controllers.adaptive.estimator import Estimate, Interval, LoopEstimator
-from comc_sim.controllers.adaptive.gate import RampGate
+from comc_sim.controllers.adaptive.gate import ROOM_BEYOND_N, RampGate, room_for
 from comc_sim.controllers.adaptive.regime import Regime
 from comc_sim.controllers.adaptive.swap_rule import worth_swapping
 from comc_sim.controllers.adaptive.trace import TraceRow, trace_table
 from comc_sim.controllers.base import ControlLoop, Facade, SumoNeeds
 from comc_sim.controllers.comc import CoMCController
+from comc_sim.controllers.comc.queue import place_spacing_m
 from comc_sim.controllers.comc.replan import (
     fits_corridor,
     hand_back_queue,
@@ -52,6 +54,12 @@ MAIN_LOOP = "adaptive_main"
 
 RAMP_LOOP = "adaptive_ramp"
 """The estimator's ramp loop."""
+
+MAX_N_CAPS = 10
+"""At most this many smaller caps on n are tried for a plan whose queue does not fit the ramp."""
+
+RAMP_BACKOFF = (1.0, 0.95, 0.9, 0.85, 0.8)
+"""Fractions of the estimated ramp rate a plan is tried for, in turn (:meth:`_plan_that_fits`)."""
 
 READ_LAG_S = 0.5
 """A loop interval is read this long after it ends (s), once SUMO has closed it."""
@@ -189,11 +197,7 @@ class AdaptiveCoMCController:
             return self.plan
         self.inputs_vph = (self.regimes[0].input_vph, self.regimes[1].input_vph)
         self._last_plan_change_s = now
-        plan = plan_for(self.params, *self.inputs_vph, self.variant)
-        if plan.feasible:
-            reason = fits_corridor(plan, sim.geometry(), self.settings.facilitator_decel_mps2)
-            if reason:
-                plan = Plan(False, reason, plan.variant, plan.main_vph, plan.ramp_vph)
+        plan = self._plan_that_fits(sim, *self.inputs_vph)
         running = self.comc.plan if self.comc is not None else None
         swap = running is not None and worth_swapping(running, plan, self.params, self.spec.swap_gain)
         if self.mode is Mode.ACTIVE and swap:
@@ -202,6 +206,32 @@ class AdaptiveCoMCController:
             self.comc.appointing = False  # the running cycles finish under their plan
         self.plan = plan
         return plan
+
+    def _plan_that_fits(self, sim: Facade, main_vph: float, ramp_vph: float) -> Plan:
+        """The planner's optimum whose queue fits the ramp (:func:`.gate.room_for`) and the corridor.
+
+        n is capped until the queue fits; where no n fits (near the planner's largest ramp flow, eq.
+        29), the plan is made for a ramp rate up to ``RAMP_BACKOFF`` lower: its platoons take the
+        rest as extra members (``[comc] extra_members``). Infeasible if none fits.
+        """
+        geo = sim.geometry()
+        spacing_m = place_spacing_m(self.params.length, self.params.cc0)
+        first: Plan | None = None
+        for factor in RAMP_BACKOFF:
+            params = self.params
+            plan = plan_for(params, main_vph, ramp_vph * factor, self.variant)
+            first = first or plan
+            for _ in range(MAX_N_CAPS):
+                if not plan.feasible or room_for(plan, spacing_m, geo.ramp_m) or plan.n <= 1:
+                    break
+                params = dataclasses.replace(params, max_platoon_size=plan.n - 1)
+                plan = plan_for(params, main_vph, ramp_vph * factor, self.variant)
+            reason = fits_corridor(plan, geo, self.settings.facilitator_decel_mps2) if plan.feasible else "-"
+            if not reason and room_for(plan, spacing_m, geo.ramp_m):
+                return plan
+        assert first is not None
+        why = first.reason or f"no plan's queue of n and {ROOM_BEYOND_N} more fits behind WP"
+        return Plan(False, why, first.variant, first.main_vph, first.ramp_vph)
 
     # ---- switching and swapping ------------------------------------------------------------------
     def _switch_on(self, sim: Facade, now: float, plan: Plan) -> None:

@@ -1,0 +1,69 @@
+"""The adaptive controller on the real SUMO (short horizons): loops, estimates, plan trace, off = base."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from comc_sim.controllers import CONTROLLERS
+from comc_sim.demand import arrivals
+from comc_sim.run_scenario import load_scenario
+from comc_sim.sim import simulate
+
+pytestmark = pytest.mark.integration
+
+
+@pytest.fixture(scope="module")
+def run_2c(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, object], pd.DataFrame, Path]:
+    out = tmp_path_factory.mktemp("adaptive-2c")
+    sc = load_scenario("2C").with_duration(900.0)
+    summary = simulate(sc, CONTROLLERS["comc"](sc, 2), 2, out)
+    return summary, pd.read_parquet(out / "plan_trace.parquet"), out
+
+
+def test_the_loops_are_on_the_mainline_and_the_ramp(
+    run_2c: tuple[dict[str, object], pd.DataFrame, Path],
+) -> None:
+    xml = (run_2c[2] / "detectors.add.xml").read_text()
+    assert '<inductionLoop id="adaptive_main" lane="main_up_0" pos="500.000" period="60"' in xml
+    assert '<inductionLoop id="adaptive_ramp" lane="ramp_0" pos="10.000" period="60"' in xml
+
+
+def test_the_estimates_count_the_vehicles_that_passed(
+    run_2c: tuple[dict[str, object], pd.DataFrame, Path],
+) -> None:
+    """The 300 s estimates at 600.5 s against the demanded vehicles of [300, 600) s.
+
+    The ramp loop is 10 m past the entry (about 1 s), the mainline loop 500 m (15 s at 120 km/h).
+    """
+    _, trace, _ = run_2c
+    row = trace[trace["t_s"] == 600.5].iloc[0]
+    demand = arrivals(load_scenario("2C").with_duration(900.0), 2)
+    ramp = sum(a.stream == "ramp" and 299.0 <= a.depart_s < 599.0 for a in demand)
+    main = sum(a.stream == "main" and 285.0 <= a.depart_s < 585.0 for a in demand)
+    assert row["ramp_est_vph"] * 300 / 3600 == pytest.approx(ramp, abs=2)
+    assert row["main_est_vph"] * 300 / 3600 == pytest.approx(main, abs=4)
+    assert row["main_speed_kmh"] > 100.0
+
+
+def test_comc_switches_on_at_2c_and_runs_safely(run_2c: tuple[dict[str, object], pd.DataFrame, Path]) -> None:
+    summary, trace, out = run_2c
+    assert trace["t_s"].iloc[0] == 180.5 and trace["t_s"].diff().dropna().eq(60.0).all()
+    assert (trace["mode"] == "active").any() and summary["adaptive"] is True and summary["comc_active"]
+    assert summary["cycles"] > 0
+    assert summary["collisions"] == 0 and summary["teleports"] == 0 and summary["emergency_brakes"] == 0
+    assert json.loads((out / "summary.json").read_text())["adaptive_switches"] >= 1
+
+
+def test_at_1a_it_stays_off_and_the_run_is_the_base_run(tmp_path: Path) -> None:
+    sc = load_scenario("1A").with_duration(600.0)
+    adaptive = simulate(sc, CONTROLLERS["comc"](sc, 4), 4, tmp_path / "adaptive")
+    base = simulate(sc, CONTROLLERS["base"](sc, 4), 4, tmp_path / "base")
+    assert adaptive["comc_active"] is False and adaptive["adaptive_switches"] == 0
+    a = pd.read_parquet(tmp_path / "adaptive" / "vehicles.parquet")
+    b = pd.read_parquet(tmp_path / "base" / "vehicles.parquet")
+    pd.testing.assert_frame_equal(a, b)
+    assert adaptive["overall_delay_s"] == base["overall_delay_s"]
