@@ -6,6 +6,7 @@ demand a run was made from (:func:`comc_sim.demand.arrivals`, deterministic per 
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from pathlib import Path
@@ -30,9 +31,19 @@ SAFETY = ("collisions", "teleports", "emergency_brakes")
 """Counts summed over the seeds."""
 
 
+def task_controller(batch_dir: str, run: str) -> str:
+    """The controller a batch ran a run with (its ``task.json``)."""
+    task = json.loads((Path(batch_dir) / "runs" / run / "task.json").read_text())
+    return str(task["controller"])
+
+
 def delay_table(batch_dirs: list[Path]) -> pd.DataFrame:
     """Mean and 95 % CI of :data:`MEASURES`, and :data:`SAFETY` sums, per scenario and controller."""
-    runs = pd.concat([load_runs(d) for d in batch_dirs if d.exists()], ignore_index=True)
+    runs = pd.concat(
+        [load_runs(d).assign(batch=str(d)) for d in batch_dirs if d.exists()], ignore_index=True
+    )
+    # the batch's controller name, not summary.json's (which named the paper's CoMC "comc" before)
+    runs["controller"] = [task_controller(d, run) for d, run in zip(runs["batch"], runs["run"], strict=True)]
     rows = []
     for (scenario, controller), group in runs.groupby(["scenario", "controller"], sort=False):
         row: dict[str, object] = {"scenario": scenario, "controller": controller, "seeds": len(group)}

@@ -143,7 +143,7 @@ def test_comc_run_writes_base_outputs_plus_cycles(
     on_disk = json.loads((out / "summary.json").read_text())
     for key in ("cycles", "mean_platoon_size", "arrival_error_s", "merge_failures", "comc_active"):
         assert key in on_disk
-    assert on_disk["comc_active"] is True and on_disk["controller"] == "comc"
+    assert on_disk["comc_active"] is True and on_disk["controller"] == "comc-oracle"
     assert summary["vehicles_completed"] == on_disk["vehicles_completed"]
 
 
@@ -164,7 +164,7 @@ def test_cli_runs_comc(tmp_path: Path) -> None:
         ],
     )
     assert result.exit_code == 0, result.output
-    assert json.loads((tmp_path / "summary.json").read_text())["controller"] == "comc"
+    assert json.loads((tmp_path / "summary.json").read_text())["controller"] == "comc-oracle"
 
 
 def test_comc_summary_keys_are_the_declared_ones(

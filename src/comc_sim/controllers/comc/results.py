@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from comc_sim.controller_names import PAPER_COMC
 from comc_sim.controllers.comc.delays import PARTS, parts_s
 from comc_sim.controllers.comc.state import Counters, Cycle, CyclePhase
 from comc_sim.controllers.comc.trips import TripLog
@@ -134,7 +135,7 @@ def summary(
     sizes = [len(c.members) for c in released]
     members = [m for c in released for m in c.members if not m.self_driving]
     return {
-        "controller": "comc",
+        "controller": PAPER_COMC,  # the adaptive controller overrides it with its own name
         "comc_active": active,
         "comc_inactive_reason": inactive_reason,
         "plan": plan.as_json(),
