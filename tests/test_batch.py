@@ -52,8 +52,8 @@ def test_the_ramp_delay_split_is_tabulated_beside_the_models(tmp_path: Path) -> 
     parts = dict(zip(names, (4.0, 20.0, 10.0, 3.0, 0.0, 3.0), strict=True))
     model = dict(zip(names, (3.0, 18.0, 0.0, 3.6, 0.0, 3.3), strict=True))
     for seed, extra in ((1, 0.0), (2, 2.0)):
-        fake_run(batch, "1A", "comc", seed, 2.0, 40.0 + extra)
-        path = batch / "runs" / f"1A-comc-s{seed}" / "summary.json"
+        fake_run(batch, "1A", "comc-oracle", seed, 2.0, 40.0 + extra)
+        path = batch / "runs" / f"1A-comc-oracle-s{seed}" / "summary.json"
         summary = json.loads(path.read_text())
         summary.update({f"ramp_delay_{p}_s": v + (extra if p == "wait_f" else 0.0) for p, v in parts.items()})
         summary.update({f"model_ramp_delay_{p}_s": v for p, v in model.items()})
@@ -114,21 +114,22 @@ def test_a_failing_run_is_recorded_and_the_batch_goes_on(tmp_path: Path) -> None
     )
     spec = write_spec(
         tmp_path / "s.toml",
-        'scenarios = ["short-ramp.toml"]\ncontrollers = ["comc", "base"]\nseeds = [1]\nduration_s = 30.0\n',
+        'scenarios = ["short-ramp.toml"]\ncontrollers = ["comc-oracle", "base"]\n'
+        "seeds = [1]\nduration_s = 30.0\n",
     )
     out = tmp_path / "batch"
     result = run_batch(load_spec(spec), out, jobs=2, progress=False)
-    assert list(result.failed) == ["short-ramp-comc-s1"]
-    assert "does not fit on the 300 m ramp" in result.failed["short-ramp-comc-s1"]
+    assert list(result.failed) == ["short-ramp-comc-oracle-s1"]
+    assert "does not fit on the 300 m ramp" in result.failed["short-ramp-comc-oracle-s1"]
     assert result.done == ["short-ramp-base-s1"]
-    record = json.loads((out / "failed" / "short-ramp-comc-s1.json").read_text())
-    assert record["task"]["controller"] == "comc" and "Traceback" in record["traceback"]
+    record = json.loads((out / "failed" / "short-ramp-comc-oracle-s1.json").read_text())
+    assert record["task"]["controller"] == "comc-oracle" and "Traceback" in record["traceback"]
     status = json.loads((out / "batch-status.json").read_text())
-    assert list(status["failed"]) == ["short-ramp-comc-s1"]
+    assert list(status["failed"]) == ["short-ramp-comc-oracle-s1"]
     cli = subprocess.run(
         [COMC, "batch", str(spec), "--out", str(out), "--no-progress"], capture_output=True, text=True
     )
-    assert cli.returncode == 1 and "failed short-ramp-comc-s1" in cli.stderr
+    assert cli.returncode == 1 and "failed short-ramp-comc-oracle-s1" in cli.stderr
 
 
 def fake_run(batch: Path, scenario: str, controller: str, seed: int, main: float, ramp: float) -> None:
@@ -165,14 +166,14 @@ def test_aggregation_against_hand_computed_numbers(tmp_path: Path) -> None:
     batch = tmp_path / "batch"
     for seed, main in zip((1, 2, 3), (10.0, 12.0, 14.0), strict=True):
         fake_run(batch, "2C", "base", seed, main, 20.0)
-        fake_run(batch, "2C", "comc", seed, main / 2, 30.0)
+        fake_run(batch, "2C", "comc-oracle", seed, main / 2, 30.0)
     write_report(batch, figures=False)
     table6 = pd.read_csv(batch / "table6_delay.csv").set_index("controller")
     # mean 12, sample std 2, t(0.975, 2) = 4.302653 -> CI half-width 4.302653 * 2 / sqrt(3) = 4.968275
     assert table6.loc["base", "mainline_delay_s"] == pytest.approx(12.0)
     assert table6.loc["base", "mainline_delay_s_ci95"] == pytest.approx(4.968275, rel=1e-6)
     assert table6.loc["base", "ramp_delay_s_ci95"] == pytest.approx(0.0)
-    assert table6.loc["comc", "mainline_delay_s"] == pytest.approx(6.0)
+    assert table6.loc["comc-oracle", "mainline_delay_s"] == pytest.approx(6.0)
     assert table6.loc["base", "paper_mainline_delay_s"] == pytest.approx(235.72)  # the paper's 2C base
     changes = pd.read_csv(batch / "changes.csv")
     row = changes[(changes["measure"] == "delay") & (changes["stream"] == "ramp")].iloc[0]
@@ -184,14 +185,14 @@ def test_aggregation_against_hand_computed_numbers(tmp_path: Path) -> None:
     assert "| 2C | base | 3 | 12.00 ± 4.97 [235.72]" in report
     # ramp +50 % against the paper's -20.9 %, overall 16 -> 18 s (+12.5 %) against -91.6 %
     assert "delay changes that agree with the paper's: 0 of 2." in report
-    assert not math.isnan(table6.loc["comc", "overall_delay_s"])
+    assert not math.isnan(table6.loc["comc-oracle", "overall_delay_s"])
 
 
 def test_a_comc_only_batch_reports_without_the_comparison(tmp_path: Path) -> None:
     """A sensitivity batch (scenarios/no-tsw-batch.toml) has no base runs to compare with."""
     batch = tmp_path / "batch"
     for seed in (1, 2):
-        fake_run(batch, "2C", "comc", seed, 5.0, 30.0)
+        fake_run(batch, "2C", "comc-oracle", seed, 5.0, 30.0)
     write_report(batch, figures=False)
     report = (batch / "report.md").read_text()
     assert "| 2C | CoMC | 2 | 5.00" in report

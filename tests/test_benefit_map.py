@@ -65,7 +65,7 @@ def _run(
         "overall_delay_s": overall, "mainline_delay_s": overall + 1.0, "ramp_delay_s": overall - 1.0,
         "mainline_section_travel_time_s": section_tt, "mainline_ideal_time_s": 76.2,
         "throughput_vph": 2000.0 + seed, "collisions": 0, "teleports": seed - 1, "emergency_brakes": 1,
-        "comc_active": active if controller == "comc" else None,
+        "comc_active": active if controller == "comc-oracle" else None,
         "vehicles_demanded_ramp": 100,
         "vehicles_completed_ramp": 90 if controller == "base" else 40 + 10 * seed,
     }  # fmt: skip
@@ -77,8 +77,8 @@ def test_aggregation_by_hand() -> None:
             _run("base", 1, 100.0, 152.4),  # 120 * 76.2 / 152.4 = 60 km/h
             _run("base", 2, 200.0, 152.4),
             _run("base", 3, 999.0, 76.2),  # no CoMC run with seed 3: left out
-            _run("comc", 1, 20.0, 80.0),
-            _run("comc", 2, 40.0, 80.0),
+            _run("comc-oracle", 1, 20.0, 80.0),
+            _run("comc-oracle", 2, 40.0, 80.0),
         ]
     )
     row = aggregate_map(runs, v_o_kmh=120.0, v_crit_kmh=75.0).iloc[0]
@@ -104,9 +104,10 @@ def test_aggregation_by_hand() -> None:
 def test_infeasible_cells_take_the_base_run_as_comc() -> None:
     runs = pd.DataFrame([_run("base", 1, 100.0, 152.4), _run("base", 2, 200.0, 152.4)]).assign(run=["a", "b"])
     filled = with_fallback_runs(runs)
-    comc = filled[filled["controller"] == "comc"]
+    comc = filled[filled["controller"] == "comc-oracle"]
     assert len(comc) == 2 and not comc["comc_active"].astype(bool).any()
     row = aggregate_map(filled, v_o_kmh=120.0, v_crit_kmh=75.0).iloc[0]
     assert row["change_overall_delay_s"] == 0.0 and not bool(row["plan_feasible"])
-    real = pd.concat([runs, pd.DataFrame([_run("comc", 1, 20.0, 80.0), _run("comc", 2, 40.0, 80.0)])])
+    oracle = [_run("comc-oracle", 1, 20.0, 80.0), _run("comc-oracle", 2, 40.0, 80.0)]
+    real = pd.concat([runs, pd.DataFrame(oracle)])
     assert len(with_fallback_runs(real)) == 4  # a cell with real CoMC runs is left alone

@@ -17,7 +17,7 @@ def runs() -> pd.DataFrame:
     rows = []
     for share, comc in ((0.2, 30.0), (0.6, 18.0), (1.0, 10.0)):
         for seed, noise in ((1, -1.0), (2, 1.0)):
-            for controller, overall in (("base", 20.0), ("comc", comc)):
+            for controller, overall in (("base", 20.0), ("comc-oracle", comc)):
                 rows.append(
                     {
                         "controller": controller, "seed": seed, "main_vph": 1800.0, "ramp_vph": 500.0,
@@ -37,7 +37,7 @@ def test_demand_names_are_table_ivs() -> None:
 def test_the_table_averages_over_seeds_per_share() -> None:
     table = penetration_table(runs())
     assert len(table) == 6
-    row = table[(table["controller"] == "comc") & (table["cav_share"] == 0.6)].iloc[0]
+    row = table[(table["controller"] == "comc-oracle") & (table["cav_share"] == 0.6)].iloc[0]
     assert row["demand"] == "2C" and row["seeds"] == 2
     assert row["overall_delay_s"] == pytest.approx(18.0)
     # two seeds at -1 and +1: s = sqrt(2), t(0.975, 1) = 12.706 -> 12.706 * sqrt(2) / sqrt(2)
@@ -48,7 +48,7 @@ def test_the_table_averages_over_seeds_per_share() -> None:
 def test_break_even_is_the_lowest_share_from_which_comc_always_wins() -> None:
     assert break_even(penetration_table(runs())) == {"2C": 0.6}
     worse = runs()
-    worse.loc[worse["controller"] == "comc", "overall_delay_s"] += 20.0
+    worse.loc[worse["controller"] == "comc-oracle", "overall_delay_s"] += 20.0
     assert math.isnan(break_even(penetration_table(worse))["2C"])
 
 

@@ -263,7 +263,7 @@ def aggregate_map(runs: pd.DataFrame, v_o_kmh: float, v_crit_kmh: float) -> pd.D
             "base_ramp_served": _served(base),
             "comc_stalls": bool(_served(comc) < STALL_SERVED_SHARE),
         }
-        for who, frame in (("base", base), (PAPER_COMC, comc)):
+        for who, frame in (("base", base), ("comc", comc)):  # the column prefix of map.csv
             for col in ("collisions", "teleports", "emergency_brakes"):
                 row[f"{who}_{col}"] = int(frame[col].sum())
         rows.append(row)
