@@ -43,7 +43,7 @@ class AdaptiveSpec:
     """... and by more than this many standard errors of the estimate (a detected change, placed by a
     likelihood split; the inputs then wait for a plan window of new data). Within a regime the inputs
     follow the growing window's estimate whenever it leaves the relative band."""
-    swap_gain: float = field(default=0.10, metadata={"range": (0.0, 10.0), "unit": ""})
+    swap_gain: float = field(default=0.25, metadata={"range": (0.0, 10.0), "unit": ""})
     """A new plan replaces the running one only if, by the planner's objective at the new demand, it
     cuts the running plan's delay by more than this fraction (or the running one is infeasible there)."""
     min_plan_dwell_s: float = field(default=180.0, metadata={"range": (0.0, 7200.0), "unit": "s"})

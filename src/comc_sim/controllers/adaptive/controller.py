@@ -30,7 +30,7 @@ import pandas as pd
 from comc_sim.adaptive_spec import AdaptiveSpec
 from comc_sim.controllers.adaptive.activation import decide, predicted_benefit_s
 from comc_sim.controllers.adaptive.estimator import Estimate, Interval, LoopEstimator
-from comc_sim.controllers.adaptive.gate import ROOM_BEYOND_N, RampGate, room_for
+from comc_sim.controllers.adaptive.gate import ROOM_BEYOND_N, RampGate, ramp_places, room_for
 from comc_sim.controllers.adaptive.regime import Regime
 from comc_sim.controllers.adaptive.swap_rule import worth_swapping
 from comc_sim.controllers.adaptive.trace import TraceRow, trace_table
@@ -60,6 +60,9 @@ MAX_N_CAPS = 10
 
 RAMP_BACKOFF = (1.0, 0.95, 0.9, 0.85, 0.8)
 """Fractions of the estimated ramp rate a plan is tried for, in turn (:meth:`_plan_that_fits`)."""
+
+NEAR_FULL_PLACES = 3
+"""A pending swap is called off when the queue is this close to filling the ramp (places)."""
 
 READ_LAG_S = 0.5
 """A loop interval is read this long after it ends (s), once SUMO has closed it."""
@@ -118,7 +121,7 @@ class AdaptiveCoMCController:
         self.pending: Plan | None = None
         """A new plan waiting for the running cycles to end."""
         self.trace: list[TraceRow] = []
-        self.swaps = self.switches = self.handed_back = 0
+        self.swaps = self.switches = self.handed_back = self.swaps_cancelled = 0
         self._next_read_s = math.inf
         self._next_decision_s = math.inf
         self._last_plan_change_s = -math.inf
@@ -141,6 +144,10 @@ class AdaptiveCoMCController:
         if self.comc is None or self.mode is Mode.INACTIVE:
             return
         settle_wait_position(self.comc)
+        if self.pending is not None and self._queue_near_full(sim):
+            self.pending = None  # waiting for the cycles to end would overfill the ramp: keep the plan
+            self.comc.appointing = True
+            self.swaps_cancelled += 1
         self.comc.step(self._gate.facade() if self._gate is not None else sim)
         if self.comc.idle:
             self._between_cycles(sim, now)
@@ -233,6 +240,12 @@ class AdaptiveCoMCController:
         why = first.reason or f"no plan's queue of n and {ROOM_BEYOND_N} more fits behind WP"
         return Plan(False, why, first.variant, first.main_vph, first.ramp_vph)
 
+    def _queue_near_full(self, sim: Facade) -> bool:
+        """Whether CoMC's queue is within :data:`NEAR_FULL_PLACES` of the places the ramp has."""
+        assert self.comc is not None
+        places = ramp_places(self.comc, sim.geometry().ramp_m)
+        return len(self.comc.queue.vehicles) >= places - NEAR_FULL_PLACES
+
     # ---- switching and swapping ------------------------------------------------------------------
     def _switch_on(self, sim: Facade, now: float, plan: Plan) -> None:
         self.mode = Mode.ACTIVE
@@ -310,6 +323,7 @@ class AdaptiveCoMCController:
             adaptive_active_s=active_s,
             adaptive_switches=self.switches,
             adaptive_plan_swaps=self.swaps,
+            adaptive_swaps_cancelled=self.swaps_cancelled,
             adaptive_handed_back=self.handed_back,
             adaptive_gated=len(self._gate.gated) if self._gate is not None else 0,
         )
