@@ -131,3 +131,20 @@ def test_the_gate_hides_ramp_departures_once_the_ramp_is_full() -> None:
     sim.add("ramp.x", "ramp", -690.0)
     sim.add("main.x", "main", -1900.0)
     assert gate.departed() == ["main.x"] and gate.gated == ["ramp.x"]
+
+
+def test_a_pending_swap_is_called_off_when_the_queue_nears_the_ramps_room() -> None:
+    sim, ctl = FakeFacade(), adaptive()
+    counting(sim, 30, 8)
+    ctl.start(sim)
+    sim.advance(ctl, 250.0)
+    assert ctl.comc is not None
+    places = ramp_places(ctl.comc, sim.geometry().ramp_m)
+    for i in range(places - 3):
+        sim.add(f"ramp.{i}", "ramp", -ctl.comc.plan.wait_position_m - 5.0 - 8.5 * i)
+    sim.advance(ctl, 0.1)
+    assert len(ctl.comc.queue.vehicles) == places - 3
+    ctl.pending = plan_for(PARAMS, 1800.0, 300.0)
+    ctl.comc.appointing = False
+    sim.advance(ctl, 0.1)
+    assert ctl.pending is None and ctl.comc.appointing and ctl.swaps_cancelled == 1
