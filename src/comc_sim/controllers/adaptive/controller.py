@@ -221,6 +221,8 @@ class AdaptiveCoMCController:
         29), the plan is made for a ramp rate up to ``RAMP_BACKOFF`` lower: its platoons take the
         rest as extra members (``[comc] extra_members``). Infeasible if none fits.
         """
+        if main_vph <= 0 or ramp_vph <= 0:  # a loop under a standing queue counts nobody
+            return Plan(False, "no flow measured", self.variant, main_vph, ramp_vph)
         geo = sim.geometry()
         spacing_m = place_spacing_m(self.params.length, self.params.cc0)
         first: Plan | None = None
