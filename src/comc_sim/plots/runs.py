@@ -21,6 +21,7 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection
 
+from comc_sim.controller_names import ADAPTIVE_COMC, PAPER_COMC
 from comc_sim.planner_inputs import mps_to_kmh
 from comc_sim.plots.planner import PAPER_RC
 from comc_sim.timespace import MAX_GAP_FACTOR
@@ -40,7 +41,7 @@ SPEED_CMAP = "RdYlGn"
 SPEED_RANGE_KMH = (0.0, 130.0)
 """The one colour scale of every speed figure, so panels compare at a glance."""
 
-CONTROLLER_LABELS = {"base": "base", "comc": "CoMC"}
+CONTROLLER_LABELS = {"base": "base", PAPER_COMC: "CoMC", ADAPTIVE_COMC: "CoMC adaptive"}
 """How controllers are named in titles (others by their registered name)."""
 
 POSITION_LABELS = {"SC": "C0", "WP": "C3", "MP": "0.3", "EM": "C2"}
