@@ -18,7 +18,7 @@ import pandas as pd
 from comc_sim.adaptive_results import brakes_by_mode, delay_table, follow_times, mae_pct, window_errors
 from comc_sim.plots.adaptive import plot_delays, plot_plan_trace
 
-BATCHES = ("adaptive-peak", "adaptive-1a", "adaptive-steady", "adaptive-surge")
+BATCHES = ("adaptive-peak", "adaptive-peak-on", "adaptive-1a", "adaptive-steady", "adaptive-surge")
 STEADY = ("1A", "1B", "1C", "2A", "2B", "2C")
 
 
@@ -93,11 +93,11 @@ def write_markdown(
     lines = ["# Adaptive CoMC (issue 14): results", ""]
     lines += ["Made by `scripts/adaptive_results.py` (its docstring names the batches).", ""]
     lines += ["## Delays (mean ± 95 % CI over seeds) and safety (sums over seeds)", ""]
-    header = ["scenario", "controller", "seeds", "overall delay (s)", "mainline (s)", "ramp (s)"]
+    header = ["batch", "scenario", "controller", "seeds", "overall delay (s)", "mainline (s)", "ramp (s)"]
     header += ["collisions", "teleports", "emergency brakes"]
     body = [
         row(
-            r["scenario"], r["controller"], r["seeds"],
+            r["batch"], r["scenario"], r["controller"], r["seeds"],
             fmt(r["overall_delay_s"], r["overall_delay_s_ci95"]),
             fmt(r["mainline_delay_s"], r["mainline_delay_s_ci95"]),
             fmt(r["ramp_delay_s"], r["ramp_delay_s_ci95"]),

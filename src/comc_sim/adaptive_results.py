@@ -38,15 +38,16 @@ def task_controller(batch_dir: str, run: str) -> str:
 
 
 def delay_table(batch_dirs: list[Path]) -> pd.DataFrame:
-    """Mean and 95 % CI of :data:`MEASURES`, and :data:`SAFETY` sums, per scenario and controller."""
+    """Mean and 95 % CI of :data:`MEASURES`, and :data:`SAFETY` sums, per batch, scenario and controller."""
     runs = pd.concat(
         [load_runs(d).assign(batch=str(d)) for d in batch_dirs if d.exists()], ignore_index=True
     )
     # the batch's controller name, not summary.json's (which named the paper's CoMC "comc" before)
     runs["controller"] = [task_controller(d, run) for d, run in zip(runs["batch"], runs["run"], strict=True)]
     rows = []
-    for (scenario, controller), group in runs.groupby(["scenario", "controller"], sort=False):
-        row: dict[str, object] = {"scenario": scenario, "controller": controller, "seeds": len(group)}
+    for (batch, scenario, controller), group in runs.groupby(["batch", "scenario", "controller"], sort=False):
+        row: dict[str, object] = {"batch": Path(str(batch)).name, "scenario": scenario}
+        row.update(controller=controller, seeds=len(group))
         for m in MEASURES:
             row[m] = float(group[m].astype(float).mean())
             row[f"{m}_ci95"] = ci_halfwidth(group[m])

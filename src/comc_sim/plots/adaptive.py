@@ -50,6 +50,7 @@ def plot_plan_trace(trace: pd.DataFrame, title: str, out: Path) -> Path:
 
 def plot_delays(table: pd.DataFrame, out: Path) -> Path:
     """Overall delay (mean and 95 % CI) per scenario and controller, as grouped bars."""
+    table = table.assign(scenario=table["batch"].str.replace("adaptive-", "") + ": " + table["scenario"])
     scenarios = list(dict.fromkeys(table["scenario"]))
     controllers = list(dict.fromkeys(table["controller"]))
     fig, ax = plt.subplots(figsize=(9.0, 4.0))
