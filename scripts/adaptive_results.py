@@ -116,7 +116,7 @@ def write_markdown(
         lines += table(header, body)
     if not follow.empty:
         lines += ["", "## Step following (ramp-surge): the plan's ramp input within 15 % of the demand", ""]
-        body = [row(r["seed"], f"{r['up_s']:.0f}", f"{r['down_s']:.0f}") for _, r in follow.iterrows()]
+        body = [row(int(r["seed"]), f"{r['up_s']:.0f}", f"{r['down_s']:.0f}") for _, r in follow.iterrows()]
         lines += table(["seed", "300 -> 500 veh/h at 2400 s (s)", "500 -> 300 veh/h at 4800 s (s)"], body)
     if not brakes.empty:
         lines += ["", "## Peak: emergency-brake warnings of the adaptive runs by mode (sumo.log)", ""]
