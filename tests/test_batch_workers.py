@@ -31,9 +31,9 @@ def _summary(run: Path) -> dict[str, object]:
 
 @pytest.mark.integration
 def test_consecutive_runs_in_one_worker_equal_the_same_runs_in_fresh_processes(tmp_path: Path) -> None:
-    # CoMC first (it holds, releases and re-modes vehicles), then base and CoMC again: any SUMO or
-    # controller state left in the worker would show in the later runs
-    order = (("comc", 1), ("base", 2), ("comc", 2))
+    # CoMC's fixed plan first (it holds, releases and re-modes vehicles), then base and CoMC again:
+    # any SUMO or controller state left in the worker would show in the later runs
+    order = (("comc-oracle", 1), ("base", 2), ("comc-oracle", 2))
     tasks = [RunTask("2C", controller, seed, 240.0) for controller, seed in order]
     batch = tmp_path / "batch"
     (batch / "runs").mkdir(parents=True)
@@ -50,10 +50,11 @@ def test_consecutive_runs_in_one_worker_equal_the_same_runs_in_fresh_processes(t
         )
         pooled = batch / "runs" / task.key
         assert _summary(pooled) == _summary(fresh), task.key
-        names = TABLES + (("cycles.parquet",) if task.controller == "comc" else ())
+        names = TABLES + (("cycles.parquet",) if task.controller == "comc-oracle" else ())
         for name in names:
             pd.testing.assert_frame_equal(pd.read_parquet(pooled / name), pd.read_parquet(fresh / name))
-    assert _summary(batch / "runs" / "2C-comc-s1")["cycles"], "CoMC ran no cycle: the test shows nothing"
+    first = _summary(batch / "runs" / "2C-comc-oracle-s1")
+    assert first["cycles"], "CoMC ran no cycle: the test shows nothing"
 
 
 def _exit_with(code: int) -> int:

@@ -444,8 +444,6 @@ def simulate(
     wall_start_s = time.perf_counter()
     with Simulation(scenario, controller, seed, out_dir, arrivals, backend, verbose) as sim:
         rec = sim.run(progress=progress)
-    mix: dict[str, object] = {
-        "cav_share": scenario.demand.cav_share,
-        "realised_cav_share": sim.realised_cav_share,
-    }
+    mix: dict[str, object] = {"cav_share": scenario.demand.cav_share}
+    mix["realised_cav_share"] = sim.realised_cav_share
     return run_folder.write_outputs(rec, controller, wall_start_s, mix)
