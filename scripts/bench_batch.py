@@ -59,7 +59,7 @@ def cpu_s() -> float:
 def grid(args: argparse.Namespace) -> BatchSpec:
     """The benchmarked grid: a spec file (its first ``--seeds``) or the small built-in one."""
     if args.spec is None:
-        spec = BatchSpec(scenarios=("1A", "2C"), controllers=("base", "comc"), seeds=(1, 2, 3, 4))
+        spec = BatchSpec(scenarios=("1A", "2C"), controllers=("base", "comc-oracle"), seeds=(1, 2, 3, 4))
     else:
         spec = load_spec(Path(args.spec))
     if args.seeds is not None:

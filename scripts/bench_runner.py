@@ -32,8 +32,13 @@ LIBSUMO_ONLY = (
 
 LONG_RUN_S = 7200.0
 """Horizon (s) from which a run counts as long (its fixed costs matter less)."""
-TARGETS = {("base", True): 1.15, ("base", False): 1.3, ("comc", True): 1.3, ("comc", False): 1.5}
-"""Target ratio (issue 13) by controller and whether the run is long."""
+TARGETS = {
+    ("base", True): 1.15,
+    ("base", False): 1.3,
+    ("comc-oracle", True): 1.3,
+    ("comc-oracle", False): 1.5,
+}
+"""Target ratio (issue 13) by controller and whether the run is long (CoMC: the fixed plan)."""
 
 
 def timed(cmd: list[str], cwd: Path | None = None) -> tuple[float, float, float]:
@@ -60,7 +65,7 @@ def main() -> None:
     parser.add_argument(
         "--controller",
         default="base",
-        choices=("base", "comc"),
+        choices=("base", "comc-oracle"),
         help="controller of the timed run (targets: TARGETS)",
     )
     args = parser.parse_args()
