@@ -42,11 +42,8 @@ class Interval:
     speed_mps: float
 
 
-def estimate(intervals: list[Interval], window_s: float) -> Estimate | None:
-    """Flow, standard error and mean speed over the last intervals that fit into ``window_s``.
-
-    None without a completed interval.
-    """
+def latest(intervals: list[Interval], window_s: float) -> tuple[list[Interval], float]:
+    """The last intervals that fit into ``window_s``, newest first, and the time they cover (s)."""
     used: list[Interval] = []
     covered = 0.0
     for interval in reversed(intervals):
@@ -54,6 +51,15 @@ def estimate(intervals: list[Interval], window_s: float) -> Estimate | None:
             break
         used.append(interval)
         covered += interval.length_s
+    return used, covered
+
+
+def estimate(intervals: list[Interval], window_s: float) -> Estimate | None:
+    """Flow, standard error and mean speed over the last intervals that fit into ``window_s``.
+
+    None without a completed interval.
+    """
+    used, covered = latest(intervals, window_s)
     if not used:
         return None
     count = sum(i.count for i in used)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 from comc_sim.adaptive_spec import AdaptiveSpec
-from comc_sim.controllers.adaptive.estimator import Estimate, Interval, LoopEstimator
+from comc_sim.controllers.adaptive.estimator import Estimate, Interval, LoopEstimator, latest
 
 
 def outside_band(estimate: Estimate, input_vph: float, rel_band: float, se_band: float) -> bool:
@@ -33,13 +33,7 @@ def change_window_s(intervals: list[Interval], longest_s: float) -> float:
     The split of the intervals into an older and a newer segment, each at its own Poisson rate, with
     the largest likelihood ratio against one rate for both; ``longest_s`` without a split.
     """
-    used: list[Interval] = []
-    covered = 0.0
-    for interval in reversed(intervals):
-        if covered + interval.length_s > longest_s + 1e-9:
-            break
-        used.append(interval)
-        covered += interval.length_s
+    used, covered = latest(intervals, longest_s)
     total = sum(i.count for i in used)
     best_s, best_gain = covered, 0.0
     newer_n, newer_s = 0, 0.0
