@@ -21,11 +21,18 @@ PLAN = plan_for(PARAMS, 1800, 500)  # 2C
 V_C = PLAN.v_c_mps
 
 
-def _setup(leader_accel_mps2: float, leader_mps: float = V_C) -> tuple[FakeFacade, Merging, Member]:
-    """A member on the acceleration lane at 5 m, holding v_C; a through-lane vehicle 80 m ahead."""
+def _setup(
+    leader_accel_mps2: float, leader_mps: float = V_C, human: bool = True
+) -> tuple[FakeFacade, Merging, Member]:
+    """A member on the acceleration lane at 5 m, holding v_C; a through-lane vehicle 80 m ahead.
+
+    The through-lane vehicle is human-driven unless ``human`` is false (the rules of a mixed stream).
+    """
     sim = FakeFacade()
     sim.add("ramp.0", "ramp", 5.0, speed_mps=V_C)
     sim.add("main.0", "main", 85.0, speed_mps=leader_mps)
+    if human:
+        sim.hdvs.add("main.0")
     sim.fleet["main.0"].accel_now_mps2 = leader_accel_mps2
     merging = Merging(PLAN, PARAMS, place_spacing_m(PARAMS.length, PARAMS.cc0), 0.1, Counters())
     member = Member("ramp.0", 0, -30.0, 0.0, 1.0, 0.0, phase=MemberPhase.CRUISING, x_est_m=5.0)
@@ -47,6 +54,34 @@ def test_no_change_behind_a_braking_leader(accel: float) -> None:
     sim, merging, member = _setup(leader_accel_mps2=accel)
     merging.merge(sim, member)
     assert not _changed(sim, "ramp.0") and not member.merge_requested
+
+
+@pytest.mark.parametrize("accel", [-1.5, -3.0])
+def test_behind_a_braking_cav_the_gap_rule_alone_decides(accel: float) -> None:
+    """A CAV brakes at most at b, which the gap rule covers: at 100 % CAVs the braking-leader rule
+    made whole platoons miss the created gap (2C, seed 7)."""
+    sim, merging, member = _setup(leader_accel_mps2=accel, human=False)
+    merging.merge(sim, member)
+    assert _changed(sim, "ramp.0") and member.merge_requested
+
+
+def test_a_late_member_behind_a_slow_cav_matches_its_speed() -> None:
+    """Behind a CAV a late-merging member is slowed to the through lane's speed, as before mixed traffic."""
+    sim, merging, member = _setup(leader_accel_mps2=0.0, leader_mps=3.0, human=False)
+    member.phase, member.missed_gap, member.safe_speed = MemberPhase.LATE_MERGE, True, True
+    merging.merge_late(sim, member)
+    assert sim.fleet["ramp.0"].command_mps == pytest.approx(3.0)
+
+
+def test_far_apart_members_may_change_in_the_same_step() -> None:
+    """A late merger retrying at the lane's end does not hold up a member merging at MP."""
+    sim, merging, first = _setup(leader_accel_mps2=0.0)
+    sim.add("ramp.1", "ramp", 230.0, speed_mps=0.0)  # standing at the lane's end, nothing beside it
+    late = Member("ramp.1", 1, -20.0, 0.0, 1.0, 0.0, phase=MemberPhase.LATE_MERGE, x_est_m=230.0)
+    late.missed_gap = True
+    merging.merge_late(sim, late)
+    merging.merge(sim, first)
+    assert _changed(sim, "ramp.1") and _changed(sim, "ramp.0")
 
 
 def test_one_change_per_decision_step() -> None:

@@ -37,6 +37,11 @@ def to_safe_speed(sim: Facade, m: Member) -> None:
         sim.set_safe_speed(m.veh, True)
 
 
+SAME_STEP_NEAR_M = 100.0
+"""Members this close (m) do not change lanes in the same decision step: more than the gaps ahead
+and behind a change needs (:func:`guards.merge_gap_m`: under 45 m at the corridor's speeds)."""
+
+
 class Merging:
     """Members' changes to the through lane; stops near the lane's end for those that missed the gap."""
 
@@ -49,8 +54,8 @@ class Merging:
         self.spacing_m = spacing_m
         self.dt_s = dt_s
         self._counters = counters
-        self._last_request_s = -math.inf
-        """When a member last asked to change lanes: one change per decision step (see :meth:`_gap_free`)."""
+        self._last_request = (-math.inf, math.nan)
+        """When and where (m from MP) a member last asked to change lanes (see :meth:`_gap_free`)."""
         self._end_holds: dict[str, float] = {}
         """Stops of late-merging members near the end of the acceleration lane (m from MP)."""
 
@@ -151,7 +156,7 @@ class Merging:
         """
         sim.change_lane(m.veh, 1, self.dt_s)
         m.merge_requested = True
-        self._last_request_s = sim.time_s()
+        self._last_request = (sim.time_s(), m.x_est_m)
 
     def _gap_free(self, sim: Facade, m: Member, v: float, neighbours: Neighbours) -> bool:
         """Whether the through lane has a free gap beside the member now (``neighbours`` read now).
@@ -160,23 +165,35 @@ class Merging:
         the gap ahead can open.
         """
         ahead, behind = neighbours
-        if sim.time_s() - self._last_request_s < 0.5 * self.dt_s:
-            # another member changes lanes in this step: the neighbours read here do not show it yet
-            # (two members changing at once into a braking stream, 2B, 80 % CAVs, seed 1, t = 378 s)
+        t_last, x_last = self._last_request
+        if sim.time_s() - t_last < 0.5 * self.dt_s and abs(m.x_est_m - x_last) < SAME_STEP_NEAR_M:
+            # another member near it changes lanes in this step: the neighbours read here do not
+            # show it yet (two members changing at once into a braking stream, 2B, 80 % CAVs, seed
+            # 1, t = 378 s). Only near: late mergers retrying every step at the lane's end blocked
+            # every member of the next platoons at MP, which then missed the gap one after the
+            # other (2C, seed 7: 96 late merges and 4 emergency brakes on the acceleration lane).
             return False
         if ahead is not None:
             ahead_speed = sim.speed_mps(ahead[0])
-            if ahead_speed < self.plan.v_c_mps - CHAIN_CLOSING_MPS and m.phase is not MemberPhase.LATE_MERGE:
+            # Behind a human-driven vehicle (mixed traffic), which may brake harder than a CAV's b,
+            # three rules more (docs/mixed-traffic.md). Behind a CAV they cost: at 100 % CAVs they
+            # made whole platoons miss the gap (2C, seed 7: 96 late merges against 11, 4 emergency
+            # brakes on the acceleration lane against none).
+            human = not sim.is_cav(ahead[0])
+            if ahead_speed < self.plan.v_c_mps - CHAIN_CLOSING_MPS and not (
+                human and m.phase is MemberPhase.LATE_MERGE
+            ):
                 # Every vehicle of the chain holds exactly v_C (that is what makes it safe without
                 # W99's safe speed): a member that must be slower is handed back to W99 first. A
-                # member merging late drives to its stop instead: slowed to a jam's speed short of
-                # it, the members behind, braking for their own stops further on, ran into it (2B,
-                # 80 % CAVs, seed 1, t = 387 s).
+                # member merging late behind a human drives to its stop instead: slowed to a jam's
+                # speed short of it, the members behind, braking for their own stops further on,
+                # ran into it (2B, 80 % CAVs, seed 1, t = 387 s).
                 to_safe_speed(sim, m)
                 sim.set_speed(m.veh, ahead_speed)
-            if ahead[1] < merge_gap_ahead_m(v, ahead_speed, m.missed_gap, self.params):
+            gap_m = merge_gap_ahead_m if human else merge_gap_m
+            if ahead[1] < gap_m(v, ahead_speed, m.missed_gap, self.params):
                 return False
-            if sim.acceleration_mps2(ahead[0]) < -LEADER_BRAKING_MPS2:
+            if human and sim.acceleration_mps2(ahead[0]) < -LEADER_BRAKING_MPS2:
                 return False  # a braking leader: the gap shrinks faster than the rules above assume
         return behind is None or behind[1] >= merge_gap_m(
             sim.speed_mps(behind[0]), v, m.missed_gap, self.params
