@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from comc_sim.controller_names import PAPER_COMC
+
 HDV_TYPES = {"main_hdv", "ramp_hdv"}
 """The vTypes of human-driven vehicles (comc_sim.demand)."""
 
@@ -54,7 +56,7 @@ def classify(run: Path) -> dict[str, object]:
 
 def main(batch_dir: Path) -> None:
     """Class the collisions of every CoMC run in ``batch_dir/runs``; print and write the totals."""
-    runs = sorted((batch_dir / "runs").glob("*-comc-s*"))
+    runs = sorted((batch_dir / "runs").glob(f"*-{PAPER_COMC}-s*"))
     rows = [classify(run) for run in runs if (run / "summary.json").is_file()]  # complete runs only
     table = pd.DataFrame(rows).groupby("scenario").sum(numeric_only=True).drop(columns="seed")
     table.insert(0, "runs", pd.DataFrame(rows).groupby("scenario").size())

@@ -154,6 +154,8 @@ class CoMCController:
         slow = self._calls % self._slow_every == 0
         self._calls += 1
         for veh in sim.departed():
+            if not self.merging.mixed and not sim.is_cav(veh):
+                self.merging.mixed = True  # mixed traffic: the merge rules of docs/mixed-traffic.md
             if sim.stream(veh) == "ramp":
                 self.trips.register(veh, now)
                 self.queue.register(sim, veh, self._front_limit())

@@ -54,6 +54,8 @@ class Merging:
         self.spacing_m = spacing_m
         self.dt_s = dt_s
         self._counters = counters
+        self.mixed = False
+        """Whether a human-driven vehicle has entered the corridor (set by the controller)."""
         self._last_request = (-math.inf, math.nan)
         """When and where (m from MP) a member last asked to change lanes (see :meth:`_gap_free`)."""
         self._end_holds: dict[str, float] = {}
@@ -175,11 +177,12 @@ class Merging:
             return False
         if ahead is not None:
             ahead_speed = sim.speed_mps(ahead[0])
-            # Behind a human-driven vehicle (mixed traffic), which may brake harder than a CAV's b,
-            # three rules more (docs/mixed-traffic.md). Behind a CAV they cost: at 100 % CAVs they
-            # made whole platoons miss the gap (2C, seed 7: 96 late merges against 11, 4 emergency
-            # brakes on the acceleration lane against none).
-            human = not sim.is_cav(ahead[0])
+            # In mixed traffic (behind a human-driven vehicle, or anywhere once one has been seen:
+            # a CAV braking behind a human-driven jam wave brakes as hard), three rules more
+            # (docs/mixed-traffic.md). Among CAVs only they cost: at 100 % CAVs they made whole
+            # platoons miss the gap (2C, seed 7: 96 late merges against 11, 4 emergency brakes on
+            # the acceleration lane against none).
+            human = self.mixed or not sim.is_cav(ahead[0])
             if ahead_speed < self.plan.v_c_mps - CHAIN_CLOSING_MPS and not (
                 human and m.phase is MemberPhase.LATE_MERGE
             ):
