@@ -58,8 +58,10 @@ def test_no_change_behind_a_braking_leader(accel: float) -> None:
 
 @pytest.mark.parametrize("accel", [-1.5, -3.0])
 def test_behind_a_braking_cav_the_gap_rule_alone_decides(accel: float) -> None:
-    """A CAV brakes at most at b, which the gap rule covers: at 100 % CAVs the braking-leader rule
-    made whole platoons miss the created gap (2C, seed 7)."""
+    """A CAV brakes at most at b, which the gap rule covers.
+
+    At 100 % CAVs the braking-leader rule made whole platoons miss the created gap (2C, seed 7).
+    """
     sim, merging, member = _setup(leader_accel_mps2=accel, human=False)
     merging.merge(sim, member)
     assert _changed(sim, "ramp.0") and member.merge_requested
