@@ -26,7 +26,7 @@ def _setup(
 ) -> tuple[FakeFacade, Merging, Member]:
     """A member on the acceleration lane at 5 m, holding v_C; a through-lane vehicle 80 m ahead.
 
-    The through-lane vehicle is human-driven unless ``human`` is false (the rules of a mixed stream).
+    The through-lane vehicle is human-driven, and the stream mixed, unless ``human`` is false.
     """
     sim = FakeFacade()
     sim.add("ramp.0", "ramp", 5.0, speed_mps=V_C)
@@ -35,6 +35,7 @@ def _setup(
         sim.hdvs.add("main.0")
     sim.fleet["main.0"].accel_now_mps2 = leader_accel_mps2
     merging = Merging(PLAN, PARAMS, place_spacing_m(PARAMS.length, PARAMS.cc0), 0.1, Counters())
+    merging.mixed = human  # as the controller sets it once a human-driven vehicle has entered
     member = Member("ramp.0", 0, -30.0, 0.0, 1.0, 0.0, phase=MemberPhase.CRUISING, x_est_m=5.0)
     return sim, merging, member
 

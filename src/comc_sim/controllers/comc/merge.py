@@ -177,26 +177,25 @@ class Merging:
             return False
         if ahead is not None:
             ahead_speed = sim.speed_mps(ahead[0])
-            # In mixed traffic (behind a human-driven vehicle, or anywhere once one has been seen:
-            # a CAV braking behind a human-driven jam wave brakes as hard), three rules more
+            # In mixed traffic (once a human-driven vehicle has entered: a CAV braking behind a
+            # human-driven jam wave brakes as hard), three rules more
             # (docs/mixed-traffic.md). Among CAVs only they cost: at 100 % CAVs they made whole
             # platoons miss the gap (2C, seed 7: 96 late merges against 11, 4 emergency brakes on
             # the acceleration lane against none).
-            human = self.mixed or not sim.is_cav(ahead[0])
             if ahead_speed < self.plan.v_c_mps - CHAIN_CLOSING_MPS and not (
-                human and m.phase is MemberPhase.LATE_MERGE
+                self.mixed and m.phase is MemberPhase.LATE_MERGE
             ):
                 # Every vehicle of the chain holds exactly v_C (that is what makes it safe without
                 # W99's safe speed): a member that must be slower is handed back to W99 first. A
-                # member merging late behind a human drives to its stop instead: slowed to a jam's
+                # member merging late in mixed traffic drives to its stop instead: slowed to a jam's
                 # speed short of it, the members behind, braking for their own stops further on,
                 # ran into it (2B, 80 % CAVs, seed 1, t = 387 s).
                 to_safe_speed(sim, m)
                 sim.set_speed(m.veh, ahead_speed)
-            gap_m = merge_gap_ahead_m if human else merge_gap_m
+            gap_m = merge_gap_ahead_m if self.mixed else merge_gap_m
             if ahead[1] < gap_m(v, ahead_speed, m.missed_gap, self.params):
                 return False
-            if human and sim.acceleration_mps2(ahead[0]) < -LEADER_BRAKING_MPS2:
+            if self.mixed and sim.acceleration_mps2(ahead[0]) < -LEADER_BRAKING_MPS2:
                 return False  # a braking leader: the gap shrinks faster than the rules above assume
         return behind is None or behind[1] >= merge_gap_m(
             sim.speed_mps(behind[0]), v, m.missed_gap, self.params
