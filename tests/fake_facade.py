@@ -62,6 +62,14 @@ class FakeFacade:
             self.fleet[veh].lane = 1
         self._departed.append(veh)
 
+    def add_mainline(self, count: int, first_x_m: float = -1000.0, spacing_m: float = 80.0) -> None:
+        """Mainline vehicles main.0, main.1, ... at a fixed spacing, the first at ``first_x_m``.
+
+        80 m at 120 km/h is a 2.4 s headway, above 1A's h_O.
+        """
+        for i in range(count):
+            self.add(f"main.{i}", "main", first_x_m - spacing_m * i)
+
     def advance(self, controller: object, seconds: float) -> None:
         for _ in range(round(seconds / self.dt_s)):
             self._move()

@@ -49,8 +49,7 @@ def test_a_human_at_the_queue_head_is_let_go_alone_and_only_cavs_facilitate() ->
     for i in range(6):
         sim.add(f"ramp.{i}", "ramp", -PLAN.wait_position_m - 60.0 - 150.0 * i)
     sim.hdvs |= {"ramp.0", "ramp.3", "main.0", "main.1"}
-    for i in range(30):
-        sim.add(f"main.{i}", "main", -1500.0 - 80.0 * i)
+    sim.add_mainline(30, -1500.0)
     ctl.start(sim)
     sim.advance(ctl, 200.0)
     assert ctl.summary()["humans_released"] == 1

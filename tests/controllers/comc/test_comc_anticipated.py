@@ -58,8 +58,7 @@ def test_f_is_appointed_before_the_nth_stands_and_reaches_sc_after_it() -> None:
     for i in range(3):  # three standing soon, the fourth 500 m behind
         sim.add(f"ramp.{i}", "ramp", -PLAN.wait_position_m - 20.0 - 10.0 * i)
     sim.add("ramp.3", "ramp", -650.0)
-    for i in range(40):
-        sim.add(f"main.{i}", "main", -700.0 - 80.0 * i)
+    sim.add_mainline(40, -700.0)
     ctl.start(sim)
     fourth_stood = math.nan
     while sim.now_s < 120.0 and not ctl.cycles:
@@ -110,8 +109,7 @@ def test_an_unpredictable_queue_falls_back_to_the_count_rule_and_is_counted() ->
     sim, ctl = FakeFacade(), controller(extra=0, hold=False)
     for i in range(8):
         sim.add(f"ramp.{i}", "ramp", -PLAN.wait_position_m - 10.0 - 10.0 * i)
-    for i in range(120):
-        sim.add(f"main.{i}", "main", -400.0 - 80.0 * i)
+    sim.add_mainline(120, -400.0)
     ctl.start(sim)
     sim.advance(ctl, 200.0)
     assert len(ctl.cycles) >= 2
@@ -128,8 +126,7 @@ def test_without_anticipation_nobody_is_appointed_before_n_stand() -> None:
     for i in range(3):
         sim.add(f"ramp.{i}", "ramp", -PLAN.wait_position_m - 20.0 - 10.0 * i)
     sim.add("ramp.3", "ramp", -650.0)
-    for i in range(40):
-        sim.add(f"main.{i}", "main", -700.0 - 80.0 * i)
+    sim.add_mainline(40, -700.0)
     ctl.start(sim)
     sim.advance(ctl, 120.0)
     assert ctl.cycles and all(not c.anticipated for c in ctl.cycles)
@@ -141,8 +138,7 @@ def test_a_formed_queue_is_released_from_where_it_stands() -> None:
     sim, ctl = FakeFacade(), controller(extra=0)
     for i in range(9):
         sim.add(f"ramp.{i}", "ramp", -PLAN.wait_position_m - 10.0 - 10.0 * i)
-    for i in range(120):
-        sim.add(f"main.{i}", "main", -400.0 - 80.0 * i)
+    sim.add_mainline(120, -400.0)
     ctl.start(sim)
     sim.advance(ctl, 200.0)
     first, second = ctl.cycles[0], ctl.cycles[1]

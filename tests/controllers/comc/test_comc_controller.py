@@ -35,12 +35,6 @@ def ramp_queue(sim: FakeFacade, count: int) -> None:
         sim.add(f"ramp.{i}", "ramp", -PLAN.wait_position_m - 60.0 - 150.0 * i)
 
 
-def mainline(sim: FakeFacade, count: int, first_x_m: float = -1000.0, spacing_m: float = 80.0) -> None:
-    """Mainline vehicles at a fixed spacing; 80 m at 120 km/h is a 2.4 s headway, above 1A's h_O."""
-    for i in range(count):
-        sim.add(f"main.{i}", "main", first_x_m - spacing_m * i)
-
-
 def test_plan_under_test_is_table_iv_1a() -> None:
     assert (PLAN.n, round(PLAN.wait_position_m)) == (4, 256)
 
@@ -62,7 +56,7 @@ def test_each_arrival_stops_at_its_queue_place_behind_wp() -> None:
 def test_n_waiting_appoints_the_next_vehicle_able_to_brake_before_sc() -> None:
     sim, ctl = FakeFacade(), controller()
     ramp_queue(sim, 4)
-    mainline(sim, 40, first_x_m=-700.0)
+    sim.add_mainline(40, first_x_m=-700.0)
     ctl.start(sim)
     sim.advance(ctl, 60.0)
     assert len(ctl.cycles) == 1
@@ -80,7 +74,7 @@ def test_refusal_passes_the_request_to_the_next_vehicle() -> None:
     for seed in range(6):
         sim, ctl = FakeFacade(), controller(acceptance=0.5, seed=seed)
         ramp_queue(sim, 4)
-        mainline(sim, 60, first_x_m=-1500.0, spacing_m=80.0)
+        sim.add_mainline(60, first_x_m=-1500.0, spacing_m=80.0)
         ctl.start(sim)
         sim.advance(ctl, 60.0)
         ours = [[*c.declined, c.facilitator] for c in ctl.cycles]
@@ -97,7 +91,7 @@ def test_a_vehicle_with_too_short_a_gap_ahead_is_passed_over() -> None:
     sim, ctl = FakeFacade(), controller()
     ramp_queue(sim, 4)
     # 60 m at 120 km/h is 1.8 s, under 1A's h_O = 2.25 s (with 80 m, the test above, one is appointed)
-    mainline(sim, 40, first_x_m=-700.0, spacing_m=60.0)
+    sim.add_mainline(40, first_x_m=-700.0, spacing_m=60.0)
     ctl.start(sim)
     sim.advance(ctl, 45.0)
     assert ctl.queue.waiting(sim) >= PLAN.n
@@ -107,7 +101,7 @@ def test_a_vehicle_with_too_short_a_gap_ahead_is_passed_over() -> None:
 def test_nobody_accepting_means_no_cycle() -> None:
     sim, ctl = FakeFacade(), controller(acceptance=0.0)
     ramp_queue(sim, 4)
-    mainline(sim, 10, first_x_m=-1600.0, spacing_m=80.0)
+    sim.add_mainline(10, first_x_m=-1600.0, spacing_m=80.0)
     ctl.start(sim)
     sim.advance(ctl, 60.0)
     assert ctl.cycles == []
@@ -117,7 +111,7 @@ def test_nobody_accepting_means_no_cycle() -> None:
 def test_release_when_f_passes_sc_schedules_the_platoon_at_h_c() -> None:
     sim, ctl = FakeFacade(), controller()
     ramp_queue(sim, 5)
-    mainline(sim, 30, first_x_m=-1500.0, spacing_m=80.0)
+    sim.add_mainline(30, first_x_m=-1500.0, spacing_m=80.0)
     ctl.start(sim)
     sim.advance(ctl, 100.0)
     cycle = ctl.cycles[0]
@@ -141,7 +135,7 @@ def test_release_when_f_passes_sc_schedules_the_platoon_at_h_c() -> None:
 def test_platoon_follows_the_plan_to_mp_and_merges() -> None:
     sim, ctl = FakeFacade(), controller()
     ramp_queue(sim, 4)
-    mainline(sim, 30, first_x_m=-1500.0, spacing_m=80.0)
+    sim.add_mainline(30, first_x_m=-1500.0, spacing_m=80.0)
     ctl.start(sim)
     sim.advance(ctl, 160.0)
     cycle = ctl.cycles[0]
@@ -158,7 +152,7 @@ def test_platoon_follows_the_plan_to_mp_and_merges() -> None:
 def test_shockwave_time_separates_cycles() -> None:
     sim, ctl = FakeFacade(), controller()
     ramp_queue(sim, 12)
-    mainline(sim, 150, first_x_m=-300.0, spacing_m=80.0)
+    sim.add_mainline(150, first_x_m=-300.0, spacing_m=80.0)
     ctl.start(sim)
     sim.advance(ctl, 260.0)
     releases = [c.sc_time_s for c in ctl.cycles if c.members]
@@ -208,7 +202,7 @@ def wide_gap_cycle(extra: int) -> tuple[FakeFacade, CoMCController]:
     ctl.start(sim)
     sim.advance(ctl, 30.0)  # all eight stand in the queue
     sim.add("main.lead", "main", -800.0)  # past the point where F must begin to brake
-    mainline(sim, 20, first_x_m=-1400.0, spacing_m=80.0)  # main.lead is 600 m = 18 s ahead of them
+    sim.add_mainline(20, first_x_m=-1400.0, spacing_m=80.0)  # main.lead is 600 m = 18 s ahead of them
     sim.advance(ctl, 110.0)
     return sim, ctl
 

@@ -18,8 +18,7 @@ def test_held_vehicles_f_and_members_are_marked() -> None:
     ctl = CoMCController(PLAN, PARAMS, 7, CoMCSpec())
     for i in range(5):
         sim.add(f"ramp.{i}", "ramp", -PLAN.wait_position_m - 60.0 - 150.0 * i)
-    for i in range(30):
-        sim.add(f"main.{i}", "main", -1500.0 - 80.0 * i)
+    sim.add_mainline(30, -1500.0)
     ctl.start(sim)
     sim.advance(ctl, 100.0)
     cycle = ctl.cycles[0]
