@@ -80,13 +80,29 @@ MOVE_UP_QUANTILE = 0.9
 """The prediction adds this quantile of the fit's residuals: late rather than early."""
 
 
-def move_up_duration_s(samples: list[tuple[float, int, float]], dist_m: float, index: int) -> float | None:
-    """Predicted time from a move-up command to standing at the new stop, fitted on the queue's own.
+@dataclass(frozen=True)
+class MoveUpFit:
+    """A queue's move-up fit (:func:`fit_move_ups`): duration = c0 + c1 sqrt(distance) + c2 index."""
+
+    c0: float
+    c1: float
+    c2: float
+    margin_s: float
+    """The ``MOVE_UP_QUANTILE`` of the fit's residuals, added to every prediction (s)."""
+
+    def duration_s(self, dist_m: float, index: int) -> float:
+        """Predicted time from a move-up command over ``dist_m`` at queue ``index`` to standing (s)."""
+        here = self.c0 + self.c1 * math.sqrt(max(dist_m, 0.0)) + self.c2 * index
+        return max(0.0, here + self.margin_s)
+
+
+def fit_move_ups(samples: list[tuple[float, int, float]]) -> MoveUpFit | None:
+    """The move-up time fitted on the queue's own latest moves up; None with too few of them.
 
     W99 starts a queue moving up one vehicle after the other, so the time grows with the queue
-    index as well as with the distance: ``samples`` of (distance m, queue index, duration s) are
-    fitted by least squares as duration = c0 + c1 sqrt(distance) + c2 index, and the
-    ``MOVE_UP_QUANTILE`` of the residuals is added. None with fewer than ``MOVE_UP_MIN_SAMPLES``.
+    index as well as with the distance: the last ``MOVE_UP_SAMPLES`` of (distance m, queue index,
+    duration s) are fitted by least squares as duration = c0 + c1 sqrt(distance) + c2 index, and
+    the ``MOVE_UP_QUANTILE`` of the residuals is added. None with fewer than ``MOVE_UP_MIN_SAMPLES``.
     """
     if len(samples) < MOVE_UP_MIN_SAMPLES:
         return None
@@ -94,8 +110,8 @@ def move_up_duration_s(samples: list[tuple[float, int, float]], dist_m: float, i
     design = np.column_stack([np.ones(len(data)), np.sqrt(np.maximum(data[:, 0], 0.0)), data[:, 1]])
     coef, *_ = np.linalg.lstsq(design, data[:, 2], rcond=None)
     residual = data[:, 2] - design @ coef
-    here = float(coef[0] + coef[1] * math.sqrt(max(dist_m, 0.0)) + coef[2] * index)
-    return max(0.0, here + float(np.quantile(residual, MOVE_UP_QUANTILE)))
+    margin = float(np.quantile(residual, MOVE_UP_QUANTILE))
+    return MoveUpFit(float(coef[0]), float(coef[1]), float(coef[2]), margin)
 
 
 def formation_time_s(stand_times_s: list[float], n: int) -> float | None:

@@ -6,7 +6,7 @@ import math
 from collections.abc import Callable
 
 from comc_sim.controllers.base import Facade, LaneChanges
-from comc_sim.controllers.comc.anticipation import move_up_duration_s, stand_time_s
+from comc_sim.controllers.comc.anticipation import MoveUpFit, fit_move_ups, stand_time_s
 from comc_sim.controllers.comc.state import Counters
 
 STOPPED_MPS = 0.1
@@ -59,7 +59,9 @@ class RampQueue:
         self._moving: dict[str, tuple[float, float, int]] = {}
         """Vehicles moving up: (time of the command, distance m, queue index then)."""
         self.move_ups: list[tuple[float, int, float]] = []
-        """Finished moves up: (distance m, queue index, duration s), for :func:`move_up_duration_s`."""
+        """Finished moves up: (distance m, queue index, duration s), for :func:`fit_move_ups`; appended only."""
+        self._fit: tuple[int, MoveUpFit | None] = (0, None)
+        """The move-up fit and how many samples it was made from (refitted once a sample is added)."""
         self.spacing_m = spacing_m
         self._wait_x_m = wait_x_m
         self._counters = counters
@@ -191,7 +193,7 @@ class RampQueue:
         moving up now whose move cannot be predicted yet. W99 starts a queue moving up one vehicle
         after the other, seconds later than a kinematic prediction from standstill (so predicted,
         one anticipated platoon in ten missed a member at F's passage of SC, 1A): a move up is
-        predicted from the queue's own earlier ones instead (:func:`anticipation.move_up_duration_s`).
+        predicted from the queue's own earlier ones instead (:func:`anticipation.fit_move_ups`).
         """
         out: list[float] = []
         if self.vehicles and not sim.is_cav(self.vehicles[0]):
@@ -208,15 +210,20 @@ class RampQueue:
                 out.append(now_s)
                 continue
             if veh in self._stood:  # moving up
-                move = self._moving.get(veh)
-                duration = None if move is None else move_up_duration_s(self.move_ups, move[1], move[2])
-                if move is None or duration is None:
+                move, fit = self._moving.get(veh), self._move_up_fit()
+                if move is None or fit is None:
                     break
-                out.append(max(now_s, move[0] + duration))
+                out.append(max(now_s, move[0] + fit.duration_s(move[1], move[2])))
                 continue
             x, v = sim.x_m(veh), sim.speed_mps(veh)
             out.append(stand_time_s(now_s, x, v, target, v_max_mps, accel_mps2, decel_mps2))
         return out
+
+    def _move_up_fit(self) -> MoveUpFit | None:
+        """The fit of the moves up so far, made again only once one more has finished."""
+        if self._fit[0] != len(self.move_ups):
+            self._fit = (len(self.move_ups), fit_move_ups(self.move_ups))
+        return self._fit[1]
 
     def pop_front(self, count: int) -> list[str]:
         """Take the first ``count`` vehicles out of the queue (a released platoon)."""
