@@ -135,6 +135,12 @@ class Simulation(LoopReadings):
             stream: (MAIN_DOWN, ACC, *reversed(self._geometry.route(stream)[:-2]))
             for stream in ("main", "ramp")
         }
+        self._x: dict[str, float] = {}
+        self._speed: dict[str, float] = {}
+        self._stopped: dict[str, bool] = {}
+        self._leader: dict[str, tuple[str, float] | None] = {}
+        """What the facade read of a vehicle since SUMO last stepped or was last commanded
+        (:meth:`_fresh`): a controller reads the same vehicle several times in one decision."""
 
     # --- set-up and tear-down -------------------------------------------------------------------
     def prepare(self) -> Path:
@@ -241,6 +247,7 @@ class Simulation(LoopReadings):
             while step < total_steps:
                 step = min(step + per_decision, total_steps)
                 self._sumo.simulationStep(round(step * dt, 6))
+                self._fresh()
                 self._hand_back_teleported()
                 self.controller.step(self)
                 if step - shown >= per_update or step == total_steps:
@@ -249,6 +256,13 @@ class Simulation(LoopReadings):
         self.close()
         wall_s = time.perf_counter() - self._wall_start_s
         return records.read_run(self.out_dir, self.scenario, self.seed, sumo_version(), wall_s)
+
+    def _fresh(self) -> None:
+        """Forget every vehicle read: SUMO has stepped, or a command may have changed what it reports."""
+        self._x.clear()
+        self._speed.clear()
+        self._stopped.clear()
+        self._leader.clear()
 
     # --- the facade -------------------------------------------------------------------------------
     def time_s(self) -> float:
@@ -281,6 +295,13 @@ class Simulation(LoopReadings):
 
         NaN while SUMO teleports the vehicle (it is on no road then) or once it has left.
         """
+        known = self._x.get(veh)
+        if known is None:
+            known = self._x[veh] = self._read_x_m(veh)
+        return known
+
+    def _read_x_m(self, veh: str) -> float:
+        """:meth:`x_m` read from SUMO."""
         try:
             road = self._sumo.vehicle.getRoadID(veh)
         except self._sumo.TraCIException:  # no longer in the network
@@ -292,7 +313,10 @@ class Simulation(LoopReadings):
 
     def speed_mps(self, veh: str) -> float:
         """Current speed (m/s)."""
-        return float(self._sumo.vehicle.getSpeed(veh))
+        known = self._speed.get(veh)
+        if known is None:
+            known = self._speed[veh] = float(self._sumo.vehicle.getSpeed(veh))
+        return known
 
     def acceleration_mps2(self, veh: str) -> float:
         """Acceleration over the last simulation step (m/s^2)."""
@@ -304,6 +328,12 @@ class Simulation(LoopReadings):
 
     def leader(self, veh: str) -> tuple[str, float] | None:
         """(id, net bumper-to-bumper gap m) of the leader on the own lane, or None."""
+        if veh not in self._leader:
+            self._leader[veh] = self._read_leader(veh)
+        return self._leader[veh]
+
+    def _read_leader(self, veh: str) -> tuple[str, float] | None:
+        """:meth:`leader` read from SUMO."""
         found = self._sumo.vehicle.getLeader(veh, LEADER_LOOKAHEAD_M)
         if not found or not found[0]:
             return None
@@ -351,6 +381,7 @@ class Simulation(LoopReadings):
         margin = HOLD_MARGIN_M if speed > 0.1 else 0.0
         if room < 0 or room < speed**2 / (2.0 * float(self._sumo.vehicle.getDecel(veh))) + margin:
             return False  # SUMO would accept it but later skip a stop it cannot brake for
+        self._fresh()
         try:
             self._sumo.vehicle.setStop(veh, edge, pos=pos, laneIndex=0, duration=HOLD_DURATION_S)
         except self._sumo.TraCIException:
@@ -359,6 +390,7 @@ class Simulation(LoopReadings):
 
     def move_hold(self, veh: str, x_m: float) -> bool:
         """Move a held vehicle's stop downstream to ``x_m`` (resuming it first if it stands there)."""
+        self._fresh()
         if self._sumo.vehicle.isStopped(veh):
             self._sumo.vehicle.resume(veh)
             return self.hold(veh, x_m)
@@ -371,6 +403,7 @@ class Simulation(LoopReadings):
 
     def release(self, veh: str) -> None:
         """Resume a vehicle standing at its hold, or drop a hold it has not reached yet."""
+        self._fresh()
         if self._sumo.vehicle.isStopped(veh):
             self._sumo.vehicle.resume(veh)
         elif self._sumo.vehicle.getStops(veh, 1):
@@ -378,30 +411,39 @@ class Simulation(LoopReadings):
 
     def is_stopped(self, veh: str) -> bool:
         """True while the vehicle stands at its stop."""
-        return bool(self._sumo.vehicle.isStopped(veh))
+        known = self._stopped.get(veh)
+        if known is None:
+            known = self._stopped[veh] = bool(self._sumo.vehicle.isStopped(veh))
+        return known
 
     def set_speed(self, veh: str, speed_mps: float | None) -> None:
         """Command a speed; None hands the vehicle back to the model."""
+        self._fresh()
         self._sumo.vehicle.setSpeed(veh, -1.0 if speed_mps is None else speed_mps)
 
     def slow_down(self, veh: str, speed_mps: float, duration_s: float) -> None:
         """Linear speed change over ``duration_s``, then normal driving."""
+        self._fresh()
         self._sumo.vehicle.slowDown(veh, speed_mps, duration_s)
 
     def set_acceleration(self, veh: str, accel_mps2: float, duration_s: float) -> None:
         """Constant acceleration for ``duration_s``."""
+        self._fresh()
         self._sumo.vehicle.setAcceleration(veh, accel_mps2, duration_s)
 
     def set_safe_speed(self, veh: str, on: bool) -> None:
         """Speed mode 31 (all checks) or 30 (all but the car-following safe speed, bit 0)."""
+        self._fresh()
         self._sumo.vehicle.setSpeedMode(veh, SPEED_MODE_SAFE if on else SPEED_MODE_UNCAPPED)
 
     def set_lane_changes(self, veh: str, changes: LaneChanges) -> None:
         """The SUMO lane-change mode for ``changes`` (:data:`LANE_CHANGE_MODES`)."""
+        self._fresh()
         self._sumo.vehicle.setLaneChangeMode(veh, LANE_CHANGE_MODES[changes])
 
     def change_lane(self, veh: str, lane: int, duration_s: float) -> None:
         """Request a change to ``lane`` for ``duration_s``."""
+        self._fresh()
         self._sumo.vehicle.changeLane(veh, lane, duration_s)
 
     def geometry(self) -> CorridorGeometry:
