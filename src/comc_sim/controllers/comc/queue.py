@@ -59,7 +59,7 @@ class RampQueue:
         self._moving: dict[str, tuple[float, float, int]] = {}
         """Vehicles moving up: (time of the command, distance m, queue index then)."""
         self.move_ups: list[tuple[float, int, float]] = []
-        """Finished moves up: (distance m, queue index, duration s), for :func:`fit_move_ups`; appended only."""
+        """Finished moves up (distance m, queue index, duration s) for :func:`fit_move_ups`; appended only."""
         self._fit: tuple[int, MoveUpFit | None] = (0, None)
         """The move-up fit and how many samples it was made from (refitted once a sample is added)."""
         self.spacing_m = spacing_m
