@@ -144,12 +144,14 @@ class FakeFacade:
         return 0 <= v.x_m < self.geo.acc_lane_m and v.lane == 0
 
     def leader(self, veh: str) -> tuple[str, float] | None:
+        """As SUMO's: along the route, so the ramp lane continues into the acceleration lane."""
         me = self.fleet[veh]
         key = self._lane_key(me)
+        keys = {key, "acc0"} if key == "ramp" else {key}
         ahead = [
             (k, v.x_m)
             for k, v in self.fleet.items()
-            if k != veh and self._lane_key(v) == key and v.x_m > me.x_m
+            if k != veh and self._lane_key(v) in keys and v.x_m > me.x_m
         ]
         if not ahead:
             return None

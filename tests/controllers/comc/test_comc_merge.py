@@ -2,7 +2,8 @@
 
 The rules that keep a merge safe when the through lane brakes (mixed traffic: a human-driven jam
 wave): no change behind a braking leader, one change per decision step, and a late-merging member
-drives to its stop instead of slowing to the jam's speed short of it.
+drives to its stop instead of slowing to the jam's speed short of it; members miss the gap, and
+late mergers change lanes, front first.
 """
 
 from __future__ import annotations
@@ -11,8 +12,9 @@ import pytest
 
 from comc_sim.controllers.comc.guards import merge_gap_m
 from comc_sim.controllers.comc.merge import Merging
+from comc_sim.controllers.comc.platoon import PlatoonDriver
 from comc_sim.controllers.comc.queue import place_spacing_m
-from comc_sim.controllers.comc.state import Counters, Member, MemberPhase
+from comc_sim.controllers.comc.state import Counters, Cycle, CyclePhase, Member, MemberPhase
 from comc_sim.planner import plan_for
 from comc_sim.planner_inputs import default_params
 from fake_facade import FakeFacade
@@ -164,3 +166,47 @@ def test_a_late_cav_merger_counts_on_pulling_away_only_if_nothing_slower_is_ahea
     sim.add("main.0", "main", 300.0, speed_mps=leader_mps)
     merging.merge_late(sim, member)
     assert _changed(sim, "ramp.0") is changes
+
+
+def _two_members_beside_a_slowing_through_lane() -> tuple[FakeFacade, PlatoonDriver, Cycle]:
+    """Two members at h_C on the acceleration lane, each with a through-lane vehicle just ahead.
+
+    The one beside the rear member is slower than v_C by more than 3 m/s (congested), the one
+    beside the front member is not (2A, seed 2, t = 6022.7 s: 24.36 and 24.91 m/s, v_C - 3 = 24.74).
+    """
+    sim = FakeFacade()
+    front_x = 40.0
+    rear_x = front_x - PARAMS.length - (PARAMS.cc0 + PARAMS.cc1 * V_C)
+    for veh, x in (("ramp.464", front_x), ("ramp.465", rear_x)):
+        sim.add(veh, "ramp", x, speed_mps=V_C)
+        sim.set_safe_speed(veh, False)
+        sim.set_speed(veh, V_C)
+    sim.add("main.1", "main", front_x + 2.0, speed_mps=V_C - 1.0)  # no room beside the front member
+    sim.add("main.2", "main", rear_x + 1.0, speed_mps=V_C - 4.0)  # congested beside the rear one
+    counters = Counters()
+    merging = Merging(PLAN, PARAMS, place_spacing_m(PARAMS.length, PARAMS.cc0), 0.1, counters)
+    driver = PlatoonDriver(PLAN, PARAMS, merging, counters)
+    members = [
+        Member(veh, j, -300.0, 0.0, 1.0, 0.0, phase=MemberPhase.CRUISING, x_est_m=sim.x_m(veh))
+        for j, veh in enumerate(("ramp.464", "ramp.465"))
+    ]
+    cycle = Cycle(0, 0.0, "main.0", [], 2, phase=CyclePhase.RELEASED, members=members)
+    return sim, driver, cycle
+
+
+def test_members_miss_the_gap_front_first() -> None:
+    """The rear member beside a congested through lane goes on looking while the one ahead does.
+
+    The stops near the lane's end are taken in the order members miss: missed first, the rear
+    member would take the first stop, and the one ahead a stop behind it.
+    """
+    sim, driver, cycle = _two_members_beside_a_slowing_through_lane()
+    front, rear = cycle.members
+    driver.steer(sim, sim.time_s(), 0.1, cycle, slow=True)
+    assert front.phase is MemberPhase.CRUISING
+    assert rear.phase is MemberPhase.CRUISING and sim.fleet["ramp.465"].hold_x_m is None
+    sim.fleet["ramp.464"].x_m = 130.0  # its braking distance plus 20 m is all that is left: it misses
+    driver.steer(sim, sim.time_s(), 0.1, cycle, slow=True)
+    assert front.phase is MemberPhase.LATE_MERGE and rear.phase is MemberPhase.LATE_MERGE
+    front_stop, rear_stop = sim.fleet["ramp.464"].hold_x_m, sim.fleet["ramp.465"].hold_x_m
+    assert front_stop is not None and rear_stop is not None and rear_stop < front_stop

@@ -6,6 +6,8 @@ apply them to what the facade reads.
 
 from __future__ import annotations
 
+import math
+
 from comc_sim.controllers.comc.state import Ahead
 from comc_sim.planner_inputs import PlannerParams
 
@@ -51,6 +53,28 @@ def chain_gap_ok(speed_mps: float, leader_mps: float, gap_m: float, params: Plan
     if closing <= CHAIN_CLOSING_MPS:
         return True
     return gap_m >= params.cc0 + params.cc1 * speed_mps + closing**2 / (2 * CHAIN_DECEL_MPS2) + closing
+
+
+def shed_speed_mps(leader_mps: float, gap_m: float, held_mps: float, params: PlannerParams) -> float:
+    """The highest speed a member on the ramp may keep behind a vehicle not held on its plan (m/s).
+
+    The leader's speed plus the closing speed that can be shed at ``CHAIN_DECEL_MPS2`` over the gap
+    left above the following distance CC0 + CC1 v at the held speed ``held_mps`` (v_C: the chain's
+    spacing); within it, the leader's speed. This is the chain guard's rule (:func:`chain_gap_ok`)
+    where the safe speed cannot be given back: on the ramp SUMO's safe speed would also brake the
+    member to the ramp's limit. Past MP, W99 takes over with the closing speed shed. Without it a
+    member kept v_C on the ramp at h_C, right at W99's threshold CC0 + CC1 v, behind a member that
+    had missed the gap and was braking under W99: handed to W99 at MP with 20.7 m gap and 2.05 m/s
+    closing speed, W99 braked with its leader inside the threshold until the threshold, shrinking
+    with its speed, fell below the gap with 1.75 m/s still to shed, and W99's "decrease distance"
+    branch then asked for 10.4 m/s^2 (2C, seed 4, ramp.781, t = 5603 s: the one emergency brake of
+    the 60 CoMC runs of the paper experiment). The distance counts at v_C, not at the member's own
+    speed, for that reason: measured at its own speed, the threshold a member shrank by braking
+    made room for a closing speed again, and a member slowing with its leader at 1.4 m/s^2 reached
+    MP 1.24 m/s faster than it (same run, t = 5601.3 s).
+    """
+    room_m = gap_m - params.cc0 - params.cc1 * held_mps
+    return leader_mps + math.sqrt(2 * CHAIN_DECEL_MPS2 * max(0.0, room_m))
 
 
 def classify_ahead(gap_m: float, speed_mps: float, leader_mps: float) -> Ahead:

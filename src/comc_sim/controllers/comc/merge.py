@@ -68,7 +68,7 @@ class Merging:
         """Whether a member that missed its gap is still on the acceleration lane, waiting to merge."""
         return bool(self._late_x)
 
-    def merge(self, sim: Facade, m: Member) -> None:
+    def merge(self, sim: Facade, m: Member, front: bool = True) -> None:
         """On the acceleration lane: change lanes into a free gap, still holding v_C.
 
         Free: enough net gap (:func:`guards.merge_gap_m`) to the vehicle ahead and to the one behind
@@ -77,6 +77,15 @@ class Merging:
         or that finds the through lane beside it congested, has missed the gap: it gets a stop near
         the lane's end (:meth:`_hold_at_lane_end`) and goes on looking for a free gap
         (:meth:`merge_late`).
+
+        Members miss the gap front first: one with a member of its platoon ahead of it still on
+        the acceleration lane looking for the gap (not ``front``) goes on looking. The stops near
+        the lane's end are taken one behind the other in the order members miss, so that order
+        must be the lane's. The congestion rule is not in lane order (each member looks at the
+        through-lane vehicle beside it): ramp.466 missed beside one at 24.36 m/s (v_C - 3 = 24.74)
+        while 464 and 465 ahead of it, beside faster ones, were still looking; it took the first
+        stop, they got stops behind it, and it ran into 465 standing at its stop (2A, seed 2,
+        t = 6022.7-6034.2 s, with the ramp shedding rule of :meth:`.PlatoonDriver._shed`).
         """
         if not m.merge_lane_changes_set:
             m.merge_lane_changes_set = True
@@ -100,7 +109,7 @@ class Merging:
         # giving up against the lane's end could no longer brake for a stop behind another one at
         # b, had none, and W99 rear-ended the one standing ahead (2C, seed 5, t = 3920 s)
         to_stop = self._next_end_hold_m(sim) - m.x_est_m
-        if congested or to_stop < v**2 / (2 * self.params.b) + MERGE_GIVE_UP_BEFORE_END_M:
+        if front and (congested or to_stop < v**2 / (2 * self.params.b) + MERGE_GIVE_UP_BEFORE_END_M):
             # Missed: a stop of its own near the lane's end (SUMO brakes it there at b), and a merge
             # later into whatever free gap comes by. A congested through lane makes the member miss
             # at once, while it can still brake for a stop behind the ones already taken.

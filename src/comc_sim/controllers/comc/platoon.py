@@ -6,11 +6,19 @@ import math
 
 from comc_sim.controllers.base import Facade, LaneChanges
 from comc_sim.controllers.comc.facilitator import MP_WINDOW_S
-from comc_sim.controllers.comc.guards import chain_gap_ok, classify_ahead, may_wait, ramp_gap_ok
+from comc_sim.controllers.comc.guards import (
+    CHAIN_CLOSING_MPS,
+    chain_gap_ok,
+    classify_ahead,
+    may_wait,
+    ramp_gap_ok,
+    shed_speed_mps,
+)
 from comc_sim.controllers.comc.merge import Merging, to_safe_speed
 from comc_sim.controllers.comc.release import launch
 from comc_sim.controllers.comc.state import (
     MOVING,
+    ON_PLAN,
     Ahead,
     Counters,
     Cycle,
@@ -36,12 +44,15 @@ class PlatoonDriver:
     def steer(self, sim: Facade, now: float, dt: float, cycle: Cycle, slow: bool) -> None:
         """Launch each member on its planned trajectory, merge it, hand it back at EM.
 
-        Members are read only where it matters (around MP, on the acceleration lane) and on the
-        ``slow`` calls, when the ramp gap guard compares each with the member ahead. Past MP the
-        members and F form a chain holding v_C, watched by :meth:`guard_chain`.
+        Members are read only where it matters (around MP, on the acceleration lane, behind a
+        member no longer held on its plan) and on the ``slow`` calls, when the ramp gap guard
+        compares each with the member ahead. Past MP the members and F form a chain holding v_C,
+        watched by :meth:`guard_chain`.
         """
         v_c = self.plan.v_c_mps
         ahead_x = math.inf  # fresh position of the member ahead on the ramp lane, for the gap guard
+        ahead_loose = False  # the member ahead in the lane (ramp, acceleration lane) is not held on its plan
+        looking = False  # a member ahead is on the acceleration lane, still looking for the gap
         members = cycle.members
         while cycle.live_from < len(members) and members[cycle.live_from].phase is MemberPhase.DONE:
             cycle.live_from += 1
@@ -50,7 +61,7 @@ class PlatoonDriver:
                 continue
             if m.phase is MemberPhase.WAITING:
                 if now + 0.5 * dt < m.start_s:
-                    ahead_x = m.x0_m
+                    ahead_x, ahead_loose = m.x0_m, False
                     continue
                 if m.self_driving:  # a human-driven member, or one behind it: let go, not steered
                     sim.release(m.veh)
@@ -59,7 +70,12 @@ class PlatoonDriver:
                     continue
                 self._launch(sim, now, dt, m)
             if m.phase in MOVING:
-                needs_x = slow or now >= m.mp_target_s - MP_WINDOW_S
+                needs_x = (
+                    slow
+                    or now >= m.mp_target_s - MP_WINDOW_S
+                    or ahead_loose
+                    or m.phase is MemberPhase.SHEDDING
+                )
             else:  # merged members leave control at a known time; late ones keep trying to merge
                 needs_x = m.phase is MemberPhase.LATE_MERGE
             if needs_x:
@@ -77,18 +93,27 @@ class PlatoonDriver:
                     m.phase = MemberPhase.CRUISING
                 if needs_x:
                     if m.x_est_m < 0:
-                        self._guard_ramp(sim, m, ahead_x)
+                        self._guard_ramp(sim, m, ahead_x, ahead_loose)
+                    elif m.phase is MemberPhase.SHEDDING:  # at MP: W99 takes over, closing speed shed
+                        to_safe_speed(sim, m)
+                        sim.set_speed(m.veh, v_c)
+                        m.phase = MemberPhase.CRUISING
                     ahead_x = m.x_est_m
                     if m.x_est_m >= 0:
-                        self.merging.merge(sim, m)
+                        self.merging.merge(sim, m, front=not looking)
                 else:
                     ahead_x = math.inf
+                if m.phase in MOVING:  # still in the lane (not merged or missed in this step)
+                    ahead_loose = m.safe_speed or m.phase not in ON_PLAN
+                    looking = looking or m.x_est_m >= 0
             elif m.phase is MemberPhase.MERGED and now >= m.mp_target_s + self.params.d_prime / v_c:
                 sim.set_speed(m.veh, None)  # at EM: back to normal driving
                 to_safe_speed(sim, m)
                 m.phase = MemberPhase.DONE
             elif m.phase is MemberPhase.LATE_MERGE:
                 self.merging.merge_late(sim, m)
+                if m.phase is MemberPhase.LATE_MERGE:  # still on the acceleration lane, under W99
+                    ahead_x, ahead_loose = math.inf, True
         self.guard_chain(sim, cycle, slow)
 
     def _launch(self, sim: Facade, now: float, dt: float, m: Member) -> None:
@@ -100,7 +125,7 @@ class PlatoonDriver:
         m.accel_end_s = now + duration_s
         m.phase = MemberPhase.ACCELERATING
 
-    def _guard_ramp(self, sim: Facade, m: Member, ahead_x: float) -> None:
+    def _guard_ramp(self, sim: Facade, m: Member, ahead_x: float, ahead_loose: bool) -> None:
         """On the ramp: hand a member to SUMO's safe car-following if it is closer than planned.
 
         Behind the member ahead, closer than CC0 + 0.5 s v. The front member of a platoon (none
@@ -108,9 +133,14 @@ class PlatoonDriver:
         vehicle let go alone, or the self-driving part of the platoon before, slower than planned.
         There the chain guard's rule applies (the closing speed counts): the CAV head of a 2B
         platoon at 20 % CAVs ran into the self-driving tail of the one before on the ramp at 24
-        against 15 m/s (seed 1, t = 849.6 s).
+        against 15 m/s (seed 1, t = 849.6 s). Behind a member no longer held on its plan
+        (``ahead_loose``: it missed the gap, or a guard let it go) the member sheds its closing
+        speed by command (:meth:`_shed`).
         """
         if m.safe_speed:
+            return
+        if ahead_loose or m.phase is MemberPhase.SHEDDING:
+            self._shed(sim, m)
             return
         if math.isinf(ahead_x):
             found = sim.leader(m.veh)
@@ -127,6 +157,38 @@ class PlatoonDriver:
             m.guarded = True
             self._counters.guard_interventions += 1
             to_safe_speed(sim, m)
+
+    def _shed(self, sim: Facade, m: Member) -> None:
+        """On the ramp behind a vehicle not held on its plan: keep at most :func:`guards.shed_speed_mps`.
+
+        SUMO's safe speed cannot be given back on the ramp (it would brake the member to the ramp's
+        limit), so the member stays without it, off its plan (``SHEDDING``, a guard intervention),
+        commanded each step to the speed from which it sheds its closing speed onto its leader; at
+        MP W99 takes over (:meth:`steer`). It speeds up only to its leader's speed: the rule's
+        square root is stiff at the following distance, and a member allowed to speed up into the
+        room it had just made alternated between -2.75 and +0.5 m/s^2 step by step (2C, seed 4,
+        t = 5600 s). Closer than CC0 + 0.5 s v it is handed to the safe speed at once, as the gap
+        guard does.
+        """
+        found = sim.leader(m.veh)
+        speed = sim.speed_mps(m.veh)
+        if found is None:
+            target = self.plan.v_c_mps
+        elif not ramp_gap_ok(found[1], speed, self.params):
+            m.guarded = True
+            self._counters.guard_interventions += 1
+            to_safe_speed(sim, m)
+            return
+        else:  # no faster than the rule, and no faster than now unless the leader is
+            leader_mps = sim.speed_mps(found[0])
+            shed_mps = shed_speed_mps(leader_mps, found[1], self.plan.v_c_mps, self.params)
+            target = min(self.plan.v_c_mps, shed_mps, max(speed, leader_mps))
+        if m.phase is not MemberPhase.SHEDDING:
+            if target >= speed - CHAIN_CLOSING_MPS:
+                return  # nothing to shed yet: it stays on its plan
+            m.phase, m.guarded = MemberPhase.SHEDDING, True
+            self._counters.guard_interventions += 1
+        sim.set_speed(m.veh, target)
 
     def guard_chain(self, sim: Facade, cycle: Cycle, slow: bool) -> None:
         """Past MP, watch the chain of members and F that hold v_C without W99's safe speed.

@@ -16,6 +16,10 @@ class MemberPhase(Enum):
     """On its commanded constant acceleration towards MP."""
     CRUISING = "cruising"
     """Holding v_C (from MP, or sooner in a platoon of more than n), not yet merged."""
+    SHEDDING = "shedding"
+    """On the ramp, off its plan behind a vehicle that is not held on its own: slowed by command to
+    the speed it can shed onto that vehicle (:func:`.guards.shed_speed_mps`); cruising, with the
+    safe speed back, from MP."""
     MERGED = "merged"
     """In the through lane, holding v_C to EM."""
     LATE_MERGE = "late_merge"
@@ -24,8 +28,11 @@ class MemberPhase(Enum):
     """Handed back to the car-following model (or lost to a teleport); not looked at any more."""
 
 
-MOVING = (MemberPhase.ACCELERATING, MemberPhase.CRUISING)
-"""The phases of a member driving its planned trajectory to MP and on the acceleration lane."""
+MOVING = (MemberPhase.ACCELERATING, MemberPhase.CRUISING, MemberPhase.SHEDDING)
+"""The phases of a member driving to MP and on the acceleration lane, not yet merged."""
+
+ON_PLAN = (MemberPhase.ACCELERATING, MemberPhase.CRUISING)
+"""The phases of a member driving its planned trajectory (held on it unless it has the safe speed)."""
 
 
 class CyclePhase(Enum):
