@@ -7,6 +7,7 @@ apply them to what the facade reads.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 
 from comc_sim.controllers.comc.state import Ahead
 from comc_sim.planner_inputs import PlannerParams
@@ -112,6 +113,51 @@ def merge_gap_m(
     time_gap_s = params.cc1 if late else 0.5 * params.cc1
     shed = 2 * params.b if late and leader_free else params.b
     return params.cc0 + time_gap_s * follower_mps + closing**2 / (2 * shed)
+
+
+COLUMN_MAX = 30
+"""At most this many through-lane vehicles ahead of a late merger are read for
+:func:`column_travel_m` (a standing column near the lane's end holds fewer)."""
+
+
+def column_travel_m(column: Iterable[tuple[float, float]], params: PlannerParams) -> float:
+    """How far a vehicle can still travel if every vehicle ahead of it brakes to a stop at b (m).
+
+    ``column``: (net gap m, speed m/s) of the vehicles ahead in its lane, nearest first, each gap
+    to the vehicle before it. Each stops at b, CC0 behind the one ahead (harder if that one makes
+    it): behind the k-th the vehicle has sum_i<=k (gap_i - CC0) + v_k^2 / 2b (the lengths cancel).
+    The minimum over k; read only as far as the sum of gaps can still lower it (gaps under CC0, of
+    vehicles creeping at a standstill, aside), so a standing column counts to its front and a
+    flowing lane to its first vehicles. Infinite with none ahead.
+    """
+    best = math.inf
+    room_m = 0.0
+    for gap_m, speed_mps in column:
+        room_m += gap_m - params.cc0
+        if room_m >= best:
+            break
+        best = min(best, max(0.0, room_m + speed_mps**2 / (2 * params.b)))
+    return best
+
+
+def stop_behind_gap_m(follower_mps: float, travel_m: float, params: PlannerParams) -> float:
+    """Net gap a follower needs to stop behind a vehicle that travels ``travel_m`` before it stands (m).
+
+    The follower brakes at b after the following distance CC0 + CC1 v; ``travel_m`` is from
+    :func:`column_travel_m`. Applied to a late merger on top of :func:`merge_gap_m`, which covers a
+    member that keeps its speed.
+
+    A late merger rolling up behind a standing column is such a vehicle: the gap rule of
+    :func:`merge_gap_m` holds the member at its speed and counts only the closing speed to it, the
+    column then stops it short. Adaptive peak, fixed plan, seed 8, t = 4613.1-4620.8 s: ramp.424-427
+    of F's own cycle stood at the lane's end; 429-433, rolling up behind them at 4.6-14.2 m/s,
+    changed one per step in front of F (main.2086), each behind the one just changed and braking
+    behind it at up to 3.7 m/s^2 (433: 38 m in front of F at 21.9 m/s against 32 m needed); F,
+    braked by W99 at 1.7-2.75 m/s^2, closed in on ramp.433 at 6.5 m/s from 16 m and hit it at 4.7
+    against 3.1 m/s. With the column counted 433 could travel 49.2 m and needed 59.4 m; the first
+    refused is 431 (82.7 m in front of F, 86.4 m needed), after 430 (103.6 m, 99.7 m needed).
+    """
+    return params.cc0 + params.cc1 * follower_mps + follower_mps**2 / (2 * params.b) - travel_m
 
 
 def merge_gap_ahead_m(member_mps: float, leader_mps: float, late: bool, params: PlannerParams) -> float:

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 from comc_sim.controllers.base import Facade, LaneChanges
 from comc_sim.controllers.comc.guards import (
     CHAIN_CLOSING_MPS,
+    COLUMN_MAX,
     LEADER_BRAKING_MPS2,
+    column_travel_m,
     merge_gap_ahead_m,
     merge_gap_m,
+    stop_behind_gap_m,
 )
 from comc_sim.controllers.comc.state import Counters, Member, MemberPhase
 from comc_sim.planner import Plan
@@ -243,4 +247,22 @@ class Merging:
         behind_mps = sim.speed_mps(behind[0])
         # free to accelerate away from the follower only if nothing slower than it is ahead
         free = ahead is None or sim.speed_mps(ahead[0]) >= behind_mps
-        return behind[1] >= merge_gap_m(behind_mps, v, m.missed_gap, self.params, free)
+        if behind[1] < merge_gap_m(behind_mps, v, m.missed_gap, self.params, free):
+            return False
+        if not m.missed_gap or ahead is None:
+            return True
+        # a late merger behind a column that may stand: the follower must stop behind it where the
+        # column stops it (guards.stop_behind_gap_m; adaptive peak, seed 8, t = 4613 s)
+        travel_m = column_travel_m(_column(sim, ahead), self.params)
+        return behind[1] >= stop_behind_gap_m(behind_mps, travel_m, self.params)
+
+
+def _column(sim: Facade, first: tuple[str, float]) -> Iterator[tuple[float, float]]:
+    """(net gap m, speed m/s) of the vehicles ahead on the through lane from ``first``, read lazily."""
+    veh, gap_m = first
+    for _ in range(COLUMN_MAX):
+        yield gap_m, sim.speed_mps(veh)
+        found = sim.leader(veh)
+        if found is None:
+            return
+        veh, gap_m = found
