@@ -138,9 +138,9 @@ class Simulation(LoopReadings):
         self._x: dict[str, float] = {}
         self._speed: dict[str, float] = {}
         self._stopped: dict[str, bool] = {}
-        self._leader: dict[str, tuple[str, float] | None] = {}
         """What the facade read of a vehicle since SUMO last stepped or was last commanded
-        (:meth:`_fresh`): a controller reads the same vehicle several times in one decision."""
+        (:meth:`_fresh`): a controller reads the same vehicle several times in one decision (stop
+        states about 2 times in 3, positions and speeds 1 in 8-14; leaders never, so not kept)."""
 
     # --- set-up and tear-down -------------------------------------------------------------------
     def prepare(self) -> Path:
@@ -262,7 +262,6 @@ class Simulation(LoopReadings):
         self._x.clear()
         self._speed.clear()
         self._stopped.clear()
-        self._leader.clear()
 
     # --- the facade -------------------------------------------------------------------------------
     def time_s(self) -> float:
@@ -328,12 +327,6 @@ class Simulation(LoopReadings):
 
     def leader(self, veh: str) -> tuple[str, float] | None:
         """(id, net bumper-to-bumper gap m) of the leader on the own lane, or None."""
-        if veh not in self._leader:
-            self._leader[veh] = self._read_leader(veh)
-        return self._leader[veh]
-
-    def _read_leader(self, veh: str) -> tuple[str, float] | None:
-        """:meth:`leader` read from SUMO."""
         found = self._sumo.vehicle.getLeader(veh, LEADER_LOOKAHEAD_M)
         if not found or not found[0]:
             return None
