@@ -28,7 +28,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from comc_sim.batch import RUNS_DIR, BatchSpec, load_spec, run_batch
-from comc_sim.sim import sumo_binary
+from comc_sim.network import sumo_tool
 
 TARGET_RATIO = 1.15
 """Target of the batch's wall time over its physical limit (issue 13)."""
@@ -39,7 +39,7 @@ def replay(run_dir: Path, scratch: Path) -> tuple[float, float]:
     shutil.rmtree(scratch, ignore_errors=True)
     shutil.copytree(run_dir, scratch)
     start = time.perf_counter()
-    command = [sumo_binary(), "-c", "sumo.sumocfg"]
+    command = [sumo_tool("sumo"), "-c", "sumo.sumocfg"]
     proc = subprocess.Popen(command, cwd=scratch, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     _, status, usage = os.wait4(proc.pid, 0)
     wall_s = time.perf_counter() - start

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -24,7 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from comc_sim.sim import sumo_binary
+from comc_sim.network import sumo_tool
 
 LIBSUMO_ONLY = (
     "import libsumo; libsumo.start(['sumo', '-c', '{cfg}']); libsumo.simulationStep({end}); libsumo.close()"
@@ -50,7 +51,12 @@ TARGETS = {
 def timed(cmd: list[str], cwd: Path | None = None) -> tuple[float, float, float]:
     """Wall time (s), CPU time (s, user + system) and peak resident memory (MiB) of a subprocess.
 
-    The subprocess must succeed. CPU time is what a loaded machine disturbs least.
+    The subprocess must succeed. CPU time is what a loaded machine disturbs least. Its children
+    (the ``sumo`` binary of a base run) count in the CPU time, and in the peak as the largest of the
+    processes. Linux counts in a child's peak the memory of the process it was forked from: this
+    script's own (``bench_peak_mib``) must stay below every peak it measures, so it imports no SUMO
+    or table library (until 2026-12, importing ``comc_sim.sim`` made it 183 MiB, and every replay of
+    a 1800 s run measured 183 MiB instead of its 78).
     """
     start = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -108,7 +114,7 @@ def main() -> None:
             runner_mib.append(mib)
             replay = Path(tmp) / f"replay{i}"
             shutil.copytree(run_dir, replay)
-            wall_s, cpu_s, mib = timed([sumo_binary(), "-c", "sumo.sumocfg"], cwd=replay)
+            wall_s, cpu_s, mib = timed([sumo_tool("sumo"), "-c", "sumo.sumocfg"], cwd=replay)
             sumo_s.append(wall_s)
             sumo_cpu.append(cpu_s)
             sumo_mib.append(mib)
@@ -149,6 +155,7 @@ def main() -> None:
                 "sumo_replay_peak_mib": round(max(sumo_mib)),
                 "memory_ratio": round(max(runner_mib) / max(sumo_mib), 2),
                 "memory_target": 2.0,
+                "bench_peak_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0),
                 "runner_inner_wall_s": summary["wall_s"],
                 "vehicles_completed": summary["vehicles_completed"],
             },

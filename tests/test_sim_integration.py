@@ -17,7 +17,7 @@ from comc_sim.controllers.base import NO_NEEDS, Facade
 from comc_sim.demand import Arrival
 from comc_sim.planner_inputs import builtin_scenario_dir
 from comc_sim.run_scenario import load_scenario
-from comc_sim.sim import simulate, sumo_binary
+from comc_sim.sim import Backend, simulate, sumo_binary
 
 pytestmark = pytest.mark.integration
 
@@ -80,7 +80,7 @@ def test_same_seed_same_outputs_other_seed_differs(tmp_path: Path) -> None:
 
 def test_sumocfg_replays_the_run_with_plain_sumo(tmp_path: Path) -> None:
     sc = load_scenario("2B").with_duration(300.0)
-    simulate(sc, BaseController(), 3, tmp_path / "lib")
+    simulate(sc, BaseController(), 3, tmp_path / "lib", backend=Backend.LIBSUMO)
     shutil.copytree(tmp_path / "lib", tmp_path / "cli")
     subprocess.run(
         [sumo_binary(), "-c", "sumo.sumocfg"], cwd=tmp_path / "cli", check=True, capture_output=True

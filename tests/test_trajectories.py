@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 import comc_sim
-from comc_sim import records
+from comc_sim import records, sumo_files
 from comc_sim.controllers import BaseController
 from comc_sim.run_scenario import load_scenario
 from comc_sim.sim import simulate
@@ -30,7 +30,7 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def whole_in_pandas(run_dir: Path, window_m: tuple[float, float]) -> pd.DataFrame:
     """The trajectories the slow obvious way: every FCD row in memory, x from the lane's edge start."""
     geometry = load_scenario("2C").network
-    fcd = pd.read_parquet(run_dir / records.FCD).dropna(subset=["vehicle_id"])
+    fcd = pd.read_parquet(run_dir / sumo_files.FCD).dropna(subset=["vehicle_id"])
     edge = fcd["vehicle_lane"].str.rsplit("_", n=1).str[0]
     start = edge.map({e: geometry.edge_start_x_m(e) for e in geometry.edge_lengths_m()})
     x_m = start.astype(float) + fcd["vehicle_pos"].astype(float)
@@ -65,7 +65,7 @@ def test_batches_do_not_change_the_table(
     geometry = load_scenario("2C").network
     window_m = (-300.0, 100.0)  # a narrow window: most batches keep few rows, some none
     monkeypatch.setattr(records, "FCD_BATCH_ROWS", 997)
-    rows = records.write_trajectories(run_dir / records.FCD, tmp_path / "t.parquet", geometry, window_m)
+    rows = records.write_trajectories(run_dir / sumo_files.FCD, tmp_path / "t.parquet", geometry, window_m)
     table = pd.read_parquet(tmp_path / "t.parquet")
     assert rows == len(table) > 0
     pd.testing.assert_frame_equal(table, whole_in_pandas(run_dir, window_m), check_dtype=False)

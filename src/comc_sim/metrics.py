@@ -23,11 +23,7 @@ import pandas as pd
 from comc_sim.network import CorridorGeometry
 from comc_sim.planner_inputs import SECONDS_PER_HOUR, mps_to_kmh
 from comc_sim.records import RunRecords
-
-ENTRY = {"main": "entry_main", "ramp": "entry_ramp"}
-"""Entry detector of each stream (must match :mod:`comc_sim.sim`)."""
-EXIT = "exit"
-"""Exit detector."""
+from comc_sim.sumo_files import ENTRY, EXIT  # the measured section's detectors
 
 DELAY_BASIS = "section + insertion wait"
 """What the headline travel times and delays hold (the tables and reports say it)."""

@@ -20,23 +20,14 @@ import pyarrow.parquet as pq
 from comc_sim.demand import stream_of
 from comc_sim.network import CorridorGeometry
 from comc_sim.run_scenario import RunScenario
-
-TRIPINFO = "sumo_tripinfo.parquet"
-"""SUMO tripinfo output (with unfinished trips)."""
-FCD = "sumo_fcd.parquet"
-"""SUMO FCD output every ``trajectory_period_s`` (id, lane, pos, speed)."""
-PASSAGES = "sumo_passages.parquet"
-"""Instant induction loops at the ends of the measured section."""
-CROSS_SECTIONS = "sumo_cross_sections.parquet"
-"""E1 detectors at the mainline cross-sections."""
-COLLISIONS = "sumo_collisions.xml"
-"""SUMO collision output (with ``collision.action warn`` an ongoing contact repeats every step)."""
-STATISTICS = "sumo_statistics.xml"
-"""SUMO statistic output (teleports, emergency brakes, insertion backlog)."""
-LOG = "sumo.log"
-"""SUMO's message log."""
-ROUTES = "routes.rou.xml"
-"""The run's demand."""
+from comc_sim.sumo_files import (  # the names of the files read here, for the readers' imports
+    COLLISIONS,
+    CROSS_SECTIONS,
+    PASSAGES,
+    ROUTES,
+    STATISTICS,
+    TRIPINFO,
+)
 
 
 @dataclass(frozen=True)
@@ -135,8 +126,9 @@ NUMBERS = ["time_s", "x_m", "speed_mps", "lane_index"]
 """Its numeric columns: the ones with min/max statistics (those of a million strings cost a fifth of
 the write and filter nothing)."""
 
-FCD_BATCH_ROWS = 1 << 17
-"""FCD rows converted at a time: the conversion's memory is bounded by this, not by the run's length."""
+FCD_BATCH_ROWS = 1 << 15
+"""FCD rows converted at a time: the conversion's memory is bounded by this, not by the run's length
+(2C, 1800 s: the run's peak 139 MiB with 32768 rows, 150 MiB with 131072, equally fast)."""
 
 
 def write_trajectories(

@@ -10,17 +10,20 @@ import json
 import math
 import time
 from pathlib import Path
-from typing import cast
+from typing import TYPE_CHECKING, cast
 from xml.sax.saxutils import quoteattr
 
-from comc_sim import metrics, records, sumo_log
+from comc_sim import sumo_files, sumo_log
 from comc_sim.controllers.base import Controller, ControlLoop
 from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry
 from comc_sim.run_scenario import RunScenario
 
+if TYPE_CHECKING:  # the table libraries load once SUMO runs (sumo_files)
+    from comc_sim import metrics, records
+
 NET_FILE = "corridor.net.xml"
 """Network file name inside a run directory."""
-ROUTES_FILE = records.ROUTES
+ROUTES_FILE = sumo_files.ROUTES
 """Route (demand) file name inside a run directory."""
 DETECTORS_FILE = "detectors.add.xml"
 """Detector definitions inside a run directory."""
@@ -29,9 +32,9 @@ CONTROL_LOOPS_FILE = "sumo_control_loops.xml"
 CONFIG_FILE = "sumo.sumocfg"
 """The replayable SUMO configuration of a run."""
 
-ENTRY_DETECTOR = metrics.ENTRY
+ENTRY_DETECTOR = sumo_files.ENTRY
 """Instant induction loops at the start of each stream's measured section."""
-EXIT_DETECTOR = metrics.EXIT
+EXIT_DETECTOR = sumo_files.EXIT
 """Instant induction loop at the end of the measured section (shared by both streams)."""
 
 
@@ -66,14 +69,14 @@ def detectors_xml(
     for det_id, lane, pos in instant:
         lines.append(
             f'    <instantInductionLoop id="{det_id}" lane="{lane}" pos="{pos:.3f}" '
-            f'file="{records.PASSAGES}"/>'
+            f'file="{sumo_files.PASSAGES}"/>'
         )
     period = scenario.run.cross_section_period_s
     for dist in cross_section_distances_m(scenario):
         lane, pos = mainline_position(geometry, dist)
         lines.append(
             f'    <inductionLoop id="xs_{dist:.0f}" lane="{lane}" pos="{pos:.3f}" period="{period:g}" '
-            f'file="{records.CROSS_SECTIONS}"/>'
+            f'file="{sumo_files.CROSS_SECTIONS}"/>'
         )
     for loop in loops:
         if loop.stream == "ramp":  # on the ramp edge (a controller with loops there has no meter)
@@ -103,14 +106,14 @@ def sumo_options(scenario: RunScenario, seed: int) -> dict[str, str]:
         "collision.mingap-factor": f"{s.collision_mingap_factor:g}",
         "collision.check-junctions": "true",
         "time-to-teleport": f"{s.time_to_teleport_s:g}",
-        "tripinfo-output": records.TRIPINFO,
+        "tripinfo-output": sumo_files.TRIPINFO,
         "tripinfo-output.write-unfinished": "true",
-        "fcd-output": records.FCD,
+        "fcd-output": sumo_files.FCD,
         "device.fcd.period": f"{scenario.run.trajectory_period_s:g}",
         "fcd-output.attributes": "id,lane,pos,speed",
-        "collision-output": records.COLLISIONS,
-        "statistic-output": records.STATISTICS,
-        "log": records.LOG,
+        "collision-output": sumo_files.COLLISIONS,
+        "statistic-output": sumo_files.STATISTICS,
+        "log": sumo_files.LOG,
         "no-step-log": "true",
         "duration-log.disable": "true",
     }
@@ -165,12 +168,14 @@ def write_outputs(
     the wall time from ``wall_start_s`` (a ``time.perf_counter()``)
     to the summary, the derived tables included.
     """
+    from comc_sim import metrics, records
+
     out = rec.out_dir
     vehicles = metrics.vehicle_table(rec)
     vehicles.to_parquet(out / "vehicles.parquet", index=False)
     scenario = rec.scenario
     window_m = (scenario.run.trajectory_from_m, scenario.run.trajectory_to_m)
-    records.write_trajectories(out / records.FCD, out / "trajectories.parquet", scenario.network, window_m)
+    records.write_trajectories(out / sumo_files.FCD, out / "trajectories.parquet", scenario.network, window_m)
     metrics.cross_section_speeds(rec).to_parquet(out / "cross_sections.parquet", index=False)
     metrics.collision_pairs(rec).to_csv(out / "collisions.csv", index=False)
     for name, table in controller.tables().items():
@@ -178,7 +183,7 @@ def write_outputs(
     result: dict[str, object] = dict(metrics.summary(rec, vehicles))
     result.update(extra or {})
     result.update(controller.summary())
-    result["sumo_warnings"] = sumo_log.count_warnings(out / records.LOG)
+    result["sumo_warnings"] = sumo_log.count_warnings(out / sumo_files.LOG)
     result["wall_s"] = round(time.perf_counter() - wall_start_s, 3)
     (out / "summary.json").write_text(
         json.dumps({k: _json_safe(v) for k, v in result.items()}, indent=2) + "\n"

@@ -8,12 +8,17 @@ declared in the run's ``sumo.sumocfg`` (tripinfo, 1 s FCD, instant induction loo
 measured-section ends, E1 cross-sections, collisions, statistics), so the plain ``sumo`` binary
 replays the same uncontrolled run with the same files, and the Python loop stays thin: without a
 controller that needs every step it advances SUMO in chunks of the controller's decision period.
+A controller that never acts (the base case) has the plain binary run the configuration alone
+(:mod:`comc_sim.sumo_process`), and libsumo and the table libraries load only when a run needs them.
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
+import importlib
+import importlib.metadata
 import io
 import math
 import shutil
@@ -23,19 +28,20 @@ import time
 from enum import Enum
 from pathlib import Path
 from types import ModuleType, TracebackType
+from typing import TYPE_CHECKING
 
 from tqdm import tqdm
 
-with contextlib.redirect_stdout(io.StringIO()):
-    # libsumo prints a pyarrow version notice on import; SUMO writes Parquet with its own Arrow
-    import libsumo
-
-from comc_sim import metrics, records, run_folder, sumo_log
+from comc_sim import run_folder, sumo_log
 from comc_sim.controllers.base import Controller, LaneChanges, Role, Signal
 from comc_sim.demand import Arrival, routes_xml, stream_of, write_routes
 from comc_sim.network import ACC, MAIN_DOWN, METER_NODE, CorridorGeometry, network_for, sumo_tool
 from comc_sim.run_scenario import RunScenario
 from comc_sim.sim_loops import LANE_CHANGE_MODES, SPEED_MODE_SAFE, SPEED_MODE_UNCAPPED, LoopReadings
+from comc_sim.sumo_process import SumoProcess
+
+if TYPE_CHECKING:  # pandas and pyarrow: loaded by the run, while SUMO runs where it can (SumoProcess)
+    from comc_sim import metrics, records
 
 HOLD_DURATION_S = 1e5
 """Duration of a hold (s): until released."""
@@ -70,19 +76,37 @@ GUI_DELAY_MS = 20.0
 
 
 class Backend(Enum):
-    """How a run drives SUMO: in-process through libsumo, or through TraCI's socket."""
+    """How a run drives SUMO: in-process through libsumo, through TraCI's socket, or not at all."""
 
     LIBSUMO = "libsumo"
-    """In-process, fastest; no GUI (the default)."""
+    """In-process, fastest for a controller; no GUI (the default when the controller acts)."""
+    SUMO = "sumo"
+    """The plain ``sumo`` binary alone in its own process, for a controller that never acts
+    (``needs.acts`` false; the default then): SUMO's own speed, and no facade."""
     TRACI = "traci"
     """The plain ``sumo`` binary through TraCI (what the GUI uses, headless)."""
     GUI = "gui"
     """``sumo-gui`` through TraCI, the view on the merge, the controller's roles coloured."""
 
 
-def sumo_version() -> str:
-    """The SUMO version behind libsumo, e.g. ``1.28.0``."""
-    return str(libsumo.__version__)
+@functools.cache
+def _libsumo() -> ModuleType:
+    """libsumo, imported on first use (0.2 s, and a run on the plain binary never needs it)."""
+    with contextlib.redirect_stdout(io.StringIO()):
+        # libsumo prints a pyarrow version notice on import; SUMO writes Parquet with its own Arrow
+        return importlib.import_module("libsumo")
+
+
+def sumo_version(backend: Backend = Backend.LIBSUMO) -> str:
+    """The version of the SUMO that ``backend`` runs, e.g. ``1.28.0``: libsumo's, or the binary's wheel's."""
+    package = "libsumo" if backend is Backend.LIBSUMO else "eclipse-sumo"
+    try:
+        return importlib.metadata.version(package)
+    except importlib.metadata.PackageNotFoundError:  # a SUMO not installed from its wheels
+        if backend is Backend.LIBSUMO:
+            return str(_libsumo().__version__)
+        banner = subprocess.run([sumo_binary(), "--version"], capture_output=True, text=True).stdout
+        return banner.split()[4] if len(banner.split()) > 4 else "unknown"  # "Eclipse SUMO sumo 1.28.0 ..."
 
 
 def sumo_binary() -> str:
@@ -100,21 +124,29 @@ class Simulation(LoopReadings):
         seed: int,
         out_dir: Path | None = None,
         arrivals: list[Arrival] | None = None,
-        backend: Backend = Backend.LIBSUMO,
+        backend: Backend | None = None,
         verbose: bool = False,
     ) -> None:
         """``arrivals`` replaces the Poisson demand by an explicit list (probes, tests of lone vehicles).
 
+        ``backend`` None: libsumo, or the plain binary alone for a controller that never acts.
         ``verbose`` shows SUMO's own warnings live on the console (they are in ``sumo.log`` always).
         """
         needs = controller.needs
+        if backend is None:
+            backend = Backend.LIBSUMO if needs.acts else Backend.SUMO
+        if backend is Backend.SUMO and needs.acts:
+            raise ValueError(f"{type(controller).__name__} acts during the run: it needs libsumo or TraCI")
         if needs.ramp_meter_m and scenario.network.ramp_meter_m != needs.ramp_meter_m:
             network = dataclasses.replace(scenario.network, ramp_meter_m=needs.ramp_meter_m)
             scenario = dataclasses.replace(scenario, network=network)
         self.scenario = scenario
         """The scenario as run (with the controller's ramp meter, if it needs one)."""
         self.backend = backend
-        self._sumo: ModuleType = libsumo
+        self._sumo: ModuleType
+        """libsumo or traci, once started (not for the plain binary alone)."""
+        self._alone: SumoProcess | None = None
+        """The plain binary running alone (:data:`Backend.SUMO`)."""
         self._verbose = verbose
         self._console = contextlib.ExitStack()
         self._arrivals = arrivals
@@ -163,7 +195,7 @@ class Simulation(LoopReadings):
             self.out_dir,
             self.scenario,
             self.seed,
-            sumo_version(),
+            sumo_version(self.backend),
             type(self.controller).__name__,
             self.controller.needs.loops,
         )
@@ -182,9 +214,13 @@ class Simulation(LoopReadings):
         return self
 
     def _start(self, cfg: Path) -> None:
-        """Start SUMO on ``cfg``: in-process, or the ``sumo`` / ``sumo-gui`` binary through TraCI."""
+        """Start SUMO on ``cfg``: in-process, the ``sumo`` / ``sumo-gui`` binary through TraCI, or alone."""
+        if self.backend is Backend.SUMO:
+            self._alone = SumoProcess(sumo_binary(), cfg, max(1, round(PROGRESS_EVERY_S / self._dt_s)))
+            return
         if self.backend is Backend.LIBSUMO:
-            libsumo.start(["sumo", "-c", str(cfg)])
+            self._sumo = _libsumo()
+            self._sumo.start(["sumo", "-c", str(cfg)])
             return
         import traci
 
@@ -214,9 +250,12 @@ class Simulation(LoopReadings):
             self._tmp = None
 
     def close(self) -> None:
-        """Stop SUMO (this flushes its output files)."""
+        """Stop SUMO (this flushes its output files; the binary alone is stopped if it still runs)."""
         if self._started:
-            self._sumo.close()
+            if self._alone is not None:
+                self._alone.stop()
+            else:
+                self._sumo.close()
             self._started = False
         self._console.close()
 
@@ -231,6 +270,27 @@ class Simulation(LoopReadings):
         """Run to the horizon, calling the controller every decision period; return the raw records."""
         if not self._started:
             raise RuntimeError("Simulation.run() needs the context manager: with Simulation(...) as sim")
+        with tqdm(
+            total=int(self.scenario.run.duration_s),
+            unit="sim s",
+            disable=not progress,
+            desc=f"{self.scenario.name} seed {self.seed}",
+        ) as bar:
+            if self._alone is not None:
+                # the table libraries load while SUMO runs (read_run and write_outputs need them)
+                importlib.import_module("comc_sim.metrics")
+                self._alone.follow(lambda time_s: bar.update(int(time_s) - bar.n))
+                bar.update(bar.total - bar.n)
+            else:
+                self._step_to_the_end(bar)
+        self.close()
+        wall_s = time.perf_counter() - self._wall_start_s
+        from comc_sim import records
+
+        return records.read_run(self.out_dir, self.scenario, self.seed, sumo_version(self.backend), wall_s)
+
+    def _step_to_the_end(self, bar: tqdm[object]) -> None:
+        """Step SUMO to the horizon, calling the controller after every decision period."""
         dt = self._dt_s
         total_steps = round(self.scenario.run.duration_s / dt)
         per_decision = max(1, round(self.controller.decision_period_s / dt))
@@ -238,24 +298,15 @@ class Simulation(LoopReadings):
         self.controller.start(self)
         step = 0
         shown = 0
-        with tqdm(
-            total=int(self.scenario.run.duration_s),
-            unit="sim s",
-            disable=not progress,
-            desc=f"{self.scenario.name} seed {self.seed}",
-        ) as bar:
-            while step < total_steps:
-                step = min(step + per_decision, total_steps)
-                self._sumo.simulationStep(round(step * dt, 6))
-                self._fresh()
-                self._hand_back_teleported()
-                self.controller.step(self)
-                if step - shown >= per_update or step == total_steps:
-                    bar.update(int(step * dt) - bar.n)
-                    shown = step
-        self.close()
-        wall_s = time.perf_counter() - self._wall_start_s
-        return records.read_run(self.out_dir, self.scenario, self.seed, sumo_version(), wall_s)
+        while step < total_steps:
+            step = min(step + per_decision, total_steps)
+            self._sumo.simulationStep(round(step * dt, 6))
+            self._fresh()
+            self._hand_back_teleported()
+            self.controller.step(self)
+            if step - shown >= per_update or step == total_steps:
+                bar.update(int(step * dt) - bar.n)
+                shown = step
 
     def _fresh(self) -> None:
         """Forget every vehicle read: SUMO has stepped, or a command may have changed what it reports."""
@@ -464,7 +515,7 @@ def simulate(
     out_dir: Path,
     progress: bool = False,
     arrivals: list[Arrival] | None = None,
-    backend: Backend = Backend.LIBSUMO,
+    backend: Backend | None = None,
     verbose: bool = False,
 ) -> metrics.RunSummary:
     """Run one simulation and write everything into ``out_dir``; return the summary."""

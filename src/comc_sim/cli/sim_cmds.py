@@ -59,15 +59,16 @@ def run_cmd(
     check_out_dir(out_dir)
     if gui:
         check_display()
-    from comc_sim.metrics import HEADLINE_METRICS, SAFETY_METRICS
     from comc_sim.sim import Backend, simulate
 
-    backend = Backend.GUI if gui else Backend.LIBSUMO
+    backend = Backend.GUI if gui else None  # None: libsumo, or the plain binary for the base case
     try:
         ctl = CONTROLLERS[controller](sc, seed)  # a controller may check its own settings
     except ConfigError as err:
         raise fail(str(err)) from None
     result = simulate(sc, ctl, seed, out_dir, progress, backend=backend, verbose=verbose)
+    from comc_sim.metrics import HEADLINE_METRICS, SAFETY_METRICS  # loaded by the run (sumo_files)
+
     keys = (*HEADLINE_METRICS, *SAFETY_METRICS, "wall_s")
     print(json.dumps({k: result.get(k) for k in keys}))
     print(f"wrote {out_dir}")

@@ -8,11 +8,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import Enum
-from typing import Protocol
-
-import pandas as pd
+from typing import TYPE_CHECKING, Protocol
 
 from comc_sim.network import CorridorGeometry
+
+if TYPE_CHECKING:  # only in signatures: a run imports pandas once SUMO runs (comc_sim.sumo_files)
+    import pandas as pd
 
 
 class LaneChanges(Enum):
@@ -60,6 +61,10 @@ class SumoNeeds:
     ramp_meter_m: float = 0.0
     """Stop line of a ramp meter this far upstream of MP (0: none)."""
     loops: tuple[ControlLoop, ...] = ()
+    acts: bool = True
+    """Whether the controller reads or commands anything while SUMO runs. False (the base case): the
+    run is SUMO's alone, and the plain ``sumo`` binary runs it in a process of its own, at SUMO's
+    own cost (:mod:`comc_sim.sumo_process`)."""
 
 
 class Signal(Enum):
@@ -73,6 +78,8 @@ class Signal(Enum):
 
 NO_NEEDS = SumoNeeds()
 """The corridor as it is."""
+NEVER_ACTS = SumoNeeds(acts=False)
+"""The corridor as it is, and nothing to do while SUMO runs."""
 
 
 class Facade(Protocol):
@@ -241,10 +248,10 @@ class Controller(Protocol):
 
 
 class BaseController:
-    """The base case: no upper-level control; the runner lets SUMO run in 60 s chunks."""
+    """The base case: no upper-level control; SUMO runs alone (on libsumo, in 60 s chunks)."""
 
     decision_period_s: float = 60.0
-    needs: SumoNeeds = NO_NEEDS
+    needs: SumoNeeds = NEVER_ACTS
 
     def start(self, sim: Facade) -> None:
         """Nothing to set up."""
