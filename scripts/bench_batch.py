@@ -50,6 +50,25 @@ def replay(run_dir: Path, scratch: Path) -> tuple[float, float]:
     return wall_s, usage.ru_utime + usage.ru_stime
 
 
+def by_controller(run_dirs: list[Path], replays_s: list[float]) -> dict[str, dict[str, float]]:
+    """Per controller: its runs' own wall time against their replays', and the ratio.
+
+    A run's own time is its summary's ``wall_s``, from SUMO's start to the tables written (the
+    worker's start-up left out).
+    """
+    sums: dict[str, list[float]] = {}
+    for run_dir, replay_s in zip(run_dirs, replays_s, strict=True):
+        controller = json.loads((run_dir / "task.json").read_text())["controller"]
+        own_s = json.loads((run_dir / "summary.json").read_text())["wall_s"]
+        pair = sums.setdefault(controller, [0.0, 0.0])
+        pair[0] += own_s
+        pair[1] += replay_s
+    return {
+        name: {"runs_wall_s": round(own, 2), "replays_wall_s": round(bare, 2), "ratio": round(own / bare, 3)}
+        for name, (own, bare) in sorted(sums.items())
+    }
+
+
 def cpu_s() -> float:
     """CPU time (s, user + system) of this process and its finished children (the batch's workers)."""
     own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -99,7 +118,8 @@ def main() -> None:
             scratch = [Path(tmp) / f"replay-{i}" for i in range(len(run_dirs))]
             replays = list(pool.map(replay, run_dirs, scratch))
         replays_wall_s = time.perf_counter() - start
-    replays_s = [wall for wall, _ in replays]
+        replays_s = [wall for wall, _ in replays]
+        controllers = by_controller(run_dirs, replays_s)
     limit_s = sum(replays_s) / args.jobs
     report = {
         "runs": runs,
@@ -119,6 +139,7 @@ def main() -> None:
         "cpu_ratio": round(batch_cpu_s / sum(cpu for _, cpu in replays), 3),
         "target_ratio": TARGET_RATIO,
         "runs_per_min": round(60 * runs / walls[args.jobs], 2),
+        "by_controller": controllers,
         "cores": os.cpu_count(),
     }
     if args.jobs1:

@@ -173,6 +173,8 @@ class Simulation(LoopReadings):
         """What the facade read of a vehicle since SUMO last stepped or was last commanded
         (:meth:`_fresh`): a controller reads the same vehicle several times in one decision (stop
         states about 2 times in 3, positions and speeds 1 in 8-14; leaders never, so not kept)."""
+        self._min_gap: dict[str, float] = {}
+        """Each vehicle's minGap, read once: half the reads of a leader were of this constant."""
 
     # --- set-up and tear-down -------------------------------------------------------------------
     def prepare(self) -> Path:
@@ -324,11 +326,19 @@ class Simulation(LoopReadings):
         return self._dt_s
 
     def vehicles(self, stream: str) -> list[str]:
-        """Vehicles of ``stream`` now in the network, downstream-first."""
+        """Vehicles of ``stream`` now in the network, downstream-first.
+
+        The positions read to sort them are kept as what :meth:`x_m` reads (the same sum).
+        """
         out: list[str] = []
         for edge in self._edges_down_first[stream]:
             on_edge = [v for v in self._sumo.edge.getLastStepVehicleIDs(edge) if stream_of(v) == stream]
-            on_edge.sort(key=self._sumo.vehicle.getLanePosition, reverse=True)
+            position = {v: self._sumo.vehicle.getLanePosition(v) for v in on_edge}
+            on_edge.sort(key=position.__getitem__, reverse=True)
+            start = self._edge_start.get(edge)
+            if start is not None:
+                for v in on_edge:
+                    self._x.setdefault(v, start + float(position[v]))
             out.extend(on_edge)
         return out
 
@@ -382,7 +392,14 @@ class Simulation(LoopReadings):
         if not found or not found[0]:
             return None
         # TraCI reports the gap minus the follower's minGap; add it back for the physical gap.
-        return str(found[0]), float(found[1]) + float(self._sumo.vehicle.getMinGap(veh))
+        return str(found[0]), float(found[1]) + self._min_gap_m(veh)
+
+    def _min_gap_m(self, veh: str) -> float:
+        """The vehicle's minGap (m): its vType's, which no controller changes, so read once a run."""
+        known = self._min_gap.get(veh)
+        if known is None:
+            known = self._min_gap[veh] = float(self._sumo.vehicle.getMinGap(veh))
+        return known
 
     def departed(self) -> list[str]:
         """Vehicles that entered the network in the last simulation step."""
@@ -399,7 +416,7 @@ class Simulation(LoopReadings):
             other, gap = min(near, key=lambda pair: pair[1])
             # TraCI reports the gap minus the follower's minGap; add it back for the physical gap.
             follower = gap_owner if gap_owner is not None else other
-            found.append((str(other), float(gap) + float(self._sumo.vehicle.getMinGap(follower))))
+            found.append((str(other), float(gap) + self._min_gap_m(follower)))
         return found[0], found[1]
 
     def _hold_place(self, x_m: float) -> tuple[str, float]:
