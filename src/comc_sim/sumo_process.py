@@ -60,7 +60,7 @@ class SumoProcess:
             command,
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE if progress_steps > 0 else subprocess.DEVNULL,
-            process_group=0,  # Ctrl-C reaches Python, which stops SUMO (close)
+            process_group=0 if os.name == "posix" else None,  # Ctrl-C reaches Python, which stops SUMO
             preexec_fn=_die_with_parent if sys.platform == "linux" else None,
         )
 
