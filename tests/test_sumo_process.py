@@ -125,3 +125,37 @@ def _running(pid: int) -> bool:
         return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
     except FileNotFoundError:
         return False
+
+
+def _pid_of(argument: str) -> int | None:
+    """The process whose command line holds ``argument`` (from /proc), or None."""
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if argument in cmdline.read_bytes().decode(errors="replace").split("\0"):
+                return int(cmdline.parent.name)
+        except OSError:  # it ended meanwhile
+            continue
+    return None
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="reads /proc")
+def test_ctrl_c_on_a_base_run_stops_it_and_its_sumo(tmp_path: Path) -> None:
+    """Ctrl-C in a terminal (SIGINT to the foreground process group): exit 130, no SUMO left running."""
+    out = tmp_path / "run"
+    command = [str(Path(sys.executable).parent / "comc"), "run", "2C", "--out", str(out), "--no-progress"]
+    runner = subprocess.Popen(command, start_new_session=True, stderr=subprocess.PIPE, text=True)
+    cfg = str(out / "sumo.sumocfg")
+    deadline = time.monotonic() + 30.0
+    sumo_pid = None
+    while sumo_pid is None and time.monotonic() < deadline:
+        sumo_pid = _pid_of(cfg)
+        time.sleep(0.05)
+    assert sumo_pid is not None, "SUMO did not start"
+    os.killpg(runner.pid, signal.SIGINT)
+    _, stderr = runner.communicate(timeout=30)
+    assert runner.returncode == 130
+    assert "Traceback" not in stderr
+    deadline = time.monotonic() + 5.0
+    while _running(sumo_pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not _running(sumo_pid)
