@@ -127,10 +127,15 @@ class Facilitation:
         if formed_s is None:
             return None
         ready_s = max(formed_s + READY_MARGIN_S if formed_s > now else now, self.spacing.earliest_s())
+        upcoming = self._upcoming(sim, now, ready_s)
+        if all(to_braking_s > APPOINT_LEAD_S for *_, to_braking_s in upcoming):
+            return None  # whoever came first would not be appointed yet: no need to rank them
         most = p.n + self.settings.extra_members
         candidates = [
-            Candidate(veh, sc_s, admits, min(most, max(p.n, standing_by(stand_times, sc_s))))
-            for veh, sc_s, admits in self._upcoming(sim, now, ready_s)
+            Candidate(
+                veh, sc_s, self._admits(sim, veh, v), min(most, max(p.n, standing_by(stand_times, sc_s)))
+            )
+            for veh, sc_s, v, _ in upcoming
         ]
         order = choose(candidates, ready_s, p.n)
         if not order or self._to_braking_s(sim, order[0].veh) > APPOINT_LEAD_S:
@@ -152,33 +157,38 @@ class Facilitation:
             declined.append(c.veh)
         return None
 
-    def _upcoming(self, sim: Facade, now: float, ready_s: float) -> list[tuple[str, float, int]]:
-        """(id, predicted SC passage, members its gap admits) of the upcoming mainline vehicles.
+    def _upcoming(self, sim: Facade, now: float, ready_s: float) -> list[tuple[str, float, float, float]]:
+        """(id, predicted SC passage, speed, time to its braking point) of the upcoming mainline vehicles.
 
         Those that can still brake for SC and pass it from ``ready_s`` to ``CHOICE_WINDOW_S`` plus a
         minute later, never appointed before.
         """
         p, a_f = self.plan, self.settings.facilitator_decel_mps2
-        spare_s = p.g_require_s - p.n * p.h_c_s
         horizon_s = ready_s + CHOICE_WINDOW_S + 60.0
-        out: list[tuple[str, float, int]] = []
+        out: list[tuple[str, float, float, float]] = []
         for veh in reversed(sim.vehicles("main")):  # upstream first: passages of SC ever sooner
             x, v = sim.x_m(veh), sim.speed_mps(veh)
-            if self._to_braking_s(sim, veh, x, v) < 0:
+            to_braking_s = self._to_braking_s(sim, veh, x, v)
+            if to_braking_s < 0:
                 break  # this one, and every one further downstream, is too late to brake for SC
             sc_s = sc_passage_s(now, x, v, self.sc_x_m, p.v_c_mps, a_f)
             if sc_s < ready_s:
                 break
             if sc_s > horizon_s or veh in self._appointed_ever or not sim.is_cav(veh):  # a CAV facilitates
                 continue
-            ahead = sim.leader(veh)
-            if ahead is None:
-                admits = p.n + self.settings.extra_members
-            else:
-                headway_s = (ahead[1] + self.params.length) / max(v, MIN_SPEED_MPS)
-                admits = gap_admits(headway_s, p.d_m, p.v_c_mps, self.params.v_o, spare_s, p.h_c_s)
-            out.append((veh, sc_s, admits))
+            out.append((veh, sc_s, v, to_braking_s))
         return out
+
+    def _admits(self, sim: Facade, veh: str, v: float) -> int:
+        """How many members the gap ahead of ``veh`` (at speed ``v``) admits (:func:`gap_admits`)."""
+        p = self.plan
+        ahead = sim.leader(veh)
+        if ahead is None:
+            return p.n + self.settings.extra_members
+        headway_s = (ahead[1] + self.params.length) / max(v, MIN_SPEED_MPS)
+        return gap_admits(
+            headway_s, p.d_m, p.v_c_mps, self.params.v_o, p.g_require_s - p.n * p.h_c_s, p.h_c_s
+        )
 
     def _to_braking_s(self, sim: Facade, veh: str, x: float | None = None, v: float | None = None) -> float:
         """Time (s) until ``veh`` must begin to brake at ``facilitator_decel_mps2`` to reach v_C at SC."""
