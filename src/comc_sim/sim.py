@@ -21,6 +21,7 @@ import importlib
 import importlib.metadata
 import io
 import math
+import re
 import shutil
 import subprocess
 import tempfile
@@ -106,7 +107,8 @@ def sumo_version(backend: Backend = Backend.LIBSUMO) -> str:
         if backend is Backend.LIBSUMO:
             return str(_libsumo().__version__)
         banner = subprocess.run([sumo_binary(), "--version"], capture_output=True, text=True).stdout
-        return banner.split()[4] if len(banner.split()) > 4 else "unknown"  # "Eclipse SUMO sumo 1.28.0 ..."
+        found = re.search(r"\d+\.\d+\.\d+", banner)  # "Eclipse SUMO sumo 1.28.0"
+        return found.group(0) if found else "unknown"
 
 
 def sumo_binary() -> str:

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from comc_sim import sumo_files
 
-STEP_LOG = re.compile(rb"Step #(\d+(?:\.\d+)?)")
+STEP_LOG = re.compile(r"Step #(\d+(?:\.\d+)?)")
 """How SUMO's step log (on its standard output) names the simulation time reached (s)."""
 STOP_TIMEOUT_S = 5.0
 """How long (s) a stopped SUMO may take to exit before it is killed."""
@@ -40,7 +40,7 @@ def _die_with_parent() -> None:
     """
     libc_name = ctypes.util.find_library("c")
     if libc_name is not None:
-        ctypes.CDLL(libc_name, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+        ctypes.CDLL(libc_name).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
 class SumoProcess:
@@ -60,6 +60,7 @@ class SumoProcess:
             command,
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE if progress_steps > 0 else subprocess.DEVNULL,
+            text=True,  # universal newlines: each "\r"-ended step-log line is a line
             process_group=0 if os.name == "posix" else None,  # Ctrl-C reaches Python, which stops SUMO
             preexec_fn=_die_with_parent if sys.platform == "linux" else None,
         )
@@ -68,12 +69,9 @@ class SumoProcess:
         """Wait for SUMO to finish, calling ``reached(time_s)`` at every step-log line; raise if it failed."""
         stdout = self._process.stdout
         if stdout is not None:
-            pending = b""
-            while chunk := os.read(stdout.fileno(), 4096):
-                *lines, pending = re.split(rb"[\r\n]", pending + chunk)
-                for line in lines:
-                    if found := STEP_LOG.search(line):
-                        reached(float(found.group(1)))
+            for line in stdout:
+                if found := STEP_LOG.search(line):
+                    reached(float(found.group(1)))
             stdout.close()
         status = self._process.wait()
         if status != 0:

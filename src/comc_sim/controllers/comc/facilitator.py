@@ -128,7 +128,8 @@ class Facilitation:
             return None
         ready_s = max(formed_s + READY_MARGIN_S if formed_s > now else now, self.spacing.earliest_s())
         upcoming = self._upcoming(sim, now, ready_s)
-        if all(to_braking_s > APPOINT_LEAD_S for *_, to_braking_s in upcoming):
+        to_braking_s = {veh: to_braking for veh, *_, to_braking in upcoming}
+        if all(t > APPOINT_LEAD_S for t in to_braking_s.values()):
             return None  # whoever came first would not be appointed yet: no need to rank them
         most = p.n + self.settings.extra_members
         candidates = [
@@ -138,7 +139,7 @@ class Facilitation:
             for veh, sc_s, v, _ in upcoming
         ]
         order = choose(candidates, ready_s, p.n)
-        if not order or self._to_braking_s(sim, order[0].veh) > APPOINT_LEAD_S:
+        if not order or to_braking_s[order[0].veh] > APPOINT_LEAD_S:
             return None
         declined: list[str] = []
         for c in order:
