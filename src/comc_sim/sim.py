@@ -164,6 +164,8 @@ class Simulation(LoopReadings):
         """Share of CAVs among the run's demanded vehicles."""
         self._wall_start_s = 0.0
         self._dt_s = scenario.run.step_length_s
+        self._steps_per_update = max(1, round(PROGRESS_EVERY_S / self._dt_s))
+        """Simulation steps between two progress-bar updates."""
         self._edge_start = {e: self._geometry.edge_start_x_m(e) for e in self._geometry.edge_lengths_m()}
         self._edges_down_first = {  # the route's first edges, then the acceleration lane and downstream
             stream: (MAIN_DOWN, ACC, *reversed(self._geometry.route(stream)[:-2]))
@@ -220,7 +222,7 @@ class Simulation(LoopReadings):
     def _start(self, cfg: Path) -> None:
         """Start SUMO on ``cfg``: in-process, the ``sumo`` / ``sumo-gui`` binary through TraCI, or alone."""
         if self.backend is Backend.SUMO:
-            self._alone = SumoProcess(sumo_binary(), cfg, max(1, round(PROGRESS_EVERY_S / self._dt_s)))
+            self._alone = SumoProcess(sumo_binary(), cfg, self._steps_per_update)
             return
         if self.backend is Backend.LIBSUMO:
             self._sumo = _libsumo()
@@ -298,7 +300,6 @@ class Simulation(LoopReadings):
         dt = self._dt_s
         total_steps = round(self.scenario.run.duration_s / dt)
         per_decision = max(1, round(self.controller.decision_period_s / dt))
-        per_update = max(1, round(PROGRESS_EVERY_S / dt))
         self.controller.start(self)
         step = 0
         shown = 0
@@ -308,7 +309,7 @@ class Simulation(LoopReadings):
             self._fresh()
             self._hand_back_teleported()
             self.controller.step(self)
-            if step - shown >= per_update or step == total_steps:
+            if step - shown >= self._steps_per_update or step == total_steps:
                 bar.update(int(step * dt) - bar.n)
                 shown = step
 
