@@ -123,6 +123,9 @@ class FakeFacade:
             (k for k, v in self.fleet.items() if v.stream == stream), key=lambda k: -self.fleet[k].x_m
         )
 
+    def approaching(self, stream: str) -> list[str]:
+        return [veh for veh in reversed(self.vehicles(stream)) if self.fleet[veh].x_m < 0]
+
     def stream(self, veh: str) -> str:
         return self.fleet[veh].stream
 

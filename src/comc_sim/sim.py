@@ -167,10 +167,14 @@ class Simulation(LoopReadings):
         self._steps_per_update = max(1, round(PROGRESS_EVERY_S / self._dt_s))
         """Simulation steps between two progress-bar updates."""
         self._edge_start = {e: self._geometry.edge_start_x_m(e) for e in self._geometry.edge_lengths_m()}
-        self._edges_down_first = {  # the route's first edges, then the acceleration lane and downstream
-            stream: (MAIN_DOWN, ACC, *reversed(self._geometry.route(stream)[:-2]))
-            for stream in ("main", "ramp")
+        self._edges_before_mp = {  # each stream's edges upstream of MP, downstream-first
+            stream: tuple(reversed(self._geometry.route(stream)[:-2])) for stream in ("main", "ramp")
         }
+        self._edges_down_first = {  # the acceleration lane and downstream, then the route's first edges
+            stream: (MAIN_DOWN, ACC, *before) for stream, before in self._edges_before_mp.items()
+        }
+        self._shared_edges = frozenset(self._geometry.route("main")) & frozenset(self._geometry.route("ramp"))
+        """Edges both streams drive on; every other edge carries one stream only (its route's)."""
         self._x: dict[str, float] = {}
         self._speed: dict[str, float] = {}
         self._stopped: dict[str, bool] = {}
@@ -329,15 +333,26 @@ class Simulation(LoopReadings):
         return self._dt_s
 
     def vehicles(self, stream: str) -> list[str]:
-        """Vehicles of ``stream`` now in the network, downstream-first.
+        """Vehicles of ``stream`` now in the network, downstream-first."""
+        return self._on_edges(stream, self._edges_down_first[stream])
+
+    def approaching(self, stream: str) -> list[str]:
+        """Vehicles of ``stream`` not yet at MP (on its route's edges before MP), upstream-first."""
+        return self._on_edges(stream, self._edges_before_mp[stream])[::-1]
+
+    def _on_edges(self, stream: str, edges: tuple[str, ...]) -> list[str]:
+        """Vehicles of ``stream`` on ``edges`` (listed downstream-first), downstream-first.
 
         The positions read to sort them are kept as what :meth:`x_m` reads (the same sum).
         """
         out: list[str] = []
-        for edge in self._edges_down_first[stream]:
-            on_edge = [v for v in self._sumo.edge.getLastStepVehicleIDs(edge) if stream_of(v) == stream]
-            position = {v: self._sumo.vehicle.getLanePosition(v) for v in on_edge}
-            on_edge.sort(key=position.__getitem__, reverse=True)
+        lane_position = self._sumo.vehicle.getLanePosition
+        for edge in edges:
+            on_edge = self._sumo.edge.getLastStepVehicleIDs(edge)
+            if edge in self._shared_edges:
+                on_edge = [v for v in on_edge if stream_of(v) == stream]
+            position = dict(zip(on_edge, map(lane_position, on_edge)))
+            on_edge = sorted(on_edge, key=position.__getitem__, reverse=True)
             start = self._edge_start.get(edge)
             if start is not None:
                 for v in on_edge:

@@ -97,6 +97,10 @@ class Facade(Protocol):
         """Vehicles of ``stream`` ("main" or "ramp") now in the network, downstream-first."""
         ...
 
+    def approaching(self, stream: str) -> list[str]:
+        """Vehicles of ``stream`` not yet at MP, upstream-first (:meth:`vehicles` upstream of MP, reversed)."""
+        ...
+
     def stream(self, veh: str) -> str:
         """Stream of the vehicle: main or ramp."""
         ...

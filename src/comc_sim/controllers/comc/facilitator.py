@@ -79,7 +79,7 @@ class Facilitation:
             return None  # every vehicle now on the mainline would pass SC too soon after the last release
         candidates: list[str] = []
         # Scanned from the upstream end (only the few vehicles there are read).
-        for veh in reversed(sim.vehicles("main")):
+        for veh in sim.approaching("main"):
             x = sim.x_m(veh)
             sc_eta_s = now + (self.sc_x_m - x) / max(sim.speed_mps(veh), MIN_SPEED_MPS)
             if x >= self.decel_x_m or sc_eta_s < earliest_sc_s:
@@ -164,18 +164,19 @@ class Facilitation:
         Those that can still brake for SC and pass it from ``ready_s`` to ``CHOICE_WINDOW_S`` plus a
         minute later, never appointed before.
         """
-        p, a_f = self.plan, self.settings.facilitator_decel_mps2
+        p, a_f, sc_x_m = self.plan, self.settings.facilitator_decel_mps2, self.sc_x_m
         horizon_s = ready_s + CHOICE_WINDOW_S + 60.0
         out: list[tuple[str, float, float, float]] = []
-        for veh in reversed(sim.vehicles("main")):  # upstream first: passages of SC ever sooner
-            x, v = sim.x_m(veh), sim.speed_mps(veh)
+        x_m, speed_mps, appointed = sim.x_m, sim.speed_mps, self._appointed_ever
+        for veh in sim.approaching("main"):  # upstream first: passages of SC ever sooner
+            x, v = x_m(veh), speed_mps(veh)
             to_braking_s = self._to_braking_s(sim, veh, x, v)
             if to_braking_s < 0:
                 break  # this one, and every one further downstream, is too late to brake for SC
-            sc_s = sc_passage_s(now, x, v, self.sc_x_m, p.v_c_mps, a_f)
+            sc_s = sc_passage_s(now, x, v, sc_x_m, p.v_c_mps, a_f)
             if sc_s < ready_s:
                 break
-            if sc_s > horizon_s or veh in self._appointed_ever or not sim.is_cav(veh):  # a CAV facilitates
+            if sc_s > horizon_s or veh in appointed or not sim.is_cav(veh):  # a CAV facilitates
                 continue
             out.append((veh, sc_s, v, to_braking_s))
         return out

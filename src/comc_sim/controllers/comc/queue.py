@@ -210,7 +210,8 @@ class RampQueue:
                 out.append(now_s)
                 continue
             if veh in self._stood:  # moving up
-                move, fit = self._moving.get(veh), self._move_up_fit()
+                move = self._moving.get(veh)
+                fit = None if move is None else self._move_up_fit()
                 if move is None or fit is None:
                     break
                 out.append(max(now_s, move[0] + fit.duration_s(move[1], move[2])))
