@@ -218,6 +218,8 @@ class CoMCController:
         rule in effect: F is chosen once n stand, and that is counted (``anticipation_fallbacks``);
         without anticipation, :meth:`Facilitation.try_appoint` once n are waiting.
         """
+        if len(self.queue.vehicles) < self.plan.n:
+            return  # fewer than n registered: neither predicted nor waiting can reach n
         cycle: Cycle | None = None
         p = self.params
         times: list[float] = []
