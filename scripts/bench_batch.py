@@ -9,8 +9,14 @@ too); on a shared machine the CPU times (the batch: this process and its workers
 (``--spec``, e.g. ``scenarios/paper-batch.toml``, ``--seeds K`` keeping its first K seeds,
 ``--controllers`` a subset) or, without one, the small built-in grid of 1A and 2C, base and CoMC.
 
+This virtual machine's speed drifts by up to a tenth within the half hour a paper batch and its
+replays take, and a batch measured before its replays carries that drift into its ratio (the base
+runs, the binary plus a fixed 0.3-0.5 s, measured 1.02x and 1.12x their replays in two batches of
+the same code). With ``--twice`` the batch runs again after its replays, and the ratio of the mean
+of the two batch times to the limit cancels a steady drift; each batch's own ratio is printed too.
+
     .venv/bin/python scripts/bench_batch.py [--spec SPEC] [--seeds K] [--controllers base,comc]
-                                            [--duration S] [--jobs N] [--jobs1]
+                                            [--duration S] [--jobs N] [--jobs1] [--twice]
 """
 
 from __future__ import annotations
@@ -50,16 +56,16 @@ def replay(run_dir: Path, scratch: Path) -> tuple[float, float]:
     return wall_s, usage.ru_utime + usage.ru_stime
 
 
-def by_controller(run_dirs: list[Path], replays_s: list[float]) -> dict[str, dict[str, float]]:
+def by_controller(batches: list[list[Path]], replays_s: list[float]) -> dict[str, dict[str, float]]:
     """Per controller: its runs' own wall time against their replays', and the ratio.
 
     A run's own time is its summary's ``wall_s``, from SUMO's start to the tables written (the
-    worker's start-up left out).
+    worker's start-up left out); with the batch run twice, the mean of its two.
     """
     sums: dict[str, list[float]] = {}
-    for run_dir, replay_s in zip(run_dirs, replays_s, strict=True):
-        controller = json.loads((run_dir / "task.json").read_text())["controller"]
-        own_s = json.loads((run_dir / "summary.json").read_text())["wall_s"]
+    for *run_dirs, replay_s in zip(*batches, replays_s, strict=True):
+        controller = json.loads((run_dirs[0] / "task.json").read_text())["controller"]
+        own_s = sum(json.loads((d / "summary.json").read_text())["wall_s"] for d in run_dirs) / len(run_dirs)
         pair = sums.setdefault(controller, [0.0, 0.0])
         pair[0] += own_s
         pair[1] += replay_s
@@ -100,26 +106,30 @@ def main() -> None:
     parser.add_argument("--duration", type=float, help="horizon (s) of every run")
     parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
     parser.add_argument("--jobs1", action="store_true", help="also time the batch with --jobs 1")
+    parser.add_argument("--twice", action="store_true", help="run the batch again after its replays")
     args = parser.parse_args()
     spec = grid(args)
     runs = len(spec.tasks())
-    walls = {}
     with tempfile.TemporaryDirectory(prefix="comc-bench-batch-") as tmp:
-        for jobs in sorted({args.jobs, *((1,) if args.jobs1 else ())}, reverse=True):
-            start, cpu_start_s = time.perf_counter(), cpu_s()
-            result = run_batch(spec, Path(tmp) / f"jobs{jobs}", jobs=jobs, progress=False)
-            walls[jobs] = time.perf_counter() - start
-            if jobs == args.jobs:
-                batch_cpu_s = cpu_s() - cpu_start_s
-            assert result.ok, result.failed
-        run_dirs = sorted((Path(tmp) / f"jobs{args.jobs}" / RUNS_DIR).iterdir())
+        walls = {}
+        if args.jobs1:
+            walls[1], _ = timed_batch(spec, Path(tmp) / "jobs1", 1)
+        first_s, batch_cpu_s = timed_batch(spec, Path(tmp) / "batch", args.jobs)
+        run_dirs = sorted((Path(tmp) / "batch" / RUNS_DIR).iterdir())
         start = time.perf_counter()
         with ThreadPoolExecutor(args.jobs) as pool:  # the replays as a batch of their own, same jobs
             scratch = [Path(tmp) / f"replay-{i}" for i in range(len(run_dirs))]
             replays = list(pool.map(replay, run_dirs, scratch))
         replays_wall_s = time.perf_counter() - start
+        batch_walls_s, batches = [first_s], [run_dirs]
+        if args.twice:
+            again_s, again_cpu_s = timed_batch(spec, Path(tmp) / "again", args.jobs)
+            batch_walls_s.append(again_s)
+            batch_cpu_s = (batch_cpu_s + again_cpu_s) / 2
+            batches.append(sorted((Path(tmp) / "again" / RUNS_DIR).iterdir()))
         replays_s = [wall for wall, _ in replays]
-        controllers = by_controller(run_dirs, replays_s)
+        controllers = by_controller(batches, replays_s)
+    wall_s = sum(batch_walls_s) / len(batch_walls_s)
     limit_s = sum(replays_s) / args.jobs
     report = {
         "runs": runs,
@@ -128,24 +138,36 @@ def main() -> None:
         "seeds": list(spec.seeds),
         "duration_s": spec.duration_s,
         "jobs": args.jobs,
-        f"wall_s_jobs{args.jobs}": round(walls[args.jobs], 2),
+        f"wall_s_jobs{args.jobs}": round(wall_s, 2),
         "sumo_replays_sum_s": round(sum(replays_s), 2),
         "physical_limit_s": round(limit_s, 2),
-        "ratio_to_limit": round(walls[args.jobs] / limit_s, 3),
+        "ratio_to_limit": round(wall_s / limit_s, 3),
         f"sumo_replays_wall_s_jobs{args.jobs}": round(replays_wall_s, 2),
-        "ratio_to_replays_wall": round(walls[args.jobs] / replays_wall_s, 3),
+        "ratio_to_replays_wall": round(wall_s / replays_wall_s, 3),
         "batch_cpu_s": round(batch_cpu_s, 2),
         "sumo_replays_cpu_s": round(sum(cpu for _, cpu in replays), 2),
         "cpu_ratio": round(batch_cpu_s / sum(cpu for _, cpu in replays), 3),
         "target_ratio": TARGET_RATIO,
-        "runs_per_min": round(60 * runs / walls[args.jobs], 2),
+        "runs_per_min": round(60 * runs / wall_s, 2),
         "by_controller": controllers,
         "cores": os.cpu_count(),
     }
+    if args.twice:
+        report["batch_before_after_replays_s"] = [round(w, 2) for w in batch_walls_s]
+        report["ratio_to_limit_before_after"] = [round(w / limit_s, 3) for w in batch_walls_s]
     if args.jobs1:
         report["wall_s_jobs1"] = round(walls[1], 2)
-        report["speedup"] = round(walls[1] / walls[args.jobs], 2)
+        report["speedup"] = round(walls[1] / wall_s, 2)
     print(json.dumps(report, indent=2))
+
+
+def timed_batch(spec: BatchSpec, out: Path, jobs: int) -> tuple[float, float]:
+    """Run the batch into ``out``; its wall and CPU time (s, this process and its workers)."""
+    start, cpu_start_s = time.perf_counter(), cpu_s()
+    result = run_batch(spec, out, jobs=jobs, progress=False)
+    wall_s, used_cpu_s = time.perf_counter() - start, cpu_s() - cpu_start_s
+    assert result.ok, result.failed
+    return wall_s, used_cpu_s
 
 
 if __name__ == "__main__":

@@ -111,6 +111,12 @@ class HoldProbe:
         for stream in ("main", "ramp"):
             xs = [sim.x_m(v) for v in sim.vehicles(stream)]
             self.order_ok &= xs == sorted(xs, reverse=True)
+            # approaching: the vehicles before MP, upstream-first (the tail of vehicles(), reversed)
+            before = sim.approaching(stream)
+            upstream_first = sim.vehicles(stream)[::-1]
+            self.order_ok &= before == upstream_first[: len(before)]
+            self.order_ok &= all(sim.x_m(v) <= 0 for v in before)
+            self.order_ok &= all(sim.x_m(v) >= 0 for v in upstream_first[len(before) :])
         main = sim.vehicles("main")
         if len(main) == 2:
             found = sim.leader(main[1])

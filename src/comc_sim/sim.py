@@ -351,13 +351,11 @@ class Simulation(LoopReadings):
             on_edge = self._sumo.edge.getLastStepVehicleIDs(edge)
             if edge in self._shared_edges:
                 on_edge = [v for v in on_edge if stream_of(v) == stream]
-            position = dict(zip(on_edge, map(lane_position, on_edge)))
-            on_edge = sorted(on_edge, key=position.__getitem__, reverse=True)
-            start = self._edge_start.get(edge)
-            if start is not None:
-                for v in on_edge:
-                    self._x.setdefault(v, start + float(position[v]))
-            out.extend(on_edge)
+            position = dict(zip(on_edge, map(lane_position, on_edge), strict=True))
+            start = self._edge_start[edge]
+            # what _read_x_m would read now (a value already kept was read the same way)
+            self._x.update((v, start + pos) for v, pos in position.items())
+            out.extend(sorted(on_edge, key=position.__getitem__, reverse=True))
         return out
 
     def stream(self, veh: str) -> str:

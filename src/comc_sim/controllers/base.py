@@ -98,7 +98,7 @@ class Facade(Protocol):
         ...
 
     def approaching(self, stream: str) -> list[str]:
-        """Vehicles of ``stream`` not yet at MP, upstream-first (:meth:`vehicles` upstream of MP, reversed)."""
+        """Vehicles of ``stream`` not yet at MP, upstream-first (:meth:`vehicles` before MP, reversed)."""
         ...
 
     def stream(self, veh: str) -> str:
