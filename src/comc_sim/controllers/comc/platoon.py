@@ -50,6 +50,7 @@ class PlatoonDriver:
         watched by :meth:`guard_chain`.
         """
         v_c = self.plan.v_c_mps
+        em_after_s = self.params.d_prime / v_c  # from the planned passage of MP to EM
         ahead_x = math.inf  # fresh position of the member ahead on the ramp lane, for the gap guard
         ahead_loose = False  # the member ahead in the lane (ramp, acceleration lane) is not held on its plan
         looking = False  # a member ahead is on the acceleration lane, still looking for the gap
@@ -57,9 +58,10 @@ class PlatoonDriver:
         while cycle.live_from < len(members) and members[cycle.live_from].phase is MemberPhase.DONE:
             cycle.live_from += 1
         for m in members[cycle.live_from :]:
-            if m.phase is MemberPhase.DONE:
+            phase = m.phase  # read again below only after a call that may change it
+            if phase is MemberPhase.DONE:
                 continue
-            if m.phase is MemberPhase.WAITING:
+            if phase is MemberPhase.WAITING:
                 if now + 0.5 * dt < m.start_s:
                     ahead_x, ahead_loose = m.x0_m, False
                     continue
@@ -69,15 +71,14 @@ class PlatoonDriver:
                     m.phase = MemberPhase.DONE
                     continue
                 self._launch(sim, now, dt, m)
-            if m.phase in MOVING:
+                phase = m.phase
+            moving = phase in MOVING
+            if moving:
                 needs_x = (
-                    slow
-                    or now >= m.mp_target_s - MP_WINDOW_S
-                    or ahead_loose
-                    or m.phase is MemberPhase.SHEDDING
+                    slow or now >= m.mp_target_s - MP_WINDOW_S or ahead_loose or phase is MemberPhase.SHEDDING
                 )
             else:  # merged members leave control at a known time; late ones keep trying to merge
-                needs_x = m.phase is MemberPhase.LATE_MERGE
+                needs_x = phase is MemberPhase.LATE_MERGE
             if needs_x:
                 x = sim.x_m(m.veh)
                 if math.isnan(x):  # teleported by SUMO (stuck too long): out of control, counted
@@ -87,8 +88,8 @@ class PlatoonDriver:
                 if t_mp is not None:
                     m.mp_time_s, m.mp_speed_mps = t_mp, sim.speed_mps(m.veh)
                 m.last_x_m = m.x_est_m = x
-            if m.phase in MOVING:
-                if m.phase is MemberPhase.ACCELERATING and now >= m.accel_end_s - 1e-9:
+            if moving:
+                if phase is MemberPhase.ACCELERATING and now >= m.accel_end_s - 1e-9:
                     sim.set_speed(m.veh, v_c)  # at MP (or sooner): hold v_C (eq. 18) to EM
                     m.phase = MemberPhase.CRUISING
                 if needs_x:
@@ -106,11 +107,11 @@ class PlatoonDriver:
                 if m.phase in MOVING:  # still in the lane (not merged or missed in this step)
                     ahead_loose = m.safe_speed or m.phase not in ON_PLAN
                     looking = looking or m.x_est_m >= 0
-            elif m.phase is MemberPhase.MERGED and now >= m.mp_target_s + self.params.d_prime / v_c:
+            elif phase is MemberPhase.MERGED and now >= m.mp_target_s + em_after_s:
                 sim.set_speed(m.veh, None)  # at EM: back to normal driving
                 to_safe_speed(sim, m)
                 m.phase = MemberPhase.DONE
-            elif m.phase is MemberPhase.LATE_MERGE:
+            elif phase is MemberPhase.LATE_MERGE:
                 self.merging.merge_late(sim, m)
                 if m.phase is MemberPhase.LATE_MERGE:  # still on the acceleration lane, under W99
                     ahead_x, ahead_loose = math.inf, True
@@ -203,7 +204,8 @@ class PlatoonDriver:
         pred: str | None = None
         pred_held = False
         for m in cycle.members[cycle.live_from :]:
-            if (m.phase not in MOVING and m.phase is not MemberPhase.MERGED) or m.x_est_m < 0:
+            phase = m.phase
+            if (phase not in MOVING and phase is not MemberPhase.MERGED) or m.x_est_m < 0:
                 continue
             held = not m.safe_speed
             if held and (slow or not may_wait(m.ahead, pred_held)):
