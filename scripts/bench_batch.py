@@ -60,7 +60,11 @@ def by_controller(batches: list[list[Path]], replays_s: list[float]) -> dict[str
     """Per controller: its runs' own wall time against their replays', and the ratio.
 
     A run's own time is its summary's ``wall_s``, from SUMO's start to the tables written (the
-    worker's start-up left out); with the batch run twice, the mean of its two.
+    worker's start-up left out); with the batch run twice, the mean of its two. With base runs in
+    the grid, each controller's ratio is also given over the base runs' (``ratio_over_base``): the
+    base run is the ``sumo`` binary's own run plus a fixed 0.3-0.5 s, so its ratio moves only with
+    the machine's speed between the batch and its replays, and the quotient is what the
+    controller costs beyond the base case, free of that drift.
     """
     sums: dict[str, list[float]] = {}
     for *run_dirs, replay_s in zip(*batches, replays_s, strict=True):
@@ -69,10 +73,15 @@ def by_controller(batches: list[list[Path]], replays_s: list[float]) -> dict[str
         pair = sums.setdefault(controller, [0.0, 0.0])
         pair[0] += own_s
         pair[1] += replay_s
-    return {
+    out = {
         name: {"runs_wall_s": round(own, 2), "replays_wall_s": round(bare, 2), "ratio": round(own / bare, 3)}
         for name, (own, bare) in sorted(sums.items())
     }
+    if "base" in sums:  # the base run is the binary plus a fixed cost: a control for the machine's drift
+        base_own, base_bare = sums["base"]
+        for name, (own, bare) in sums.items():
+            out[name]["ratio_over_base"] = round((own / bare) / (base_own / base_bare), 3)
+    return out
 
 
 def cpu_s() -> float:
