@@ -211,8 +211,10 @@ class RampQueue:
                 continue
             if veh in self._stood:  # moving up
                 move = self._moving.get(veh)
-                fit = None if move is None else self._move_up_fit()
-                if move is None or fit is None:
+                if move is None:
+                    break
+                fit = self._move_up_fit()  # made only when a move up is to be predicted
+                if fit is None:
                     break
                 out.append(max(now_s, move[0] + fit.duration_s(move[1], move[2])))
                 continue
