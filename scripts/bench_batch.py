@@ -15,8 +15,16 @@ runs, the binary plus a fixed 0.3-0.5 s, measured 1.02x and 1.12x their replays 
 the same code). With ``--twice`` the batch runs again after its replays, and the ratio of the mean
 of the two batch times to the limit cancels a steady drift; each batch's own ratio is printed too.
 
+``--paired`` measures the ratio so that the drift cancels whatever its course. It is a product of
+two quotients, each of times taken over the same minutes: the batch's wall time times the jobs
+over the sum of its runs' own times (``wall_s`` in their summaries: what the workers' start-up,
+the hand-overs and the tail of the batch add, measured within the batch), and the runs' own times
+over their replays' when each run is run again *beside* its replay: the runs again and the replays
+alternate in one pool of ``--jobs`` workers, so both spread over the same stretch of time. The
+sequential replays are then not run (the plain ratio is printed against the paired replays).
+
     .venv/bin/python scripts/bench_batch.py [--spec SPEC] [--seeds K] [--controllers base,comc]
-                                            [--duration S] [--jobs N] [--jobs1] [--twice]
+                                            [--duration S] [--jobs N] [--jobs1] [--twice | --paired]
 """
 
 from __future__ import annotations
@@ -33,8 +41,9 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from comc_sim.batch import RUNS_DIR, BatchSpec, load_spec, run_batch
+from comc_sim.batch import RUNS_DIR, BatchSpec, load_spec, run_batch, run_folder, run_task
 from comc_sim.network import sumo_tool
+from comc_sim.worker_pool import WorkerDied, imap_unordered
 
 TARGET_RATIO = 1.15
 """Target of the batch's wall time over its physical limit (issue 13)."""
@@ -54,6 +63,43 @@ def replay(run_dir: Path, scratch: Path) -> tuple[float, float]:
         raise subprocess.CalledProcessError(proc.returncode, proc.args)
     shutil.rmtree(scratch)
     return wall_s, usage.ru_utime + usage.ru_stime
+
+
+def paired_call(kind: str, *args: str) -> float:
+    """One call of the paired phase, in a worker: a run again (its own ``wall_s``) or a replay (wall s)."""
+    if kind == "run":
+        task_json, batch_dir = args
+        from comc_sim.batch import RunTask
+
+        outcome = run_task(RunTask(**json.loads(task_json)), batch_dir)
+        assert outcome["status"] == "done", outcome
+        return float(outcome["wall_s"])
+    run_dir, scratch = args
+    return replay(Path(run_dir), Path(scratch))[0]
+
+
+def paired(spec: BatchSpec, batch_dir: Path, tmp: Path, jobs: int) -> tuple[list[Path], list[float]]:
+    """Each run of ``batch_dir`` again (into ``tmp/paired``) alternating with its replay, ``jobs`` at a time.
+
+    Returns the new run folders and the replays' wall times, both in the order of the spec's tasks.
+    """
+    tasks = spec.tasks()
+    calls: list[tuple[str, ...]] = []
+    for i, task in enumerate(tasks):
+        calls.append(("run", json.dumps(dataclasses.asdict(task)), str(tmp / "paired")))
+        calls.append(("replay", str(run_folder(batch_dir, task)), str(tmp / f"replay-{i}")))
+    replays_s = [0.0] * len(tasks)
+    for index, outcome in imap_unordered(paired_call, calls, jobs):
+        if isinstance(outcome, WorkerDied):
+            raise RuntimeError(f"paired phase, call {calls[index][:1]}: {outcome}")
+        if index % 2:
+            replays_s[index // 2] = outcome
+    return [run_folder(tmp / "paired", task) for task in tasks], replays_s
+
+
+def own_s(run_dirs: list[Path]) -> float:
+    """The sum of the runs' own times (s): their summaries' ``wall_s``."""
+    return sum(json.loads((d / "summary.json").read_text())["wall_s"] for d in run_dirs)
 
 
 def by_controller(batches: list[list[Path]], replays_s: list[float]) -> dict[str, dict[str, float]]:
@@ -116,7 +162,10 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
     parser.add_argument("--jobs1", action="store_true", help="also time the batch with --jobs 1")
     parser.add_argument("--twice", action="store_true", help="run the batch again after its replays")
+    parser.add_argument("--paired", action="store_true", help="replay each run beside a run of it again")
     args = parser.parse_args()
+    if args.twice and args.paired:
+        parser.error("--twice and --paired are two designs of the same measurement: choose one")
     spec = grid(args)
     runs = len(spec.tasks())
     with tempfile.TemporaryDirectory(prefix="comc-bench-batch-") as tmp:
@@ -124,6 +173,32 @@ def main() -> None:
         if args.jobs1:
             walls[1], _ = timed_batch(spec, Path(tmp) / "jobs1", 1)
         first_s, batch_cpu_s = timed_batch(spec, Path(tmp) / "batch", args.jobs)
+        if args.paired:
+            run_dirs = [run_folder(Path(tmp) / "batch", task) for task in spec.tasks()]
+            overhead = args.jobs * first_s / own_s(run_dirs)
+            start = time.perf_counter()
+            paired_dirs, paired_replays_s = paired(spec, Path(tmp) / "batch", Path(tmp), args.jobs)
+            paired_wall_s = time.perf_counter() - start
+            rerun_over_replay = own_s(paired_dirs) / sum(paired_replays_s)
+            report = {
+                "runs": runs,
+                "jobs": args.jobs,
+                f"wall_s_jobs{args.jobs}": round(first_s, 2),
+                "batch_cpu_s": round(batch_cpu_s, 2),
+                "runs_own_sum_s": round(own_s(run_dirs), 2),
+                "batch_overhead": round(overhead, 3),
+                "paired_phase_wall_s": round(paired_wall_s, 2),
+                "paired_runs_own_sum_s": round(own_s(paired_dirs), 2),
+                "paired_replays_sum_s": round(sum(paired_replays_s), 2),
+                "paired_runs_over_replays": round(rerun_over_replay, 3),
+                "ratio_to_limit_paired": round(overhead * rerun_over_replay, 3),
+                "ratio_to_limit_plain": round(first_s / (sum(paired_replays_s) / args.jobs), 3),
+                "target_ratio": TARGET_RATIO,
+                "by_controller_paired": by_controller([paired_dirs], paired_replays_s),
+                "cores": os.cpu_count(),
+            }
+            print(json.dumps(report, indent=2))
+            return
         run_dirs = sorted((Path(tmp) / "batch" / RUNS_DIR).iterdir())
         start = time.perf_counter()
         with ThreadPoolExecutor(args.jobs) as pool:  # the replays as a batch of their own, same jobs
