@@ -41,7 +41,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from comc_sim.batch import RUNS_DIR, BatchSpec, load_spec, run_batch, run_folder, run_task
+from comc_sim.batch import RUNS_DIR, BatchSpec, RunTask, load_spec, run_batch, run_folder, run_task
 from comc_sim.network import sumo_tool
 from comc_sim.worker_pool import WorkerDied, imap_unordered
 
@@ -69,8 +69,6 @@ def paired_call(kind: str, *args: str) -> float:
     """One call of the paired phase, in a worker: a run again (its own ``wall_s``) or a replay (wall s)."""
     if kind == "run":
         task_json, batch_dir = args
-        from comc_sim.batch import RunTask
-
         outcome = run_task(RunTask(**json.loads(task_json)), batch_dir)
         assert outcome["status"] == "done", outcome
         return float(outcome["wall_s"])
