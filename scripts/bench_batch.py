@@ -188,6 +188,7 @@ def main() -> None:
                 "paired_phase_wall_s": round(paired_wall_s, 2),
                 "paired_runs_own_sum_s": round(own_s(paired_dirs), 2),
                 "paired_replays_sum_s": round(sum(paired_replays_s), 2),
+                "physical_limit_s": round(sum(paired_replays_s) / args.jobs, 2),
                 "paired_runs_over_replays": round(rerun_over_replay, 3),
                 "ratio_to_limit_paired": round(overhead * rerun_over_replay, 3),
                 "ratio_to_limit_plain": round(first_s / (sum(paired_replays_s) / args.jobs), 3),
