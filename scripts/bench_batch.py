@@ -65,34 +65,39 @@ def replay(run_dir: Path, scratch: Path) -> tuple[float, float]:
     return wall_s, usage.ru_utime + usage.ru_stime
 
 
-def paired_call(kind: str, *args: str) -> float:
-    """One call of the paired phase, in a worker: a run again (its own ``wall_s``) or a replay (wall s)."""
-    if kind == "run":
-        task_json, batch_dir = args
-        outcome = run_task(RunTask(**json.loads(task_json)), batch_dir)
-        assert outcome["status"] == "done", outcome
-        return float(outcome["wall_s"])
-    run_dir, scratch = args
-    return replay(Path(run_dir), Path(scratch))[0]
+def paired_call(task: RunTask, batch_dir: Path, run_again_dir: Path, scratch: Path | None) -> float:
+    """One call of the paired phase, in a worker: a run again, or (with ``scratch``) a replay.
+
+    The task's run again goes into ``run_again_dir`` (returns its own ``wall_s``); the replay is of
+    its folder in ``batch_dir`` (returns its wall time, s).
+    """
+    if scratch is not None:
+        return replay(run_folder(batch_dir, task), scratch)[0]
+    outcome = run_task(task, str(run_again_dir))
+    assert outcome["status"] == "done", outcome
+    return float(outcome["wall_s"])
 
 
-def paired(spec: BatchSpec, batch_dir: Path, tmp: Path, jobs: int) -> tuple[list[Path], list[float]]:
+def paired(
+    spec: BatchSpec, batch_dir: Path, tmp: Path, jobs: int
+) -> tuple[list[Path], list[float], list[float]]:
     """Each run of ``batch_dir`` again (into ``tmp/paired``) alternating with its replay, ``jobs`` at a time.
 
-    Returns the new run folders and the replays' wall times, both in the order of the spec's tasks.
+    Returns the new run folders, their own times and the replays' wall times, in the spec's task order.
     """
     tasks = spec.tasks()
-    calls: list[tuple[str, ...]] = []
-    for i, task in enumerate(tasks):
-        calls.append(("run", json.dumps(dataclasses.asdict(task)), str(tmp / "paired")))
-        calls.append(("replay", str(run_folder(batch_dir, task)), str(tmp / f"replay-{i}")))
-    replays_s = [0.0] * len(tasks)
+    again = tmp / "paired"
+    calls = [
+        call
+        for i, task in enumerate(tasks)
+        for call in ((task, batch_dir, again, None), (task, batch_dir, again, tmp / f"replay-{i}"))
+    ]
+    runs_s, replays_s = [0.0] * len(tasks), [0.0] * len(tasks)
     for index, outcome in imap_unordered(paired_call, calls, jobs):
         if isinstance(outcome, WorkerDied):
-            raise RuntimeError(f"paired phase, call {calls[index][:1]}: {outcome}")
-        if index % 2:
-            replays_s[index // 2] = outcome
-    return [run_folder(tmp / "paired", task) for task in tasks], replays_s
+            raise RuntimeError(f"paired phase, {tasks[index // 2].key}: {outcome}")
+        (replays_s if index % 2 else runs_s)[index // 2] = outcome
+    return [run_folder(again, task) for task in tasks], runs_s, replays_s
 
 
 def own_s(run_dirs: list[Path]) -> float:
@@ -113,9 +118,8 @@ def by_controller(batches: list[list[Path]], replays_s: list[float]) -> dict[str
     sums: dict[str, list[float]] = {}
     for *run_dirs, replay_s in zip(*batches, replays_s, strict=True):
         controller = json.loads((run_dirs[0] / "task.json").read_text())["controller"]
-        own_s = sum(json.loads((d / "summary.json").read_text())["wall_s"] for d in run_dirs) / len(run_dirs)
         pair = sums.setdefault(controller, [0.0, 0.0])
-        pair[0] += own_s
+        pair[0] += own_s(run_dirs) / len(run_dirs)
         pair[1] += replay_s
     out = {
         name: {"runs_wall_s": round(own, 2), "replays_wall_s": round(bare, 2), "ratio": round(own / bare, 3)}
@@ -159,11 +163,10 @@ def main() -> None:
     parser.add_argument("--duration", type=float, help="horizon (s) of every run")
     parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
     parser.add_argument("--jobs1", action="store_true", help="also time the batch with --jobs 1")
-    parser.add_argument("--twice", action="store_true", help="run the batch again after its replays")
-    parser.add_argument("--paired", action="store_true", help="replay each run beside a run of it again")
+    design = parser.add_mutually_exclusive_group()  # two designs of the same measurement
+    design.add_argument("--twice", action="store_true", help="run the batch again after its replays")
+    design.add_argument("--paired", action="store_true", help="replay each run beside a run of it again")
     args = parser.parse_args()
-    if args.twice and args.paired:
-        parser.error("--twice and --paired are two designs of the same measurement: choose one")
     spec = grid(args)
     runs = len(spec.tasks())
     with tempfile.TemporaryDirectory(prefix="comc-bench-batch-") as tmp:
@@ -172,21 +175,23 @@ def main() -> None:
             walls[1], _ = timed_batch(spec, Path(tmp) / "jobs1", 1)
         first_s, batch_cpu_s = timed_batch(spec, Path(tmp) / "batch", args.jobs)
         if args.paired:
-            run_dirs = [run_folder(Path(tmp) / "batch", task) for task in spec.tasks()]
-            overhead = args.jobs * first_s / own_s(run_dirs)
+            runs_own_s = own_s([run_folder(Path(tmp) / "batch", task) for task in spec.tasks()])
+            overhead = args.jobs * first_s / runs_own_s
             start = time.perf_counter()
-            paired_dirs, paired_replays_s = paired(spec, Path(tmp) / "batch", Path(tmp), args.jobs)
+            paired_dirs, paired_runs_s, paired_replays_s = paired(
+                spec, Path(tmp) / "batch", Path(tmp), args.jobs
+            )
             paired_wall_s = time.perf_counter() - start
-            rerun_over_replay = own_s(paired_dirs) / sum(paired_replays_s)
+            rerun_over_replay = sum(paired_runs_s) / sum(paired_replays_s)
             report = {
                 "runs": runs,
                 "jobs": args.jobs,
                 f"wall_s_jobs{args.jobs}": round(first_s, 2),
                 "batch_cpu_s": round(batch_cpu_s, 2),
-                "runs_own_sum_s": round(own_s(run_dirs), 2),
+                "runs_own_sum_s": round(runs_own_s, 2),
                 "batch_overhead": round(overhead, 3),
                 "paired_phase_wall_s": round(paired_wall_s, 2),
-                "paired_runs_own_sum_s": round(own_s(paired_dirs), 2),
+                "paired_runs_own_sum_s": round(sum(paired_runs_s), 2),
                 "paired_replays_sum_s": round(sum(paired_replays_s), 2),
                 "physical_limit_s": round(sum(paired_replays_s) / args.jobs, 2),
                 "paired_runs_over_replays": round(rerun_over_replay, 3),
@@ -196,6 +201,9 @@ def main() -> None:
                 "by_controller_paired": by_controller([paired_dirs], paired_replays_s),
                 "cores": os.cpu_count(),
             }
+            if args.jobs1:
+                report["wall_s_jobs1"] = round(walls[1], 2)
+                report["speedup"] = round(walls[1] / first_s, 2)
             print(json.dumps(report, indent=2))
             return
         run_dirs = sorted((Path(tmp) / "batch" / RUNS_DIR).iterdir())
