@@ -118,11 +118,12 @@ def planned_x_m(member: Member, t_s: np.ndarray, v_c_mps: float) -> np.ndarray:
     """Planned front-bumper positions at times ``t_s``: standing, accelerating, then at v_C."""
     cruise_s = member.mp_target_s if math.isnan(member.cruise_s) else member.cruise_s
     moving = np.clip(t_s, member.start_s, cruise_s) - member.start_s
-    return np.where(
+    x_m: np.ndarray = np.where(
         t_s <= cruise_s,
         member.x0_m + 0.5 * member.accel_mps2 * moving**2,
         (t_s - member.mp_target_s) * v_c_mps,
     )
+    return x_m
 
 
 def min_planned_gap_m(members: list[Member], v_c_mps: float, length_m: float, dt_s: float) -> float:
