@@ -18,8 +18,8 @@ from pathlib import Path
 import pandas as pd
 
 from comc_sim.controllers.adaptive.activation import BENEFIT_COLUMNS, BENEFIT_FILE, load_benefit
-from comc_sim.planner_inputs import builtin_scenario_dir
-from comc_sim.run_scenario import load_scenario
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.planner.inputs import builtin_scenario_dir
 
 SCENARIOS = ("1A", "1B", "1C", "2A", "2B", "2C")
 """Table IV's scenarios: the grid of the benefit map."""

@@ -15,7 +15,13 @@ from pathlib import Path
 
 import pandas as pd
 
-from comc_sim.adaptive_results import brakes_by_mode, delay_table, follow_times, mae_pct, window_errors
+from comc_sim.experiments.adaptive_results import (
+    brakes_by_mode,
+    delay_table,
+    follow_times,
+    mae_pct,
+    window_errors,
+)
 from comc_sim.plots.adaptive import plot_delays, plot_plan_trace
 
 BATCHES = ("adaptive-peak", "adaptive-peak-on", "adaptive-1a", "adaptive-steady", "adaptive-surge")

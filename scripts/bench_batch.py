@@ -41,9 +41,17 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from comc_sim.batch import RUNS_DIR, BatchSpec, RunTask, load_spec, run_batch, run_folder, run_task
-from comc_sim.network import sumo_tool
-from comc_sim.worker_pool import WorkerDied, imap_unordered
+from comc_sim.corridor.network import sumo_tool
+from comc_sim.experiments.batch import (
+    RUNS_DIR,
+    BatchSpec,
+    RunTask,
+    load_spec,
+    run_batch,
+    run_folder,
+    run_task,
+)
+from comc_sim.experiments.worker_pool import WorkerDied, imap_unordered
 
 TARGET_RATIO = 1.15
 """Target of the batch's wall time over its physical limit (issue 13)."""

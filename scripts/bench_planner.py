@@ -11,9 +11,9 @@ import statistics
 import time
 from collections.abc import Callable
 
-from comc_sim.planner import Model, solve
-from comc_sim.planner_bruteforce import solve_bruteforce
-from comc_sim.planner_inputs import SECONDS_PER_HOUR, load_paper
+from comc_sim.planner.bruteforce import solve_bruteforce
+from comc_sim.planner.inputs import SECONDS_PER_HOUR, load_paper
+from comc_sim.planner.model import Model, solve
 
 
 def median_s(func: Callable[[], object], repeat: int) -> float:

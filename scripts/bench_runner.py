@@ -25,7 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from comc_sim.network import sumo_tool
+from comc_sim.corridor.network import sumo_tool
 
 LIBSUMO_ONLY = (
     "import libsumo; libsumo.start(['sumo', '-c', '{cfg}']); libsumo.simulationStep({end}); libsumo.close()"
@@ -55,7 +55,7 @@ def timed(cmd: list[str], cwd: Path | None = None) -> tuple[float, float, float]
     (the ``sumo`` binary of a base run) count in the CPU time, and in the peak as the largest of the
     processes. Linux counts in a child's peak the memory of the process it was forked from: this
     script's own (``bench_peak_mib``) must stay below every peak it measures, so it imports no SUMO
-    or table library (until 2026-12, importing ``comc_sim.sim`` made it 183 MiB, and every replay of
+    or table library (until 2026-12, importing ``comc_sim.sim.runner`` made it 183 MiB, and every replay of
     a 1800 s run measured 183 MiB instead of its 78).
     """
     start = time.perf_counter()

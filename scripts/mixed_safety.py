@@ -17,10 +17,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from comc_sim.controller_names import PAPER_COMC
+from comc_sim.controllers.names import PAPER_COMC
 
 HDV_TYPES = {"main_hdv", "ramp_hdv"}
-"""The vTypes of human-driven vehicles (comc_sim.demand)."""
+"""The vTypes of human-driven vehicles (comc_sim.corridor.demand)."""
 
 
 def controlled_vehicles(cycles: pd.DataFrame) -> set[str]:

@@ -23,9 +23,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from comc_sim.adaptive_spec import AdaptiveSpec
 from comc_sim.controllers.adaptive.estimator import Interval, LoopEstimator
 from comc_sim.controllers.adaptive.regime import Regime
+from comc_sim.corridor.adaptive_spec import AdaptiveSpec
 
 INTERVAL_S = 60.0
 """Loop interval (s): the adaptive controller's ``loop_period_s``."""

@@ -18,8 +18,8 @@ import tempfile
 from datetime import UTC, datetime
 from pathlib import Path
 
-from comc_sim.reference import REFERENCE_SPEC, reference_table, run_reference_batch
-from comc_sim.sim import sumo_version
+from comc_sim.experiments.reference import REFERENCE_SPEC, reference_table, run_reference_batch
+from comc_sim.sim.runner import sumo_version
 
 REFERENCE_DIR = Path(__file__).resolve().parents[1] / "results" / "reference"
 """The committed regression reference of this repository."""

@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass, field
 
 from comc_sim.controllers.base import LaneChanges, Role, Signal
-from comc_sim.network import CorridorGeometry
+from comc_sim.corridor.network import CorridorGeometry
 
 SPACING_M = 6.0
 """Front-to-front spacing of queued vehicles in the fake (m)."""

@@ -8,9 +8,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from comc_sim.adaptive_results import brakes_by_mode, follow_times, mae_pct, window_errors
-from comc_sim.demand import arrivals
-from comc_sim.run_scenario import load_scenario
+from comc_sim.corridor.demand import arrivals
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.experiments.adaptive_results import brakes_by_mode, follow_times, mae_pct, window_errors
 
 
 def trace(rows: list[dict[str, object]]) -> pd.DataFrame:

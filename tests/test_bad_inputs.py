@@ -20,8 +20,8 @@ import pytest
 from typer.testing import CliRunner
 
 from comc_sim.cli import app
-from comc_sim.network import default_network_dir
-from comc_sim.planner_inputs import builtin_scenario_dir
+from comc_sim.corridor.network import default_network_dir
+from comc_sim.planner.inputs import builtin_scenario_dir
 
 RUNNER = CliRunner()
 COMC = str(Path(sys.executable).parent / "comc")

@@ -14,10 +14,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from comc_sim.batch import BatchSpec, load_spec, run_batch
 from comc_sim.config import ConfigError
-from comc_sim.planner_inputs import builtin_scenario_dir
-from comc_sim.report import write_report
+from comc_sim.experiments.batch import BatchSpec, load_spec, run_batch
+from comc_sim.experiments.report import write_report
+from comc_sim.planner.inputs import builtin_scenario_dir
 
 COMC = str(Path(sys.executable).parent / "comc")
 

@@ -7,14 +7,15 @@ from pathlib import Path
 
 import pytest
 
-from comc_sim.batch import BatchSpec, RunTask, load_spec
-from comc_sim.behaviour import builtin_behaviours, load_behaviour
 from comc_sim.config import ConfigError
 from comc_sim.controllers import BaseController
-from comc_sim.demand import vtype_xml
-from comc_sim.planner_inputs import builtin_scenario_dir
-from comc_sim.run_scenario import LaneChangeSpec, W99Spec, load_scenario
-from comc_sim.sim import simulate
+from comc_sim.corridor.behaviour import builtin_behaviours, load_behaviour
+from comc_sim.corridor.demand import vtype_xml
+from comc_sim.corridor.drivers import LaneChangeSpec, W99Spec
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.experiments.batch import BatchSpec, RunTask, load_spec
+from comc_sim.planner.inputs import builtin_scenario_dir
+from comc_sim.sim.runner import simulate
 
 
 def write(path: Path, body: str) -> Path:

@@ -7,7 +7,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from comc_sim.benefit_map import (
+from comc_sim.config import ConfigError
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.experiments.benefit_map import (
     aggregate_map,
     cell_name,
     load_map_spec,
@@ -16,8 +18,6 @@ from comc_sim.benefit_map import (
     with_fallback_runs,
     write_cell_scenarios,
 )
-from comc_sim.config import ConfigError
-from comc_sim.run_scenario import load_scenario
 
 GRID = "main_vph = [1200.0, 2400.0, 200.0]\nramp_vph = [200.0, 800.0, 100.0]\n"
 

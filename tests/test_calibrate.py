@@ -9,10 +9,10 @@ import optuna
 import pandas as pd
 import pytest
 
-from comc_sim.behaviour import load_behaviour
-from comc_sim.calibrate import LossSpec, calibrate, load_calibration_spec, loss_terms, profile_id
 from comc_sim.config import ConfigError
-from comc_sim.report import load_paper_results
+from comc_sim.corridor.behaviour import load_behaviour
+from comc_sim.experiments.calibrate import LossSpec, calibrate, load_calibration_spec, loss_terms, profile_id
+from comc_sim.experiments.report import load_paper_results
 
 HEAD = 'name = "t"\nscenarios = ["1A"]\nseeds = [101]\nduration_s = 150.0\ntrials = 2\n'
 PARAM = '[[parameter]]\nkey = "lane_change.lc_assertive"\nlow = 1.0\nhigh = 2.0\nreason = "r"\n'

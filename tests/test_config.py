@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from comc_sim.config import ConfigError, read_toml
-from comc_sim.planner_inputs import load_paper, parse_params
+from comc_sim.planner.inputs import load_paper, parse_params
 
 GOOD = (Path(__file__).resolve().parents[1] / "scenarios" / "paper.toml").read_text()
 

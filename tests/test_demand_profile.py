@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from comc_sim.config import ConfigError
-from comc_sim.demand import arrivals
-from comc_sim.demand_profile import check_profile, flow_at, mean_flow_vph, pieces
-from comc_sim.run_scenario import RunScenario, load_scenario
+from comc_sim.corridor.demand import arrivals
+from comc_sim.corridor.demand_profile import check_profile, flow_at, mean_flow_vph, pieces
+from comc_sim.corridor.scenario import RunScenario, load_scenario
 
 PEAK = ((0.0, 1600.0), (3600.0, 1800.0), (7200.0, 1600.0))
 

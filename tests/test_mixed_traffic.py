@@ -10,11 +10,11 @@ import pytest
 from comc_sim.controllers import CONTROLLERS
 from comc_sim.controllers.base import LaneChanges
 from comc_sim.controllers.comc import CoMCController
-from comc_sim.demand import arrivals, routes_xml
-from comc_sim.planner import plan_for
-from comc_sim.planner_inputs import default_params
-from comc_sim.run_scenario import load_scenario
-from comc_sim.sim import simulate
+from comc_sim.corridor.demand import arrivals, routes_xml
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.planner.inputs import default_params
+from comc_sim.planner.model import plan_for
+from comc_sim.sim.runner import simulate
 from fake_facade import FakeFacade
 
 PARAMS = default_params()

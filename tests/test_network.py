@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import sumolib
 
-from comc_sim.network import (
+from comc_sim.corridor.network import (
     ACC,
     MAIN_DOWN,
     MAIN_UP,

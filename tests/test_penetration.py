@@ -8,7 +8,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from comc_sim.penetration import break_even, demand_name, penetration_table
+from comc_sim.experiments.penetration import break_even, demand_name, penetration_table
 from comc_sim.plots.penetration import plot_penetration
 
 

@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 
 from comc_sim.config import ConfigError
-from comc_sim.planner import Model, Plan, plan_for, solve
-from comc_sim.planner_bruteforce import solve_bruteforce
-from comc_sim.planner_inputs import (
+from comc_sim.planner.bruteforce import solve_bruteforce
+from comc_sim.planner.inputs import (
     SECONDS_PER_HOUR,
     PlannerParams,
     Table4Row,
@@ -20,6 +19,7 @@ from comc_sim.planner_inputs import (
     load_paper,
     mps_to_kmh,
 )
+from comc_sim.planner.model import Model, Plan, plan_for, solve
 
 PAPER = load_paper()
 PARAMS = PAPER.params

@@ -8,8 +8,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from comc_sim.reference import compare, reference_table, run_reference_batch
-from comc_sim.sim import sumo_version
+from comc_sim.experiments.reference import compare, reference_table, run_reference_batch
+from comc_sim.sim.runner import sumo_version
 
 REFERENCE_DIR = Path(__file__).resolve().parents[1] / "results" / "reference"
 """The committed regression reference of this repository."""

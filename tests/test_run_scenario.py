@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from comc_sim.config import ConfigError
-from comc_sim.planner_inputs import builtin_scenario_dir, load_paper, parse_params, read_toml
-from comc_sim.run_scenario import braking_distance_m, load_scenario
+from comc_sim.corridor.scenario import braking_distance_m, load_scenario
+from comc_sim.planner.inputs import builtin_scenario_dir, load_paper, parse_params, read_toml
 
 TABLE4 = {
     "1A": (1600, 300),

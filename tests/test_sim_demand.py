@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from comc_sim.demand import arrivals, poisson_times_s
-from comc_sim.run_scenario import load_scenario
+from comc_sim.corridor.demand import arrivals, poisson_times_s
+from comc_sim.corridor.scenario import load_scenario
 
 
 def test_headways_are_exponential_at_the_flow() -> None:

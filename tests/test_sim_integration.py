@@ -14,10 +14,10 @@ from typer.testing import CliRunner
 from comc_sim.cli import app
 from comc_sim.controllers import BaseController
 from comc_sim.controllers.base import NO_NEEDS, Facade
-from comc_sim.demand import Arrival
-from comc_sim.planner_inputs import builtin_scenario_dir
-from comc_sim.run_scenario import load_scenario
-from comc_sim.sim import Backend, simulate, sumo_binary
+from comc_sim.corridor.demand import Arrival
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.planner.inputs import builtin_scenario_dir
+from comc_sim.sim.runner import Backend, simulate, sumo_binary
 
 pytestmark = pytest.mark.integration
 

@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from comc_sim.controllers import BaseController
-from comc_sim.run_scenario import load_scenario
-from comc_sim.sim import simulate
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.sim.runner import simulate
 
 pytestmark = [pytest.mark.slow, pytest.mark.integration]
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from comc_sim.sumo_log import count_warnings, warning_kind
+from comc_sim.sim.sumo_log import count_warnings, warning_kind
 
 COMC = str(Path(sys.executable).parent / "comc")
 

@@ -14,10 +14,10 @@ import pandas as pd
 import pytest
 
 from comc_sim.controllers import CONTROLLERS, BaseController
-from comc_sim.network import sumo_tool
-from comc_sim.run_scenario import load_scenario
-from comc_sim.sim import Backend, Simulation, simulate
-from comc_sim.sumo_process import SumoError, SumoProcess
+from comc_sim.corridor.network import sumo_tool
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.sim.runner import Backend, Simulation, simulate
+from comc_sim.sim.sumo_process import SumoError, SumoProcess
 
 pytestmark = pytest.mark.integration
 
@@ -93,8 +93,8 @@ def test_closing_the_run_stops_sumo(tmp_path: Path) -> None:
 CHILD = """
 import sys, time
 from pathlib import Path
-from comc_sim.network import sumo_tool
-from comc_sim.sumo_process import SumoProcess
+from comc_sim.corridor.network import sumo_tool
+from comc_sim.sim.sumo_process import SumoProcess
 sumo = SumoProcess(sumo_tool("sumo"), Path(sys.argv[1]))  # no step log: no pipe SUMO could die on
 print(sumo._process.pid, flush=True)
 time.sleep(600)

@@ -8,8 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP, RAMP
-from comc_sim.timespace import Grid, edie_cells, mainline_samples, speed_grid
+from comc_sim.corridor.network import ACC, MAIN_DOWN, MAIN_UP, RAMP
+from comc_sim.sim.timespace import Grid, edie_cells, mainline_samples, speed_grid
 
 PERIOD_S = 4.0
 

@@ -8,10 +8,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from comc_sim import sim
 from comc_sim.controllers import CONTROLLERS
-from comc_sim.run_scenario import load_scenario
-from comc_sim.sim import Backend, simulate
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.sim import runner as sim
+from comc_sim.sim.runner import Backend, simulate
 
 pytestmark = pytest.mark.integration
 

@@ -10,11 +10,11 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-import comc_sim
-from comc_sim import records, sumo_files
 from comc_sim.controllers import BaseController
-from comc_sim.run_scenario import load_scenario
-from comc_sim.sim import simulate
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.sim import records, sumo_files
+from comc_sim.sim.arrow import ARROW_MEMORY_POOL
+from comc_sim.sim.runner import simulate
 
 pytestmark = pytest.mark.integration
 
@@ -91,6 +91,6 @@ def test_the_comc_command_makes_arrow_use_the_system_allocator_unless_the_user_c
     cli = "import sys; sys.argv = ['comc', '--help']; from comc_sim.cli import main\n"
     cli += "try: main()\nexcept SystemExit: pass"
     plain = pool_in_fresh_interpreter("import comc_sim", env)
-    assert plain != comc_sim.ARROW_MEMORY_POOL  # importing the package has no side effect
-    assert pool_in_fresh_interpreter(cli, env) == comc_sim.ARROW_MEMORY_POOL == "system"
+    assert plain != ARROW_MEMORY_POOL  # importing the package has no side effect
+    assert pool_in_fresh_interpreter(cli, env) == ARROW_MEMORY_POOL == "system"
     assert pool_in_fresh_interpreter(cli, {**env, "ARROW_DEFAULT_MEMORY_POOL": "mimalloc"}) == "mimalloc"

@@ -11,7 +11,6 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from comc_sim.controller_specs import AlineaSpec
 from comc_sim.controllers import CONTROLLERS
 from comc_sim.controllers.alinea import (
     LINE_GAP_M,
@@ -27,9 +26,10 @@ from comc_sim.controllers.alinea import (
     storage_veh,
 )
 from comc_sim.controllers.base import Signal
-from comc_sim.network import METER_NODE, RAMP_END, CorridorGeometry
-from comc_sim.run_scenario import load_scenario
-from comc_sim.sim import simulate
+from comc_sim.corridor.controller_specs import AlineaSpec
+from comc_sim.corridor.network import METER_NODE, RAMP_END, CorridorGeometry
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.sim.runner import simulate
 from fake_facade import FakeFacade, FakeVehicle
 
 SPEC = AlineaSpec()  # o* = 10 %, K_R = 70 veh/h/%, 240..1800 veh/h, cycle 60 s, saturation 1800 veh/h

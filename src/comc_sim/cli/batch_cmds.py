@@ -30,7 +30,7 @@ def _run(
     spec_path: Path, out: Path, jobs: int | None, scheduler: str | None, progress: bool, verbose: bool = False
 ) -> bool:
     """Run a batch spec into ``out``; print what failed; True when every run succeeded."""
-    from comc_sim.batch import BatchInterruptedError, check_scheduler, load_spec, run_batch
+    from comc_sim.experiments.batch import BatchInterruptedError, check_scheduler, load_spec, run_batch
 
     check_jobs(jobs)
     try:
@@ -57,7 +57,7 @@ def _run(
 
 
 def _report(out: Path) -> Path:
-    from comc_sim.report import write_report
+    from comc_sim.experiments.report import write_report
 
     try:
         report = write_report(out)
@@ -102,7 +102,7 @@ def reproduce_cmd(
     verbose: VerboseOption = False,
 ) -> None:
     """The paper's experiment (batch + report) in one command; ``--quick`` is a reduced default."""
-    from comc_sim.batch import builtin_spec
+    from comc_sim.experiments.batch import builtin_spec
 
     check_jobs(jobs)
     name = "quick-batch" if quick else "paper-batch"

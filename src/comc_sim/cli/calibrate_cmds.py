@@ -25,7 +25,7 @@ def calibrate_cmd(
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
 ) -> None:
     """Fit the base case's driver behaviour to the paper's base case; rerunning resumes the study."""
-    from comc_sim.calibrate import calibrate, load_calibration_spec
+    from comc_sim.experiments.calibrate import calibrate, load_calibration_spec
 
     if jobs < 1:
         raise fail(f"--jobs {jobs}: must be at least 1")
@@ -52,7 +52,7 @@ def map_cmd(
     ] = True,
 ) -> None:
     """Base against CoMC over a demand grid, per profile: CSV and heatmap; rerunning resumes."""
-    from comc_sim.benefit_map import load_map_spec, run_map
+    from comc_sim.experiments.benefit_map import load_map_spec, run_map
 
     if jobs < 1:
         raise fail(f"--jobs {jobs}: must be at least 1")

@@ -20,7 +20,7 @@ from comc_sim.cli.app import fail
 from comc_sim.config import SEED_MAX, ConfigError, check_range
 
 if TYPE_CHECKING:
-    from comc_sim.run_scenario import RunScenario
+    from comc_sim.corridor.scenario import RunScenario
 
 IMAGE_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg", "tif", "tiff", "webp", "eps", "ps")
 """Image formats the plot commands write (matplotlib's Agg, PDF, SVG and PS backends)."""
@@ -28,7 +28,7 @@ IMAGE_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg", "tif", "tiff", "webp", "eps
 
 
 def _duration_field() -> dataclasses.Field[float]:
-    from comc_sim.run_scenario import RunSpec
+    from comc_sim.corridor.scenario import RunSpec
 
     return next(f for f in dataclasses.fields(RunSpec) if f.name == "duration_s")
 

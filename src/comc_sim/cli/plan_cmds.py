@@ -11,8 +11,8 @@ import typer
 from comc_sim.cli.app import app, fail, plot_app
 from comc_sim.cli.checks import check_finite, check_image
 from comc_sim.config import ConfigError, read_toml
-from comc_sim.plan import VARIANTS, Plan, Variant
-from comc_sim.planner_inputs import PlannerParams, load_paper, mps_to_kmh, parse_params
+from comc_sim.planner.inputs import PlannerParams, load_paper, mps_to_kmh, parse_params
+from comc_sim.planner.plan import VARIANTS, Plan, Variant
 
 ParamsOption = Annotated[
     Path | None,
@@ -80,7 +80,7 @@ def format_plan(plan: Plan) -> str:
 
 def table4_text(variant: Variant, params_path: Path | None) -> str:
     """Our plans for the six scenarios of Table IV beside the paper's, with the differences."""
-    from comc_sim.planner import plan_for
+    from comc_sim.planner.model import plan_for
 
     spec = load_paper()
     params = load_params(params_path)
@@ -118,7 +118,7 @@ def plan(
     params: ParamsOption = None,
 ) -> None:
     """Compute the optimal CoMC plan (n, v_C, d) for a demand pair; exit 2 if none is feasible."""
-    from comc_sim.planner import plan_for
+    from comc_sim.planner.model import plan_for
 
     chosen = check_variant(variant)
     try:

@@ -23,7 +23,7 @@ SOURCES = ("trajectories", "loops")
 
 def _run_dir(run_dir: Path) -> Path:
     """Check that ``run_dir`` holds a finished run with a readable ``summary.json``."""
-    from comc_sim.run_files import read_summary
+    from comc_sim.sim.run_files import read_summary
 
     if not (run_dir / "summary.json").exists():
         raise fail(f"{run_dir}: not a finished run directory (no summary.json)")
@@ -36,7 +36,7 @@ def _run_dir(run_dir: Path) -> Path:
 
 def _table(path: Path, columns: list[str] | None = None) -> pd.DataFrame:
     """A run table, or a one-line error naming the missing or unreadable file."""
-    from comc_sim.run_files import read_table
+    from comc_sim.sim.run_files import read_table
 
     try:
         return read_table(path, columns)
@@ -92,7 +92,7 @@ def plot_contour_cmd(
     if not (cell[0] > 0 and cell[1] > 0):  # NaN fails too
         raise fail(f"--cell {cell[0]:g} {cell[1]:g}: both must be positive (s, m)")
     from comc_sim.plots.runs import loop_grid, plot_contour, run_title
-    from comc_sim.timespace import Grid, edie_cells, mainline_samples, speed_grid
+    from comc_sim.sim.timespace import Grid, edie_cells, mainline_samples, speed_grid
 
     check_image(output)
     run_dir = _run_dir(run_dir)
@@ -105,7 +105,7 @@ def plot_contour_cmd(
         grid = loop_grid(cs)
         plot_contour(*grid, output, f"{title}: cross-section loops", "distance from the mainline entry (m)")
     else:
-        from comc_sim.run_files import read_json_object
+        from comc_sim.sim.run_files import read_json_object
 
         try:
             run = read_json_object(run_dir / "config.json")["scenario"]["run"]

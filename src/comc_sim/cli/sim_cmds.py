@@ -39,7 +39,7 @@ def run_cmd(
 ) -> None:
     """Run one simulation and write its configuration, tables and summary.json."""
     from comc_sim.controllers import CONTROLLERS
-    from comc_sim.run_scenario import load_scenario
+    from comc_sim.corridor.scenario import load_scenario
 
     try:
         sc = load_scenario(scenario, behaviour)
@@ -59,7 +59,7 @@ def run_cmd(
     check_out_dir(out_dir)
     if gui:
         check_display()
-    from comc_sim.sim import Backend, simulate
+    from comc_sim.sim.runner import Backend, simulate
 
     backend = Backend.GUI if gui else None  # None: libsumo, or the plain binary for the base case
     try:
@@ -67,7 +67,7 @@ def run_cmd(
     except ConfigError as err:
         raise fail(str(err)) from None
     result = simulate(sc, ctl, seed, out_dir, progress, backend=backend, verbose=verbose)
-    from comc_sim.metrics import HEADLINE_METRICS, SAFETY_METRICS  # loaded by the run (sumo_files)
+    from comc_sim.sim.metrics import HEADLINE_METRICS, SAFETY_METRICS  # loaded by the run (sumo_files)
 
     keys = (*HEADLINE_METRICS, *SAFETY_METRICS, "wall_s")
     print(json.dumps({k: result.get(k) for k in keys}))
@@ -84,8 +84,8 @@ def network_build_cmd(
     ] = None,
 ) -> None:
     """Regenerate the corridor's plain XML and net.xml with netconvert."""
-    from comc_sim.network import CorridorGeometry, build_network, default_network_dir
-    from comc_sim.run_scenario import load_scenario
+    from comc_sim.corridor.network import CorridorGeometry, build_network, default_network_dir
+    from comc_sim.corridor.scenario import load_scenario
 
     geometry = CorridorGeometry()
     if scenario is not None:

@@ -1,12 +1,17 @@
-"""Upper-level controllers, looked up by name for ``comc run --controller NAME``."""
+"""Upper-level controllers, looked up by name for ``comc run --controller NAME``.
+
+A controller talks to the :class:`~comc_sim.controllers.base.Facade` protocol only: it never imports
+libsumo, :mod:`comc_sim.sim` or anything above it. May import the config, :mod:`comc_sim.planner`
+and :mod:`comc_sim.corridor`.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
 from comc_sim.controllers.base import BaseController, Controller, Facade, LaneChanges, Role
-from comc_sim.plan import Variant
-from comc_sim.run_scenario import RunScenario
+from comc_sim.corridor.scenario import RunScenario
+from comc_sim.planner.plan import Variant
 
 ControllerFactory = Callable[[RunScenario, int], Controller]
 """Builds a controller for a scenario and a run's seed."""
@@ -23,7 +28,7 @@ def _comc_oracle(scenario: RunScenario, seed: int) -> Controller:
     The paper's controller, which knows the demand beforehand.
     """
     from comc_sim.controllers.comc import CoMCController
-    from comc_sim.planner import plan_for
+    from comc_sim.planner.model import plan_for
 
     params = scenario.planner_params()
     variant: Variant = "printed" if scenario.comc.variant == "printed" else "tabulated"
@@ -34,7 +39,7 @@ def _comc_oracle(scenario: RunScenario, seed: int) -> Controller:
 def _comc(scenario: RunScenario, seed: int) -> Controller:
     """Adaptive CoMC: the plan from loop estimates, re-planned as demand changes (docs/adaptive.md)."""
     from comc_sim.controllers.adaptive import AdaptiveCoMCController
-    from comc_sim.demand_profile import mean_flow_vph
+    from comc_sim.corridor.demand_profile import mean_flow_vph
 
     d = scenario.demand
 

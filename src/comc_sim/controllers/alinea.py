@@ -29,10 +29,10 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from comc_sim.controller_specs import AlineaSpec
 from comc_sim.controllers.base import ControlLoop, Facade, LaneChanges, Signal, SumoNeeds
 from comc_sim.controllers.comc.queue import RampQueue, place_spacing_m
 from comc_sim.controllers.comc.state import Counters
+from comc_sim.corridor.controller_specs import AlineaSpec
 
 LOOP_ID = "alinea_occupancy"
 """The controller's occupancy loop."""

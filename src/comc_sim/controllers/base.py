@@ -1,6 +1,6 @@
 """The controller interface: the narrow facade a controller sees, and the do-nothing base controller.
 
-Controllers never import libsumo; :class:`comc_sim.sim.Simulation` implements :class:`Facade`, and
+Controllers never import libsumo; :class:`comc_sim.sim.runner.Simulation` implements :class:`Facade`, and
 tests can implement it with a fake.
 """
 
@@ -10,9 +10,9 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import TYPE_CHECKING, Protocol
 
-from comc_sim.network import CorridorGeometry
+from comc_sim.corridor.network import CorridorGeometry
 
-if TYPE_CHECKING:  # only in signatures: a run imports pandas once SUMO runs (comc_sim.sumo_files)
+if TYPE_CHECKING:  # only in signatures: a run imports pandas once SUMO runs (comc_sim.sim.sumo_files)
     import pandas as pd
 
 
@@ -64,7 +64,7 @@ class SumoNeeds:
     acts: bool = True
     """Whether the controller reads or commands anything while SUMO runs. False (the base case): the
     run is SUMO's alone, and the plain ``sumo`` binary runs it in a process of its own, at SUMO's
-    own cost (:mod:`comc_sim.sumo_process`)."""
+    own cost (:mod:`comc_sim.sim.sumo_process`)."""
 
 
 class Signal(Enum):

@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import pandas as pd
 
-from comc_sim.controller_names import PAPER_COMC
+from comc_sim.controllers.names import PAPER_COMC
 from comc_sim.plots.planner import PAPER_RC
 
 CONTROLLER_STYLE = {
@@ -25,7 +25,7 @@ PANELS = (("mainline_delay_s", "mainline"), ("ramp_delay_s", "ramp"), ("overall_
 
 
 def plot_penetration(table: pd.DataFrame, out: Path) -> Path:
-    """Mean delay (95 % CI bars) against the CAV share (:func:`comc_sim.penetration.penetration_table`)."""
+    """Mean delay (95 % CI bars) against the CAV share (``experiments.penetration.penetration_table``)."""
     demands = sorted(table["demand"].unique())
     with plt.rc_context(PAPER_RC):
         fig, axes = plt.subplots(

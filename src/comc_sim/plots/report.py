@@ -13,8 +13,8 @@ import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
 
-from comc_sim.controller_names import ADAPTIVE_COMC, PAPER_COMC
-from comc_sim.planner_inputs import load_paper
+from comc_sim.controllers.names import ADAPTIVE_COMC, PAPER_COMC
+from comc_sim.planner.inputs import load_paper
 from comc_sim.plots.planner import PAPER_RC, plot_capacity, plot_vc_curve
 from comc_sim.plots.runs import (
     FACILITATOR_COLOUR,
@@ -24,7 +24,7 @@ from comc_sim.plots.runs import (
     run_marks,
     run_title,
 )
-from comc_sim.timespace import CELL_M, CELL_S, Grid, edie_cells, mainline_samples, speed_grid
+from comc_sim.sim.timespace import CELL_M, CELL_S, Grid, edie_cells, mainline_samples, speed_grid
 
 WINDOW_S = 300.0
 """Length of the Fig. 7 trajectory window (five minutes, as in the paper)."""

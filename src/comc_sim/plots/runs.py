@@ -21,10 +21,10 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection
 
-from comc_sim.controller_names import ADAPTIVE_COMC, PAPER_COMC
-from comc_sim.planner_inputs import mps_to_kmh
+from comc_sim.controllers.names import ADAPTIVE_COMC, PAPER_COMC
+from comc_sim.planner.inputs import mps_to_kmh
 from comc_sim.plots.planner import PAPER_RC
-from comc_sim.timespace import MAX_GAP_FACTOR
+from comc_sim.sim.timespace import MAX_GAP_FACTOR
 
 STREAM_COLOURS = {"main": "black", "ramp": "red"}
 """Line colour per stream (Fig. 7: mainline black, merging vehicles red)."""

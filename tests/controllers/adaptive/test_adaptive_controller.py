@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import pytest
 
-from comc_sim.adaptive_spec import AdaptiveSpec
 from comc_sim.controllers.adaptive import AdaptiveCoMCController
 from comc_sim.controllers.adaptive.controller import MAIN_LOOP, RAMP_LOOP, Mode
 from comc_sim.controllers.adaptive.room import ramp_places
 from comc_sim.controllers.base import LaneChanges
 from comc_sim.controllers.comc import CoMCController
 from comc_sim.controllers.comc.replan import hand_back_queue, settle_wait_position, swap_plan
-from comc_sim.planner import plan_for
-from comc_sim.planner_inputs import default_params
-from comc_sim.run_scenario import CoMCSpec
+from comc_sim.corridor.adaptive_spec import AdaptiveSpec
+from comc_sim.corridor.scenario import CoMCSpec
+from comc_sim.planner.inputs import default_params
+from comc_sim.planner.model import plan_for
 from fake_facade import FakeFacade
 
 PARAMS = default_params()

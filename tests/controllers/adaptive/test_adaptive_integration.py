@@ -9,9 +9,9 @@ import pandas as pd
 import pytest
 
 from comc_sim.controllers import CONTROLLERS
-from comc_sim.demand import arrivals
-from comc_sim.run_scenario import load_scenario
-from comc_sim.sim import simulate
+from comc_sim.corridor.demand import arrivals
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.sim.runner import simulate
 
 pytestmark = pytest.mark.integration
 

@@ -7,13 +7,13 @@ import math
 
 import pytest
 
-from comc_sim.adaptive_spec import AdaptiveSpec
 from comc_sim.controllers.adaptive.activation import decide
 from comc_sim.controllers.adaptive.estimator import Interval, LoopEstimator, dispersion, estimate
 from comc_sim.controllers.adaptive.regime import Regime, change_window_s, outside_band
 from comc_sim.controllers.adaptive.room import MARGIN_PLACES, places_for, room_for
-from comc_sim.planner import plan_for
-from comc_sim.planner_inputs import default_params
+from comc_sim.corridor.adaptive_spec import AdaptiveSpec
+from comc_sim.planner.inputs import default_params
+from comc_sim.planner.model import plan_for
 
 
 def intervals(counts: list[int], speeds: list[float] | None = None, period: float = 60.0) -> list[Interval]:

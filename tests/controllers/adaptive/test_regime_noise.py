@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from comc_sim.adaptive_spec import AdaptiveSpec
+from comc_sim.corridor.adaptive_spec import AdaptiveSpec
 
 REPO = Path(__file__).resolve().parents[3]
 sys.path.insert(0, str(REPO / "scripts"))

@@ -15,9 +15,9 @@ from comc_sim.controllers.comc.anticipation import (
 from comc_sim.controllers.comc.queue import RampQueue, place_spacing_m
 from comc_sim.controllers.comc.release import min_planned_gap_m
 from comc_sim.controllers.comc.state import Counters, CyclePhase
-from comc_sim.planner import plan_for
-from comc_sim.planner_inputs import default_params
-from comc_sim.run_scenario import CoMCSpec
+from comc_sim.corridor.scenario import CoMCSpec
+from comc_sim.planner.inputs import default_params
+from comc_sim.planner.model import plan_for
 from fake_facade import FakeFacade
 
 PARAMS = default_params()

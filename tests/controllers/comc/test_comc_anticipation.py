@@ -16,8 +16,8 @@ from comc_sim.controllers.comc.anticipation import (
     standing_by,
 )
 from comc_sim.controllers.comc.facilitator import needed_headway_s
-from comc_sim.planner import plan_for
-from comc_sim.planner_inputs import default_params
+from comc_sim.planner.inputs import default_params
+from comc_sim.planner.model import plan_for
 
 PARAMS = default_params()
 PLAN = plan_for(PARAMS, 1600, 300)  # 1A: n = 4

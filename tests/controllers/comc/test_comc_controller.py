@@ -13,10 +13,10 @@ from comc_sim.controllers.comc import CoMCController
 from comc_sim.controllers.comc.queue import place_spacing_m
 from comc_sim.controllers.comc.release import min_planned_gap_m, plan_members
 from comc_sim.controllers.comc.state import CyclePhase, MemberPhase
-from comc_sim.network import CorridorGeometry
-from comc_sim.planner import plan_for
-from comc_sim.planner_inputs import default_params, load_paper
-from comc_sim.run_scenario import CoMCSpec
+from comc_sim.corridor.network import CorridorGeometry
+from comc_sim.corridor.scenario import CoMCSpec
+from comc_sim.planner.inputs import default_params, load_paper
+from comc_sim.planner.model import plan_for
 from fake_facade import FakeFacade
 
 PARAMS = default_params()

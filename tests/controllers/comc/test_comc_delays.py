@@ -8,9 +8,9 @@ import pytest
 
 from comc_sim.controllers.comc.delays import PARTS, RampTrip, model_parts, parts_s
 from comc_sim.controllers.comc.spacing import ShockwaveSpacing
-from comc_sim.network import CorridorGeometry
-from comc_sim.planner import plan_for
-from comc_sim.planner_inputs import default_params
+from comc_sim.corridor.network import CorridorGeometry
+from comc_sim.planner.inputs import default_params
+from comc_sim.planner.model import plan_for
 
 PARAMS = default_params()
 GEO = CorridorGeometry()

@@ -14,7 +14,7 @@ from comc_sim.controllers.comc.guards import (
     ramp_gap_ok,
 )
 from comc_sim.controllers.comc.state import Ahead
-from comc_sim.planner_inputs import default_params
+from comc_sim.planner.inputs import default_params
 
 PARAMS = default_params()  # CC0 = 1.5 m, CC1 = 0.9 s, b = 2.75 m/s^2
 

@@ -14,9 +14,9 @@ from comc_sim.cli import app
 from comc_sim.controllers import CONTROLLERS
 from comc_sim.controllers.comc.delays import PARTS
 from comc_sim.controllers.comc.spacing import BANK_CYCLES
-from comc_sim.metrics import COMC_METRICS, HEADLINE_METRICS, SAFETY_METRICS, RunSummary
-from comc_sim.run_scenario import load_scenario
-from comc_sim.sim import simulate
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.sim.metrics import COMC_METRICS, HEADLINE_METRICS, SAFETY_METRICS, RunSummary
+from comc_sim.sim.runner import simulate
 
 pytestmark = pytest.mark.integration
 

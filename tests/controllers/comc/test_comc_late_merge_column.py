@@ -18,8 +18,8 @@ from comc_sim.controllers.comc.guards import column_travel_m, merge_gap_m, stop_
 from comc_sim.controllers.comc.merge import Merging
 from comc_sim.controllers.comc.queue import place_spacing_m
 from comc_sim.controllers.comc.state import Counters, Member, MemberPhase
-from comc_sim.planner import plan_for
-from comc_sim.planner_inputs import default_params
+from comc_sim.planner.inputs import default_params
+from comc_sim.planner.model import plan_for
 from fake_facade import FakeFacade
 
 PARAMS = default_params()

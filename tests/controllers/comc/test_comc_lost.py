@@ -14,9 +14,9 @@ import pytest
 
 from comc_sim.controllers.comc import CoMCController
 from comc_sim.controllers.comc.state import BEFORE_SC, CyclePhase, Member, MemberPhase
-from comc_sim.planner import plan_for
-from comc_sim.planner_inputs import default_params
-from comc_sim.run_scenario import CoMCSpec
+from comc_sim.corridor.scenario import CoMCSpec
+from comc_sim.planner.inputs import default_params
+from comc_sim.planner.model import plan_for
 from fake_facade import FakeFacade
 
 PARAMS = default_params()

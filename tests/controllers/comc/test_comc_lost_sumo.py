@@ -16,10 +16,10 @@ import pytest
 from comc_sim.controllers import CONTROLLERS
 from comc_sim.controllers.base import NO_NEEDS, Facade, LaneChanges
 from comc_sim.controllers.comc import CoMCController
-from comc_sim.demand import Arrival
-from comc_sim.run_scenario import load_scenario
-from comc_sim.sim import simulate
-from comc_sim.sim_loops import LANE_CHANGE_MODES, SPEED_MODE_SAFE
+from comc_sim.corridor.demand import Arrival
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.sim.loops import LANE_CHANGE_MODES, SPEED_MODE_SAFE
+from comc_sim.sim.runner import simulate
 
 pytestmark = pytest.mark.integration
 

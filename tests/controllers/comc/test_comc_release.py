@@ -15,8 +15,8 @@ from comc_sim.controllers.comc.release import (
     plan_members,
     platoon_size,
 )
-from comc_sim.planner import plan_for
-from comc_sim.planner_inputs import default_params
+from comc_sim.planner.inputs import default_params
+from comc_sim.planner.model import plan_for
 
 PARAMS = default_params()
 PLAN = plan_for(PARAMS, 1800, 500)  # 2C: n = 15

@@ -12,8 +12,8 @@ import pandas as pd
 import pytest
 
 from comc_sim.controllers import CONTROLLERS
-from comc_sim.run_scenario import load_scenario
-from comc_sim.sim import simulate
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.sim.runner import simulate
 
 pytestmark = [pytest.mark.slow, pytest.mark.integration]
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from comc_sim.config import ConfigError
-from comc_sim.planner_inputs import builtin_scenario_dir
+from comc_sim.planner.inputs import builtin_scenario_dir
 
 BENEFIT_FILE = Path("adaptive") / "benefit.csv"
 """The measured benefit table, relative to the built-in scenario folder."""

@@ -5,7 +5,7 @@ and every ``replan_period_s`` it
 
 1. estimates mainline flow and ramp rate over ``plan_window_s`` and ``activation_window_s``
    (:mod:`.estimator`), with their Poisson standard errors;
-2. re-plans from the plan-window estimates (:func:`comc_sim.planner.plan_for`), keeping the plan's
+2. re-plans from the plan-window estimates (:func:`comc_sim.planner.model.plan_for`), keeping the plan's
    input flows unless an estimate left them by more than the hysteresis band, at most once per
    ``min_plan_dwell_s``;
 3. decides whether CoMC runs (:mod:`.activation`): the predicted benefit over uncontrolled merging
@@ -27,7 +27,6 @@ from enum import Enum
 
 import pandas as pd
 
-from comc_sim.adaptive_spec import AdaptiveSpec
 from comc_sim.controllers.adaptive.activation import BenefitMap, decide, load_benefit
 from comc_sim.controllers.adaptive.estimator import Estimate, Interval, LoopEstimator
 from comc_sim.controllers.adaptive.regime import Regime
@@ -44,10 +43,11 @@ from comc_sim.controllers.comc.replan import (
     settle_wait_position,
     swap_plan,
 )
-from comc_sim.plan import Plan, Variant
-from comc_sim.planner import plan_for
-from comc_sim.planner_inputs import PlannerParams
-from comc_sim.run_scenario import CoMCSpec
+from comc_sim.corridor.adaptive_spec import AdaptiveSpec
+from comc_sim.corridor.scenario import CoMCSpec
+from comc_sim.planner.inputs import PlannerParams
+from comc_sim.planner.model import plan_for
+from comc_sim.planner.plan import Plan, Variant
 
 MAIN_LOOP = "adaptive_main"
 """The estimator's mainline loop."""

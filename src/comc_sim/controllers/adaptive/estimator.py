@@ -13,7 +13,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
-from comc_sim.planner_inputs import SECONDS_PER_HOUR
+from comc_sim.planner.inputs import SECONDS_PER_HOUR
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import math
 
-from comc_sim.adaptive_spec import AdaptiveSpec
 from comc_sim.controllers.adaptive.estimator import Estimate, Interval, LoopEstimator, latest
+from comc_sim.corridor.adaptive_spec import AdaptiveSpec
 
 
 def outside_band(estimate: Estimate, input_vph: float, rel_band: float, se_band: float) -> bool:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 from comc_sim.controllers.comc import CoMCController
-from comc_sim.plan import Plan
+from comc_sim.planner.plan import Plan
 
 MARGIN_PLACES = 2
 """Places kept free at the back of the ramp (a vehicle entering must still brake for its stop)."""

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import math
 
-from comc_sim.plan import Plan, Variant
-from comc_sim.planner import Model
-from comc_sim.planner_inputs import SECONDS_PER_HOUR, PlannerParams
+from comc_sim.planner.inputs import SECONDS_PER_HOUR, PlannerParams
+from comc_sim.planner.model import Model
+from comc_sim.planner.plan import Plan, Variant
 
 D_TOLERANCE_M = 1.0
 """The running d may lie this far outside the new demand's range of eq. (29) (m)."""

@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import pandas as pd
 
 from comc_sim.controllers.adaptive.estimator import Estimate
-from comc_sim.plan import Plan
-from comc_sim.planner_inputs import mps_to_kmh
+from comc_sim.planner.inputs import mps_to_kmh
+from comc_sim.planner.plan import Plan
 
 TRACE_COLUMNS = (
     "t_s", "main_est_vph", "main_se_vph", "ramp_est_vph", "ramp_se_vph", "main_speed_kmh",

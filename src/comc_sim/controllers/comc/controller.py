@@ -61,9 +61,9 @@ from comc_sim.controllers.comc.state import (
     MemberPhase,
 )
 from comc_sim.controllers.comc.trips import TripLog
-from comc_sim.planner import Plan
-from comc_sim.planner_inputs import PlannerParams
-from comc_sim.run_scenario import CoMCSpec
+from comc_sim.corridor.scenario import CoMCSpec
+from comc_sim.planner.inputs import PlannerParams
+from comc_sim.planner.model import Plan
 
 
 class CoMCController:
@@ -78,7 +78,7 @@ class CoMCController:
         decision_period_s: float = 0.1,
         border_m: float = 100.0,
     ) -> None:
-        """``plan`` from :func:`comc_sim.planner.plan_for`; an infeasible plan makes this the base case.
+        """``plan`` from :func:`comc_sim.planner.model.plan_for`; an infeasible plan makes this the base case.
 
         ``border_m``: trip length left out of the measured section at each end (for ``ramp_delays``).
         """

@@ -4,7 +4,7 @@ The controller records timestamps it sees anyway (registration, standing at its 
 formed, F at SC, MP, the lane change) plus the crossings of the measured section's two ends, read
 twice a second and interpolated. Each part is the time between two of them minus the ideal time
 (at the design speeds) over the distance covered meanwhile, so the parts add up to the measured
-delay, travel time minus ideal time over the section (:mod:`comc_sim.metrics`):
+delay, travel time minus ideal time over the section (:mod:`comc_sim.sim.metrics`):
 
 - ``approach``: section entry to standing at its first queue stop (driving and braking there);
 - ``formation``: standing to the moment its platoon has formed (n standing, the vehicle among them);
@@ -22,8 +22,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from comc_sim.planner import Plan
-from comc_sim.planner_inputs import PlannerParams
+from comc_sim.planner.inputs import PlannerParams
+from comc_sim.planner.model import Plan
 
 PARTS = ("approach", "formation", "wait_f", "release", "merge", "downstream")
 """The parts of a ramp vehicle's delay, in trip order (the ``ramp_delays`` table's ``*_delay_s`` columns)."""

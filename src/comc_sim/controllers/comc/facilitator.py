@@ -22,9 +22,9 @@ from comc_sim.controllers.comc.anticipation import (
 from comc_sim.controllers.comc.release import JAM_AREA_M
 from comc_sim.controllers.comc.spacing import ShockwaveSpacing
 from comc_sim.controllers.comc.state import Cycle, CyclePhase, FacilitatorState, crossing_time
-from comc_sim.planner import Plan
-from comc_sim.planner_inputs import PlannerParams
-from comc_sim.run_scenario import CoMCSpec
+from comc_sim.corridor.scenario import CoMCSpec
+from comc_sim.planner.inputs import PlannerParams
+from comc_sim.planner.model import Plan
 
 MP_WINDOW_S = 1.5
 """F, its leader and the members are watched this long around their planned passage of MP (s)."""

@@ -10,7 +10,7 @@ import math
 from collections.abc import Iterable
 
 from comc_sim.controllers.comc.state import Ahead
-from comc_sim.planner_inputs import PlannerParams
+from comc_sim.planner.inputs import PlannerParams
 
 GUARD_GAP_S = 0.5
 """Gap guard: a member whose net gap to the vehicle ahead falls below CC0 + 0.5 s * v is handed

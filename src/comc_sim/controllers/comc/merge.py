@@ -16,8 +16,8 @@ from comc_sim.controllers.comc.guards import (
     stop_behind_gap_m,
 )
 from comc_sim.controllers.comc.state import Counters, Member, MemberPhase
-from comc_sim.planner import Plan
-from comc_sim.planner_inputs import PlannerParams
+from comc_sim.planner.inputs import PlannerParams
+from comc_sim.planner.model import Plan
 
 MERGE_GIVE_UP_BEFORE_END_M = 20.0
 """A member still on the acceleration lane when only its braking distance plus this is left to the

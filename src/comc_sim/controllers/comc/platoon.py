@@ -27,8 +27,8 @@ from comc_sim.controllers.comc.state import (
     MemberPhase,
     crossing_time,
 )
-from comc_sim.planner import Plan
-from comc_sim.planner_inputs import PlannerParams
+from comc_sim.planner.inputs import PlannerParams
+from comc_sim.planner.model import Plan
 
 
 class PlatoonDriver:

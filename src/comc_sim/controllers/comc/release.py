@@ -11,8 +11,8 @@ from collections.abc import Iterable
 import numpy as np
 
 from comc_sim.controllers.comc.state import Member
-from comc_sim.planner import Plan
-from comc_sim.planner_inputs import PlannerParams
+from comc_sim.planner.inputs import PlannerParams
+from comc_sim.planner.model import Plan
 
 JAM_FRACTION = 0.5
 """At F's passage of SC the merge area counts as jammed where a through-lane vehicle is slower than

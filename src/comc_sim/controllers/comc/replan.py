@@ -17,9 +17,9 @@ from comc_sim.controllers.comc.merge import Merging
 from comc_sim.controllers.comc.platoon import PlatoonDriver
 from comc_sim.controllers.comc.queue import place_spacing_m
 from comc_sim.controllers.comc.release import reach_m
-from comc_sim.network import CorridorGeometry
-from comc_sim.planner import Plan
-from comc_sim.planner_inputs import PlannerParams
+from comc_sim.corridor.network import CorridorGeometry
+from comc_sim.planner.inputs import PlannerParams
+from comc_sim.planner.model import Plan
 
 LAUNCH_TOLERANCE_M = 0.5
 """A head standing this much closer to MP than the new plan's shortest launch distance still fits (m)."""

@@ -10,12 +10,12 @@ import math
 import numpy as np
 import pandas as pd
 
-from comc_sim.controller_names import PAPER_COMC
 from comc_sim.controllers.comc.delays import PARTS, parts_s
 from comc_sim.controllers.comc.state import Counters, Cycle, CyclePhase
 from comc_sim.controllers.comc.trips import TripLog
-from comc_sim.planner import Plan
-from comc_sim.planner_inputs import mps_to_kmh
+from comc_sim.controllers.names import PAPER_COMC
+from comc_sim.planner.inputs import mps_to_kmh
+from comc_sim.planner.model import Plan
 
 
 def mean_or_nan(values: list[float]) -> float:
@@ -125,7 +125,7 @@ def summary(
     model: dict[str, float],
     shockwave_gap: str,
 ) -> dict[str, object]:
-    """CoMC's keys of ``summary.json`` (:data:`comc_sim.metrics.COMC_KEYS`).
+    """CoMC's keys of ``summary.json`` (:data:`comc_sim.sim.metrics.COMC_KEYS`).
 
     ``ramp_delay_<part>_s``: mean parts over the ramp vehicles that left the measured section
     (``ramp_delays``); ``model_ramp_delay_<part>_s``: the model's (:func:`delays.model_parts`).

@@ -13,7 +13,7 @@ import math
 from comc_sim.controllers.base import Facade
 from comc_sim.controllers.comc.delays import RampTrip, crossing
 from comc_sim.controllers.comc.state import Member, MemberPhase
-from comc_sim.network import CorridorGeometry
+from comc_sim.corridor.network import CorridorGeometry
 
 
 class TripLog:

@@ -14,14 +14,14 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
-from comc_sim.batch import FAILED_DIR, RUNS_DIR
 from comc_sim.config import read_toml
-from comc_sim.controller_names import ADAPTIVE_COMC, PAPER_COMC, paper_key
-from comc_sim.metrics import COMC_METRICS, SAFETY_METRICS, STREAMS, TRAVEL_METRICS
-from comc_sim.planner_inputs import builtin_scenario_dir
-from comc_sim.run_files import check_tables, read_json_object
+from comc_sim.controllers.names import ADAPTIVE_COMC, PAPER_COMC, paper_key
+from comc_sim.experiments.batch import FAILED_DIR, RUNS_DIR
+from comc_sim.experiments.stats import ci_halfwidth
+from comc_sim.planner.inputs import builtin_scenario_dir
+from comc_sim.sim.metrics import COMC_METRICS, SAFETY_METRICS, STREAMS, TRAVEL_METRICS
+from comc_sim.sim.run_files import check_tables, read_json_object
 
 MEASURES = {"travel_time": "Travel time", "delay": "Delay"}
 """Measure key -> table title (Table V: travel time, Table VI: delay)."""
@@ -29,8 +29,6 @@ MEASURES = {"travel_time": "Travel time", "delay": "Delay"}
 FIGURE_TABLES = ("trajectories.parquet", "cross_sections.parquet")
 """Run tables the report's figures read."""
 
-CONFIDENCE = 0.95
-"""Level of the seed-to-seed confidence intervals (Student t over the seeds)."""
 
 
 def load_runs(batch_dir: Path) -> pd.DataFrame:
@@ -57,15 +55,6 @@ def load_failures(batch_dir: Path) -> pd.DataFrame:
     """One row per failed run with its error."""
     rows = [read_json_object(p) for p in sorted((batch_dir / FAILED_DIR).glob("*.json"))]
     return pd.DataFrame([{"run": r["key"], "error": r["error"]} for r in rows], columns=["run", "error"])
-
-
-def ci_halfwidth(values: pd.Series, level: float = CONFIDENCE) -> float:
-    """Half-width of the Student-t confidence interval of the mean (NaN with fewer than two values)."""
-    clean = values.dropna().astype(float)
-    n = len(clean)
-    if n < 2:
-        return math.nan
-    return float(stats.t.ppf(0.5 + level / 2, n - 1) * clean.std(ddof=1) / math.sqrt(n))
 
 
 def aggregate(runs: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
@@ -285,7 +274,7 @@ def alinea_table(runs: pd.DataFrame) -> pd.DataFrame:
 
 def penetration_section(batch_dir: Path, runs: pd.DataFrame, figures: bool) -> list[str]:
     """The penetration sweep of a batch with several CAV shares: table, break-even shares, figure."""
-    from comc_sim.penetration import break_even, penetration_table
+    from comc_sim.experiments.penetration import break_even, penetration_table
 
     table = penetration_table(runs)
     table.to_csv(batch_dir / "penetration.csv", index=False)

@@ -13,13 +13,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, cast
 from xml.sax.saxutils import quoteattr
 
-from comc_sim import sumo_files, sumo_log
 from comc_sim.controllers.base import Controller, ControlLoop
-from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry
-from comc_sim.run_scenario import RunScenario
+from comc_sim.corridor.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry
+from comc_sim.corridor.scenario import RunScenario
+from comc_sim.sim import sumo_files, sumo_log
 
 if TYPE_CHECKING:  # the table libraries load once SUMO runs (sumo_files)
-    from comc_sim import metrics, records
+    from comc_sim.sim import metrics, records
 
 NET_FILE = "corridor.net.xml"
 """Network file name inside a run directory."""
@@ -168,7 +168,7 @@ def write_outputs(
     the wall time from ``wall_start_s`` (a ``time.perf_counter()``)
     to the summary, the derived tables included.
     """
-    from comc_sim import metrics, records
+    from comc_sim.sim import metrics, records
 
     out = rec.out_dir
     vehicles = metrics.vehicle_table(rec)

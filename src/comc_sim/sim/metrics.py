@@ -20,10 +20,10 @@ from typing import Any, TypedDict
 import numpy as np
 import pandas as pd
 
-from comc_sim.network import CorridorGeometry
-from comc_sim.planner_inputs import SECONDS_PER_HOUR, mps_to_kmh
-from comc_sim.records import RunRecords
-from comc_sim.sumo_files import ENTRY, EXIT  # the measured section's detectors
+from comc_sim.corridor.network import CorridorGeometry
+from comc_sim.planner.inputs import SECONDS_PER_HOUR, mps_to_kmh
+from comc_sim.sim.records import RunRecords
+from comc_sim.sim.sumo_files import ENTRY, EXIT  # the measured section's detectors
 
 DELAY_BASIS = "section + insertion wait"
 """What the headline travel times and delays hold (the tables and reports say it)."""

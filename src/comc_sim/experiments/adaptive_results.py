@@ -1,7 +1,7 @@
 """Issue 14's figures from batch folders: delays by controller, the estimator's error, step following.
 
 Pure functions over run folders (``plan_trace.parquet``, ``summary.json``, ``sumo.log``) and the
-demand a run was made from (:func:`comc_sim.demand.arrivals`, deterministic per seed).
+demand a run was made from (:func:`comc_sim.corridor.demand.arrivals`, deterministic per seed).
 """
 
 from __future__ import annotations
@@ -14,9 +14,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from comc_sim.demand import arrivals
-from comc_sim.report import ci_halfwidth, load_runs
-from comc_sim.run_scenario import load_scenario
+from comc_sim.corridor.demand import arrivals
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.experiments.report import load_runs
+from comc_sim.experiments.stats import ci_halfwidth
 
 WINDOW_S = 300.0
 """The must-show's windows: 5 minutes, not overlapping."""

@@ -162,7 +162,7 @@ def builtin_scenario_dir() -> Path:
     packaged = Path(str(resources.files("comc_sim") / "data" / "scenarios"))
     if packaged.is_dir():
         return packaged
-    return Path(__file__).resolve().parents[2] / "scenarios"
+    return Path(__file__).resolve().parents[3] / "scenarios"
 
 
 def parse_params(data: dict[str, Any], where: str) -> PlannerParams:

@@ -1,6 +1,6 @@
 """A CoMC control plan: the planner's decision (n, v_C, d) and everything derived from it, in SI units.
 
-Fields carry their units, as :meth:`Plan.as_json` spells them; :mod:`comc_sim.planner` makes plans.
+Fields carry their units, as :meth:`Plan.as_json` spells them; :mod:`comc_sim.planner.model` makes plans.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from comc_sim.planner_inputs import mps_to_kmh
+from comc_sim.planner.inputs import mps_to_kmh
 
 Variant = Literal["tabulated", "printed"]
 VARIANTS: tuple[Variant, ...] = ("tabulated", "printed")

@@ -1,4 +1,4 @@
-"""Loop readings and the vehicles that left, for :class:`comc_sim.sim.Simulation`, and SUMO's modes.
+"""Loop readings and the vehicles that left, for :class:`comc_sim.sim.runner.Simulation`, and SUMO's modes.
 
 A mixin over the SUMO handle the simulation holds (libsumo or traci): it imports neither, so
 ``sim`` stays the only module that imports libsumo.
@@ -10,7 +10,7 @@ import math
 from types import ModuleType
 
 from comc_sim.controllers.base import LaneChanges
-from comc_sim.demand import stream_of
+from comc_sim.corridor.demand import stream_of
 
 SPEED_MODE_SAFE = 31
 """SUMO's default speed mode: every check, the car-following safe speed (bit 0) included."""

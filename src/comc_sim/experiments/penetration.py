@@ -1,7 +1,7 @@
 """The penetration sweep: delays against the CAV share, per demand scenario and controller.
 
-Pure functions over a batch's runs (:func:`comc_sim.report.load_runs`), whatever the scenario files
-are called: runs are grouped by their demand (matched to Table IV's names) and ``cav_share``.
+Pure functions over a batch's runs (:func:`comc_sim.experiments.report.load_runs`), whatever the
+scenario files are called: runs are grouped by their demand (matched to Table IV's names) and ``cav_share``.
 """
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ import math
 
 import pandas as pd
 
-from comc_sim.controller_names import PAPER_COMC
-from comc_sim.planner_inputs import load_paper
-from comc_sim.report import ci_halfwidth
+from comc_sim.controllers.names import PAPER_COMC
+from comc_sim.experiments.stats import ci_halfwidth
+from comc_sim.planner.inputs import load_paper
 
 DELAYS = ("mainline_delay_s", "ramp_delay_s", "overall_delay_s")
 """The delays the sweep reports."""

@@ -24,9 +24,9 @@ from typing import Any
 from tqdm import tqdm
 
 from comc_sim.config import SEED_MAX, ConfigError, from_mapping, read_toml
-from comc_sim.controller_names import PAPER_COMC
-from comc_sim.planner_inputs import builtin_scenario_dir
-from comc_sim.worker_pool import WorkerDied, imap_unordered
+from comc_sim.controllers.names import PAPER_COMC
+from comc_sim.experiments.worker_pool import WorkerDied, imap_unordered
+from comc_sim.planner.inputs import builtin_scenario_dir
 
 RUNS_DIR = "runs"
 """Sub-folder of a batch with one folder per completed run."""
@@ -123,7 +123,7 @@ def load_spec(path: Path) -> BatchSpec:
 
 def check_scenarios(spec: BatchSpec, where: str) -> None:
     """Load every scenario of ``spec`` (before a batch folder exists) and check the horizon against it."""
-    from comc_sim.run_scenario import load_scenario
+    from comc_sim.corridor.scenario import load_scenario
 
     for ref in spec.scenarios:
         try:
@@ -170,7 +170,7 @@ def _scenario_ref(name: str, base: Path) -> str:
 
 def _behaviour_ref(name: str, base: Path, where: str) -> str:
     """A built-in profile name stays a name; a path is made absolute; both must load."""
-    from comc_sim.behaviour import load_behaviour
+    from comc_sim.corridor.behaviour import load_behaviour
 
     ref = str((base / name).resolve()) if name.endswith(".toml") else name
     try:
@@ -202,8 +202,8 @@ def run_task(task: RunTask, batch_dir: str, verbose: bool = False) -> dict[str, 
     ``verbose`` shows SUMO's own warnings live; they are in the run's ``sumo.log`` always.
     """
     from comc_sim.controllers import CONTROLLERS
-    from comc_sim.run_scenario import load_scenario
-    from comc_sim.sim import simulate
+    from comc_sim.corridor.scenario import load_scenario
+    from comc_sim.sim.runner import simulate
 
     root = Path(batch_dir)
     final = run_folder(root, task)
@@ -363,7 +363,7 @@ def run_on_processes(
 ) -> Generator[dict[str, Any]]:
     """Run the tasks on ``jobs`` long-lived worker processes (libsumo allows one simulation per process).
 
-    A worker runs one task at a time and many in turn (:mod:`comc_sim.worker_pool`); libsumo is
+    A worker runs one task at a time and many in turn (:mod:`comc_sim.experiments.worker_pool`); libsumo is
     started and closed within each run, so no SUMO state passes from one run to the next. A run whose
     worker dies is recorded in ``failed/KEY.json`` and a fresh worker takes the next run.
     """

@@ -1,6 +1,6 @@
 """Raw records of one run: SUMO's own output files read back into tables, nothing derived yet.
 
-SUMO writes every file named here (Parquet where SUMO 1.28 supports it); :mod:`comc_sim.metrics`
+SUMO writes every file named here (Parquet where SUMO 1.28 supports it); :mod:`comc_sim.sim.metrics`
 derives travel times, delays, throughput and the summary from these tables. The FCD alone is not
 read into a table: :func:`write_trajectories` streams it into the run's trajectories table.
 """
@@ -17,10 +17,10 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from comc_sim.demand import stream_of
-from comc_sim.network import CorridorGeometry
-from comc_sim.run_scenario import RunScenario
-from comc_sim.sumo_files import (  # the names of the files read here, for the readers' imports
+from comc_sim.corridor.demand import stream_of
+from comc_sim.corridor.network import CorridorGeometry
+from comc_sim.corridor.scenario import RunScenario
+from comc_sim.sim.sumo_files import (  # the names of the files read here, for the readers' imports
     COLLISIONS,
     CROSS_SECTIONS,
     PASSAGES,

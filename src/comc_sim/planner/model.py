@@ -17,9 +17,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from comc_sim.config import ConfigError
-from comc_sim.fundamental import FundamentalDiagram, W99Diagram
-from comc_sim.plan import VARIANTS, Plan, Variant
-from comc_sim.planner_inputs import SECONDS_PER_HOUR, PlannerParams, check_params, mps_to_kmh
+from comc_sim.planner.fundamental import FundamentalDiagram, W99Diagram
+from comc_sim.planner.inputs import SECONDS_PER_HOUR, PlannerParams, check_params, mps_to_kmh
+from comc_sim.planner.plan import VARIANTS, Plan, Variant
 
 __all__ = ["VARIANTS", "Model", "Plan", "Variant", "max_ramp_flow", "plan_for", "solve", "vc_curve"]
 

@@ -3,8 +3,8 @@
 The spec (TOML, e.g. ``scenarios/calibration.toml``) declares the profile keys to fit with their
 bounds and reasons, the calibration and validation scenarios and seeds, the horizon, the loss
 weights and the budget. optuna's TPE sampler proposes profiles; each trial is a batch of base runs
-(:mod:`comc_sim.batch`, ``jobs`` processes), so it is parallel and resumable: the optuna study lives
-in ``OUT/optuna.db`` (SQLite) and every completed run in ``OUT/batch/runs`` is reused. A trial's
+(:mod:`comc_sim.experiments.batch`, ``jobs`` processes), so it is parallel and resumable: the optuna
+study lives in ``OUT/optuna.db`` (SQLite) and every completed run in ``OUT/batch/runs`` is reused. A trial's
 runs are keyed by a hash of its parameter values, so a trial killed mid-way is re-asked with the
 same values and picks up its finished runs. The controller is always ``base``: CoMC is never tuned.
 
@@ -14,7 +14,7 @@ Loss (lower is better), over the calibration scenarios S, means over the seeds::
     + w_q ((q_2C - paper_q_2C) / scale_q)^2 + w_u (collisions + teleports) / runs
     + w_e emergency_brakes / runs
 
-with delays as the tables report them (section + insertion wait, :data:`comc_sim.metrics.DELAY_BASIS`);
+with delays as the tables report them (section + insertion wait, :data:`comc_sim.sim.metrics.DELAY_BASIS`);
 a trial with a failed run gets :data:`FAILED_LOSS`.
 """
 
@@ -30,9 +30,14 @@ from typing import Any
 
 import pandas as pd
 
-from comc_sim.batch import BatchSpec, RunTask, is_complete, run_batch, run_folder
-from comc_sim.behaviour import load_behaviour, profile_toml
-from comc_sim.calibration_spec import CalibrationSpec, LossSpec, ParameterSpec, load_calibration_spec
+from comc_sim.corridor.behaviour import load_behaviour, profile_toml
+from comc_sim.experiments.batch import BatchSpec, RunTask, is_complete, run_batch, run_folder
+from comc_sim.experiments.calibration_spec import (
+    CalibrationSpec,
+    LossSpec,
+    ParameterSpec,
+    load_calibration_spec,
+)
 
 __all__ = ["CalibrationSpec", "LossSpec", "ParameterSpec", "calibrate", "load_calibration_spec"]
 
@@ -145,7 +150,7 @@ def evaluate(
     spec: CalibrationSpec, values: Mapping[str, float], out: Path, jobs: int
 ) -> tuple[dict[str, float], pd.DataFrame]:
     """Run (or reuse) the base runs of a parameter set; return its loss terms and per-scenario results."""
-    from comc_sim.report import load_paper_results
+    from comc_sim.experiments.report import load_paper_results
 
     profile = write_trial_profile(spec, values, out)
     batch = trial_batch(spec, profile, spec.scenarios, spec.seeds)
@@ -242,7 +247,7 @@ def trials_table(study: Any) -> pd.DataFrame:
 
 def fit_table(spec: CalibrationSpec, calibration: pd.DataFrame, validation: pd.DataFrame) -> pd.DataFrame:
     """Ours beside the paper's base per scenario: calibration seeds and held-out seeds."""
-    from comc_sim.report import load_paper_results
+    from comc_sim.experiments.report import load_paper_results
 
     paper = load_paper_results()
     rows = []

@@ -2,10 +2,11 @@
 
 The spec (e.g. ``scenarios/benefit-map.toml``) gives the mainline and ramp flow ranges, the seeds,
 the horizon and the profiles. Every grid cell becomes a scenario file ``OUT/scenarios/mQ-rR.toml``
-that extends the built-in ``defaults.toml`` with that demand; one batch (:mod:`comc_sim.batch`) runs
-cells x profiles x {base, comc} x seeds, so the map resumes like a batch. Both controllers of a cell
-share the seeds (same arrivals). In a cell where the planner finds no feasible plan the CoMC
-controller runs as the base case (it falls back by itself) and the cell is marked.
+that extends the built-in ``defaults.toml`` with that demand; one batch
+(:mod:`comc_sim.experiments.batch`) runs cells x profiles x {base, comc} x seeds, so the map resumes
+like a batch. Both controllers of a cell share the seeds (same arrivals). In a cell where the
+planner finds no feasible plan the CoMC controller runs as the base case (it falls back by itself)
+and the cell is marked.
 
 - change in overall delay = CoMC - base (s and %), means over seeds;
 - breakdown (of the base): the mean mainline speed over the measured section, section length /
@@ -27,10 +28,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from comc_sim.batch import BatchSpec, run_batch
 from comc_sim.config import ConfigError, from_mapping, read_toml
-from comc_sim.controller_names import PAPER_COMC
-from comc_sim.planner_inputs import builtin_scenario_dir
+from comc_sim.controllers.names import PAPER_COMC
+from comc_sim.experiments.batch import BatchSpec, run_batch
+from comc_sim.planner.inputs import builtin_scenario_dir
 
 MAP_CSV = "map.csv"
 """The aggregated grid (one row per profile and cell)."""
@@ -86,7 +87,7 @@ def _grid(first_last_step: tuple[float, ...]) -> list[float]:
 
 def load_map_spec(path: Path) -> MapSpec:
     """Read and validate a map spec (profiles must load; the base scenario too)."""
-    from comc_sim.behaviour import load_behaviour
+    from comc_sim.corridor.behaviour import load_behaviour
 
     data = read_toml(path)
     where = str(path)
@@ -133,8 +134,8 @@ def write_cell_scenarios(spec: MapSpec, out: Path) -> list[Path]:
 
 def split_cells(cells: list[Path]) -> tuple[list[Path], list[Path]]:
     """Cells with a feasible CoMC plan, and cells without one (where CoMC runs as the base case)."""
-    from comc_sim.planner import plan_for
-    from comc_sim.run_scenario import load_scenario
+    from comc_sim.corridor.scenario import load_scenario
+    from comc_sim.planner.model import plan_for
 
     feasible: list[Path] = []
     infeasible: list[Path] = []
@@ -278,8 +279,8 @@ def _served(runs: pd.DataFrame) -> float:
 
 def feasibility_curve(mains: list[float]) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]:
     """The planner's maximum ramp flow (Fig. 6) over a fine grid spanning ``mains``."""
-    from comc_sim.planner import max_ramp_flow
-    from comc_sim.run_scenario import load_scenario
+    from comc_sim.corridor.scenario import load_scenario
+    from comc_sim.planner.model import max_ramp_flow
 
     params = load_scenario("1A").planner_params()
     x = np.linspace(min(mains) - 100.0, max(mains) + 100.0, 49)
@@ -292,9 +293,9 @@ def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True, run:
 
     ``run=False`` only aggregates the runs already complete (cells with both controllers' runs).
     """
+    from comc_sim.corridor.scenario import load_scenario
+    from comc_sim.experiments.report import load_runs
     from comc_sim.plots.benefit_map import plot_benefit_map
-    from comc_sim.report import load_runs
-    from comc_sim.run_scenario import load_scenario
 
     cells = write_cell_scenarios(spec, out)
     unfit: list[str] = []

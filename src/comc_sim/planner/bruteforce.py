@@ -1,11 +1,11 @@
-"""An independent brute-force solver of the planner's problem, to check :func:`comc_sim.planner.solve`."""
+"""An independent brute-force solver of the planner's problem (checks :func:`.model.solve`)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from comc_sim.plan import Plan
-from comc_sim.planner import Model, infeasible_plan, make_plan, why_infeasible
+from comc_sim.planner.model import Model, infeasible_plan, make_plan, why_infeasible
+from comc_sim.planner.plan import Plan
 
 BRUTE_SPEED_STEP_MPS = 0.002
 """Speed grid of the brute-force solver (m/s; 0.0072 km/h)."""

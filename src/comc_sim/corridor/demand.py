@@ -2,7 +2,7 @@
 
 One seed in: the mainline and ramp arrival streams come from ``SeedSequence(seed).spawn(2)``, so
 changing one stream's flow leaves the other's arrival times unchanged. A stream with a profile
-(``[demand] main_profile``) draws its pieces in turn (:mod:`comc_sim.demand_profile`).
+(``[demand] main_profile``) draws its pieces in turn (:mod:`comc_sim.corridor.demand_profile`).
 """
 
 from __future__ import annotations
@@ -13,10 +13,11 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from comc_sim.demand_profile import piecewise_times_s
-from comc_sim.network import CorridorGeometry
-from comc_sim.planner_inputs import SECONDS_PER_HOUR
-from comc_sim.run_scenario import RunScenario, W99Spec
+from comc_sim.corridor.demand_profile import piecewise_times_s
+from comc_sim.corridor.drivers import W99Spec
+from comc_sim.corridor.network import CorridorGeometry
+from comc_sim.corridor.scenario import RunScenario
+from comc_sim.planner.inputs import SECONDS_PER_HOUR
 
 STREAMS = ("main", "ramp")
 """The two traffic streams; also the vType and route ids."""

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from comc_sim.batch import load_spec, run_batch
-from comc_sim.metrics import HEADLINE_METRICS, SAFETY_METRICS
-from comc_sim.planner_inputs import builtin_scenario_dir
-from comc_sim.report import load_runs
+from comc_sim.experiments.batch import load_spec, run_batch
+from comc_sim.experiments.report import load_runs
+from comc_sim.planner.inputs import builtin_scenario_dir
+from comc_sim.sim.metrics import HEADLINE_METRICS, SAFETY_METRICS
 
 REFERENCE_SPEC = builtin_scenario_dir() / "reference-batch.toml"
 """The batch the reference is made from."""

@@ -2,7 +2,7 @@
 
 A scenario file may say ``extends = "defaults.toml"`` (a path relative to itself); its tables are
 merged key by key over the parent's. ``[planner]`` and ``[vehicle]`` are the planner's own tables
-(:mod:`comc_sim.planner_inputs`), so a controller builds its plan from the same file.
+(:mod:`comc_sim.planner.inputs`), so a controller builds its plan from the same file.
 """
 
 from __future__ import annotations
@@ -12,79 +12,20 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from comc_sim.adaptive_spec import AdaptiveSpec
-from comc_sim.behaviour import DEFAULT_BEHAVIOUR, Behaviour, load_behaviour
 from comc_sim.config import ConfigError, from_mapping, read_toml
-from comc_sim.controller_specs import AlineaSpec
-from comc_sim.demand_profile import Profile, check_profile
-from comc_sim.network import CorridorGeometry
-from comc_sim.planner_inputs import PlannerParams, PlannerSpec, VehicleSpec, builtin_scenario_dir, mps_to_kmh
+from comc_sim.corridor.adaptive_spec import AdaptiveSpec
+from comc_sim.corridor.behaviour import DEFAULT_BEHAVIOUR, Behaviour, load_behaviour
+from comc_sim.corridor.controller_specs import AlineaSpec
+from comc_sim.corridor.demand_profile import Profile, check_profile
+from comc_sim.corridor.drivers import HdvSpec, LaneChangeSpec, W99Spec
+from comc_sim.corridor.network import CorridorGeometry
+from comc_sim.planner.inputs import PlannerParams, PlannerSpec, VehicleSpec, builtin_scenario_dir, mps_to_kmh
 
 TABLES = (
     "planner", "vehicle", "w99", "hdv", "lane_change", "network", "control", "comc", "alinea", "demand",
     "run", "sumo", "adaptive",
 )  # fmt: skip
 """Tables a scenario file may hold (besides the top-level ``extends`` and ``name``)."""
-
-
-@dataclass(frozen=True)
-class W99Spec:
-    """Wiedemann 99 parameters not in Table III, and the SUMO vType limits around them."""
-
-    cc2_m: float = field(default=8.0, metadata={"range": (0.0, 50.0), "unit": "m"})
-    cc3_s: float = field(default=-12.0, metadata={"range": (-100.0, 0.0), "unit": "s"})
-    cc4_mps: float = field(default=-0.25, metadata={"range": (-10.0, 0.0), "unit": "m/s"})
-    cc5_mps: float = field(default=0.35, metadata={"range": (0.0, 10.0), "unit": "m/s"})
-    cc6: float = field(default=6.0, metadata={"range": (0.0, 100.0), "unit": "1e-4 rad/s"})
-    cc7_mps2: float = field(default=0.25, metadata={"range": (0.0, 10.0), "unit": "m/s^2"})
-    cc8_mps2: float = field(default=2.75, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"})
-    cc9_mps2: float = field(default=1.5, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"})
-    decel_mps2: float = field(default=4.5, metadata={"range": (0.0, 20.0), "open": "lo", "unit": "m/s^2"})
-    emergency_decel_mps2: float = field(
-        default=9.0, metadata={"range": (0.0, 20.0), "open": "lo", "unit": "m/s^2"}
-    )
-    speed_factor: float = field(default=1.0, metadata={"range": (0.1, 3.0), "unit": ""})
-    speed_dev: float = field(default=0.0, metadata={"range": (0.0, 1.0), "unit": ""})
-
-    def validate(self) -> None:
-        """The emergency deceleration must be at least the ordinary one."""
-        if self.emergency_decel_mps2 < self.decel_mps2:
-            raise ConfigError(
-                f"emergency_decel_mps2 = {self.emergency_decel_mps2} is below decel_mps2 = {self.decel_mps2}"
-            )
-
-
-@dataclass(frozen=True)
-class HdvSpec(W99Spec):
-    """Human-driven vehicles in mixed traffic: SUMO's own W99 driver (its defaults) with a speed spread.
-
-    The W99 keys of :class:`W99Spec` with SUMO's defaults, plus the two Table III gives the CAVs.
-    """
-
-    cc8_mps2: float = field(default=2.0, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"})
-    speed_dev: float = field(default=0.1, metadata={"range": (0.0, 1.0), "unit": ""})
-    cc0_m: float = field(default=1.5, metadata={"range": (0.0, 10.0), "unit": "m"})
-    cc1_s: float = field(default=1.3, metadata={"range": (0.0, 5.0), "open": "lo", "unit": "s"})
-
-
-@dataclass(frozen=True)
-class LaneChangeSpec:
-    """LC2013 lane-change parameters (SUMO vType ``lc*`` attributes)."""
-
-    lc_strategic: float = field(default=1.0, metadata={"range": (0.0, 100.0)})
-    lc_cooperative: float = field(default=1.0, metadata={"range": (0.0, 1.0)})
-    lc_speed_gain: float = field(default=0.0, metadata={"range": (0.0, 100.0)})
-    lc_keep_right: float = field(default=0.0, metadata={"range": (0.0, 100.0)})
-    lc_assertive: float = field(default=1.0, metadata={"range": (0.0, 100.0), "open": "lo"})
-    # Optional LC2013 keys: None leaves SUMO's own default (the attribute is not written).
-    lc_cooperative_speed: float | None = field(default=None, metadata={"range": (0.0, 1.0)})
-    """lcCooperativeSpeed: how far a through-lane driver adapts its speed to help (SUMO: = lcCooperative)."""
-    lc_cooperative_help_time_s: float | None = field(
-        default=None, metadata={"range": (0.0, 3600.0), "unit": "s"}
-    )
-    """lcCooperativeHelpTime: after this wait of a merger, drivers yield to it fully (SUMO: 60 s)."""
-    lc_sigma: float | None = field(default=None, metadata={"range": (0.0, 1.0)})
-    """lcSigma: lateral imperfection (SUMO: 0)."""
 
 
 @dataclass(frozen=True)
@@ -159,7 +100,7 @@ class DemandSpec:
     cav_share: float = field(default=1.0, metadata={"range": (0.0, 1.0), "unit": ""})
     """Share of CAVs in both streams; the others are human-driven (``[hdv]``), drawn per vehicle."""
     main_profile: Profile = ()
-    """Time-varying mainline demand, ``[[start_s, flow_vph], ...]`` (:mod:`comc_sim.demand_profile`);
+    """Time-varying mainline demand, ``[[start_s, flow_vph], ...]`` (:mod:`comc_sim.corridor.demand_profile`);
     empty: constant ``main_vph``, which stays the nominal demand a fixed plan is made for."""
     ramp_profile: Profile = ()
     """Time-varying ramp demand, as ``main_profile``."""
@@ -237,7 +178,7 @@ class RunScenario:
     run: RunSpec
     sumo: SumoSpec
     behaviour: str = "sumo-default"
-    """Driver-behaviour profile applied over [lane_change] and [w99] (comc_sim.behaviour)."""
+    """Driver-behaviour profile applied over [lane_change] and [w99] (comc_sim.corridor.behaviour)."""
     adaptive: AdaptiveSpec = field(default_factory=AdaptiveSpec)
     """The adaptive CoMC controller's estimator, re-planning and activation rule (docs/adaptive.md)."""
 

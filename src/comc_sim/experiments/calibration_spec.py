@@ -1,7 +1,7 @@
 """The calibration spec of ``comc calibrate``: the parameters to fit, the target, the loss, the budget.
 
 Loaded from TOML (``scenarios/calibration.toml``) with errors that name the file, key and range;
-:mod:`comc_sim.calibrate` runs the study.
+:mod:`comc_sim.experiments.calibrate` runs the study.
 """
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from comc_sim.behaviour import FREE_W99_KEYS, load_behaviour
 from comc_sim.config import ConfigError, from_mapping, read_toml
+from comc_sim.corridor.behaviour import FREE_W99_KEYS, load_behaviour
 
 
 @dataclass(frozen=True)
@@ -75,7 +75,8 @@ class CalibrationSpec:
 
 def load_calibration_spec(path: Path) -> CalibrationSpec:
     """Read and validate a calibration spec; errors name the file, key and allowed values."""
-    from comc_sim.run_scenario import LaneChangeSpec, W99Spec, load_scenario
+    from comc_sim.corridor.drivers import LaneChangeSpec, W99Spec
+    from comc_sim.corridor.scenario import load_scenario
 
     data = read_toml(path)
     where = str(path)

@@ -1,7 +1,7 @@
 """The names of SUMO's files and detectors in a run folder, without the libraries that read them.
 
-:mod:`comc_sim.run_folder` writes the configuration that names them before SUMO starts, and
-:mod:`comc_sim.records` and :mod:`comc_sim.metrics` (pandas, pyarrow) read them back after the run:
+:mod:`comc_sim.sim.run_folder` writes the configuration that names them before SUMO starts, and
+:mod:`comc_sim.sim.records` and :mod:`comc_sim.sim.metrics` (pandas, pyarrow) read them back after the run:
 kept apart, a run can start SUMO before it has imported the table libraries.
 """
 

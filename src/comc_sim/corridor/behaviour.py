@@ -18,7 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from comc_sim.config import ConfigError, from_mapping, read_toml
-from comc_sim.planner_inputs import builtin_scenario_dir
+from comc_sim.corridor.drivers import LaneChangeSpec, W99Spec
+from comc_sim.planner.inputs import builtin_scenario_dir
 
 DEFAULT_BEHAVIOUR = "sumo-default"
 """Profile of a scenario that names none: SUMO's own LC2013 defaults (the testbed's first settings)."""
@@ -69,8 +70,6 @@ def behaviour_path(name_or_path: str) -> Path:
 
 def load_behaviour(name_or_path: str) -> Behaviour:
     """Load and validate a profile (built-in name or path); errors name the file, key and range."""
-    from comc_sim.run_scenario import LaneChangeSpec, W99Spec
-
     path = behaviour_path(name_or_path)
     data = read_toml(path)
     where = str(path)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from comc_sim.network import ACC, MAIN_DOWN, MAIN_UP
+from comc_sim.corridor.network import ACC, MAIN_DOWN, MAIN_UP
 
 CELL_S = 30.0
 """Default cell duration (s): fine enough to follow a shockwave (omega = 58 km/h in 2C crosses a

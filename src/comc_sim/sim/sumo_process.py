@@ -19,7 +19,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from comc_sim import sumo_files
+from comc_sim.sim import sumo_files
 
 STEP_LOG = re.compile(r"Step #(\d+(?:\.\d+)?)")
 """How SUMO's step log (on its standard output) names the simulation time reached (s)."""
@@ -50,7 +50,7 @@ class SumoProcess:
         """Start SUMO on ``cfg``; ``progress_steps`` > 0 has it log its time every so many steps.
 
         Its console messages go where this process's standard error goes (the runner's quiet
-        console, :func:`comc_sim.sumo_log.sumo_console_quiet`); its log holds them all.
+        console, :func:`comc_sim.sim.sumo_log.sumo_console_quiet`); its log holds them all.
         """
         self.cfg = cfg
         command = [binary, "-c", str(cfg)]

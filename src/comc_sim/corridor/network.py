@@ -18,7 +18,7 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from comc_sim.config import ConfigError
-from comc_sim.planner_inputs import kmh_to_mps
+from comc_sim.planner.inputs import kmh_to_mps
 
 MAIN_UP = "main_up"
 """Mainline edge upstream of MP."""
@@ -49,11 +49,11 @@ RAMP_OFFSET_M = 60.0
 
 def default_network_dir() -> Path:
     """The committed ``networks`` folder (packaged copy or the repository's)."""
-    here = Path(__file__).resolve()
-    packaged = here.parent / "data" / "networks"
+    package = Path(__file__).resolve().parents[1]  # src/comc_sim
+    packaged = package / "data" / "networks"
     if packaged.is_dir():
         return packaged
-    return here.parents[2] / "networks"
+    return package.parents[1] / "networks"
 
 
 @dataclass(frozen=True)

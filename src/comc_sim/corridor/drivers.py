@@ -1,0 +1,71 @@
+"""The driver models' parameters: Wiedemann 99 (CAVs and human drivers) and LC2013 lane changing.
+
+A scenario's ``[w99]``, ``[hdv]`` and ``[lane_change]`` tables, and the keys a driver-behaviour
+profile (:mod:`comc_sim.corridor.behaviour`) may override.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from comc_sim.config import ConfigError
+
+
+@dataclass(frozen=True)
+class W99Spec:
+    """Wiedemann 99 parameters not in Table III, and the SUMO vType limits around them."""
+
+    cc2_m: float = field(default=8.0, metadata={"range": (0.0, 50.0), "unit": "m"})
+    cc3_s: float = field(default=-12.0, metadata={"range": (-100.0, 0.0), "unit": "s"})
+    cc4_mps: float = field(default=-0.25, metadata={"range": (-10.0, 0.0), "unit": "m/s"})
+    cc5_mps: float = field(default=0.35, metadata={"range": (0.0, 10.0), "unit": "m/s"})
+    cc6: float = field(default=6.0, metadata={"range": (0.0, 100.0), "unit": "1e-4 rad/s"})
+    cc7_mps2: float = field(default=0.25, metadata={"range": (0.0, 10.0), "unit": "m/s^2"})
+    cc8_mps2: float = field(default=2.75, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"})
+    cc9_mps2: float = field(default=1.5, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"})
+    decel_mps2: float = field(default=4.5, metadata={"range": (0.0, 20.0), "open": "lo", "unit": "m/s^2"})
+    emergency_decel_mps2: float = field(
+        default=9.0, metadata={"range": (0.0, 20.0), "open": "lo", "unit": "m/s^2"}
+    )
+    speed_factor: float = field(default=1.0, metadata={"range": (0.1, 3.0), "unit": ""})
+    speed_dev: float = field(default=0.0, metadata={"range": (0.0, 1.0), "unit": ""})
+
+    def validate(self) -> None:
+        """The emergency deceleration must be at least the ordinary one."""
+        if self.emergency_decel_mps2 < self.decel_mps2:
+            raise ConfigError(
+                f"emergency_decel_mps2 = {self.emergency_decel_mps2} is below decel_mps2 = {self.decel_mps2}"
+            )
+
+
+@dataclass(frozen=True)
+class HdvSpec(W99Spec):
+    """Human-driven vehicles in mixed traffic: SUMO's own W99 driver (its defaults) with a speed spread.
+
+    The W99 keys of :class:`W99Spec` with SUMO's defaults, plus the two Table III gives the CAVs.
+    """
+
+    cc8_mps2: float = field(default=2.0, metadata={"range": (0.0, 10.0), "open": "lo", "unit": "m/s^2"})
+    speed_dev: float = field(default=0.1, metadata={"range": (0.0, 1.0), "unit": ""})
+    cc0_m: float = field(default=1.5, metadata={"range": (0.0, 10.0), "unit": "m"})
+    cc1_s: float = field(default=1.3, metadata={"range": (0.0, 5.0), "open": "lo", "unit": "s"})
+
+
+@dataclass(frozen=True)
+class LaneChangeSpec:
+    """LC2013 lane-change parameters (SUMO vType ``lc*`` attributes)."""
+
+    lc_strategic: float = field(default=1.0, metadata={"range": (0.0, 100.0)})
+    lc_cooperative: float = field(default=1.0, metadata={"range": (0.0, 1.0)})
+    lc_speed_gain: float = field(default=0.0, metadata={"range": (0.0, 100.0)})
+    lc_keep_right: float = field(default=0.0, metadata={"range": (0.0, 100.0)})
+    lc_assertive: float = field(default=1.0, metadata={"range": (0.0, 100.0), "open": "lo"})
+    # Optional LC2013 keys: None leaves SUMO's own default (the attribute is not written).
+    lc_cooperative_speed: float | None = field(default=None, metadata={"range": (0.0, 1.0)})
+    """lcCooperativeSpeed: how far a through-lane driver adapts its speed to help (SUMO: = lcCooperative)."""
+    lc_cooperative_help_time_s: float | None = field(
+        default=None, metadata={"range": (0.0, 3600.0), "unit": "s"}
+    )
+    """lcCooperativeHelpTime: after this wait of a merger, drivers yield to it fully (SUMO: 60 s)."""
+    lc_sigma: float | None = field(default=None, metadata={"range": (0.0, 1.0)})
+    """lcSigma: lateral imperfection (SUMO: 0)."""
