@@ -1,9 +1,9 @@
-"""Issue 14's results: results/adaptive/ (CSV, figures, README) from the four adaptive batches.
+"""Adaptive CoMC's results: results/adaptive/ (CSV, figures, README) from the five adaptive batches.
 
-.venv/bin/comc batch scenarios/adaptive-peak-batch.toml --jobs 2 --out runs/adaptive-peak
-.venv/bin/comc batch scenarios/adaptive-1a-batch.toml --jobs 2 --out runs/adaptive-1a
-.venv/bin/comc batch scenarios/adaptive-steady-batch.toml --jobs 2 --out runs/adaptive-steady
-.venv/bin/comc batch scenarios/adaptive-surge-batch.toml --jobs 2 --out runs/adaptive-surge
+.venv/bin/comc batch adaptive-peak --jobs 2 --out runs/adaptive-peak
+.venv/bin/comc batch adaptive-1a --jobs 2 --out runs/adaptive-1a
+.venv/bin/comc batch adaptive-steady --jobs 2 --out runs/adaptive-steady
+.venv/bin/comc batch adaptive-surge --jobs 2 --out runs/adaptive-surge
 .venv/bin/python scripts/adaptive_results.py [--runs runs] [--out results/adaptive]
 """
 
@@ -96,7 +96,7 @@ def table(header: list[str], rows: list[str]) -> list[str]:
 def write_markdown(
     out: Path, delays: pd.DataFrame, est: pd.DataFrame, follow: pd.DataFrame, brakes: pd.DataFrame
 ) -> None:
-    lines = ["# Adaptive CoMC (issue 14): results", ""]
+    lines = ["# Adaptive CoMC: results", ""]
     lines += ["Made by `scripts/adaptive_results.py` (its docstring names the batches).", ""]
     lines += ["## Delays (mean ± 95 % CI over seeds) and safety (sums over seeds)", ""]
     header = ["batch", "scenario", "controller", "seeds", "overall delay (s)", "mainline (s)", "ramp (s)"]

@@ -2,11 +2,11 @@
 
 The physical limit of a batch is the sum of the bare-``sumo`` replay times of its runs (each run
 folder's ``sumo.sumocfg``) divided by the jobs: what the batch would take if the runner cost nothing
-beyond SUMO itself. Target (issue 13): the paper batch within 1.15x of it with ``--jobs 2``. The
+beyond SUMO itself. Target: the paper batch within 1.15x of it with ``--jobs 2``. The
 replays run as a batch of their own, ``--jobs`` at a time like the runs (their wall time is printed
 too); on a shared machine the CPU times (the batch: this process and its workers; the replays: the
 ``sumo`` processes) give the ratio other users' load disturbs least. The grid is a batch spec
-(``--spec``, e.g. ``scenarios/paper-batch.toml``, ``--seeds K`` keeping its first K seeds,
+(``--spec``, e.g. ``experiments/paper.toml``, ``--seeds K`` keeping its first K seeds,
 ``--controllers`` a subset) or, without one, the small built-in grid of 1A and 2C, base and CoMC.
 
 This virtual machine's speed drifts by up to a tenth within the half hour a paper batch and its
@@ -42,19 +42,12 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from comc_sim.corridor.network import sumo_tool
-from comc_sim.experiments.batch import (
-    RUNS_DIR,
-    BatchSpec,
-    RunTask,
-    load_spec,
-    run_batch,
-    run_folder,
-    run_task,
-)
+from comc_sim.experiments.batch import RUNS_DIR, run_batch, run_folder, run_task
+from comc_sim.experiments.spec import BatchSpec, RunTask, load_spec
 from comc_sim.experiments.worker_pool import WorkerDied, imap_unordered
 
 TARGET_RATIO = 1.15
-"""Target of the batch's wall time over its physical limit (issue 13)."""
+"""Target of the batch's wall time over its physical limit."""
 
 
 def replay(run_dir: Path, scratch: Path) -> tuple[float, float]:

@@ -1,6 +1,6 @@
 """Benchmark the planner: median wall time of one breakpoint solve and one brute-force solve.
 
-Target (issue 2): one plan in under 1 ms, so plans can be recomputed online every few seconds.
+Target: one plan in under 1 ms, so plans can be recomputed online every few seconds.
 Run: .venv/bin/python scripts/bench_planner.py [--repeat N]
 """
 

@@ -1,7 +1,7 @@
 """Benchmark: wall time of ``comc run`` (libsumo + all recorders + tables) against plain ``sumo``.
 
 Both replay the same ``sumo.sumocfg`` (same demand, seed and SUMO outputs); the ratio is the cost of
-the Python runner, its controller hook and the derived tables. Targets (issue 13): the base case at
+the Python runner, its controller hook and the derived tables. Targets: the base case at
 most 1.15 on 7200 s and 1.3 on shorter runs, CoMC (``--controller comc``; the replay is the same
 uncontrolled demand) 1.3 on 7200 s; peak memory at most twice the bare ``sumo``'s. For reference it
 also times libsumo advancing the same configuration in one ``simulationStep`` call (no Python loop,
@@ -45,7 +45,7 @@ TARGETS = {
     ("comc-oracle", True): 1.3,
     ("comc-oracle", False): 1.5,
 }
-"""Target ratio (issue 13) by controller and whether the run is long (CoMC: the fixed plan)."""
+"""Target ratio by controller and whether the run is long (CoMC: the fixed plan)."""
 
 
 def timed(cmd: list[str], cwd: Path | None = None) -> tuple[float, float, float]:

@@ -2,7 +2,7 @@
 
 Each command runs ``--repeat`` times as a fresh process (the way a shell and every batch worker
 starts it); the median wall time is printed with the modules the CLI imports before any command
-runs. Target (issue 13): both under 0.3 s; the entry point imports no numpy, pandas, matplotlib or
+runs. Target: both under 0.3 s; the entry point imports no numpy, pandas, matplotlib or
 dask until a command uses them.
 
     .venv/bin/python scripts/bench_startup.py [--repeat K]
@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 TARGET_S = 0.3
-"""Start-up target (s) of ``comc --help`` and ``comc plan`` (issue 13)."""
+"""Start-up target (s) of ``comc --help`` and ``comc plan``."""
 
 HEAVY_MODULES = ("numpy", "pandas", "matplotlib", "dask", "pyarrow", "scipy", "libsumo", "optuna")
 """Modules the CLI entry point should not import before a command needs them."""

@@ -1,6 +1,6 @@
 """Regenerate the regression reference in ``results/reference`` (run on purpose, never by a test).
 
-It reruns the small fixed-seed batch of ``scenarios/reference-batch.toml`` (1A and 2C, base and
+It reruns the small fixed-seed batch of ``experiments/reference.toml`` (1A and 2C, base and
 CoMC, seed 7, 900 s) and writes ``delays.csv`` (one row per run: travel times, delays, throughput,
 counts) and ``reference.json`` (SUMO version, spec, how it was made). ``tests/test_regression.py``
 reruns the same batch and compares. Run it after a change that is meant to move the numbers, look

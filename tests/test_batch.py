@@ -15,8 +15,9 @@ import pandas as pd
 import pytest
 
 from comc_sim.config import ConfigError
-from comc_sim.experiments.batch import BatchSpec, load_spec, run_batch
+from comc_sim.experiments.batch import run_batch
 from comc_sim.experiments.report import write_report
+from comc_sim.experiments.spec import BatchSpec, load_spec
 from comc_sim.planner.inputs import builtin_scenario_dir
 
 COMC = str(Path(sys.executable).parent / "comc")
@@ -40,7 +41,7 @@ def test_spec_errors_name_file_and_key(tmp_path: Path) -> None:
 
 
 def test_paper_batch_is_the_paper_experiment() -> None:
-    spec = load_spec(builtin_scenario_dir() / "paper-batch.toml")
+    spec = load_spec("paper")
     assert spec.scenarios == ("1A", "1B", "1C", "2A", "2B", "2C")
     assert spec.controllers == ("base", "comc-oracle", "alinea") and len(spec.seeds) == 10
     assert spec.duration_s == 7200.0 and len(spec.tasks()) == 180
@@ -189,7 +190,7 @@ def test_aggregation_against_hand_computed_numbers(tmp_path: Path) -> None:
 
 
 def test_a_comc_only_batch_reports_without_the_comparison(tmp_path: Path) -> None:
-    """A sensitivity batch (scenarios/no-tsw-batch.toml) has no base runs to compare with."""
+    """A sensitivity batch (experiments/no-tsw.toml) has no base runs to compare with."""
     batch = tmp_path / "batch"
     for seed in (1, 2):
         fake_run(batch, "2C", "comc-oracle", seed, 5.0, 30.0)

@@ -14,7 +14,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from comc_sim.experiments.batch import BatchSpec, RunTask, run_batch, run_on_processes
+from comc_sim.experiments.batch import run_batch, run_on_processes
+from comc_sim.experiments.spec import BatchSpec, RunTask
 from comc_sim.experiments.worker_pool import WorkerDied, imap_unordered
 
 COMC = str(Path(sys.executable).parent / "comc")

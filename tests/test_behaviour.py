@@ -13,7 +13,7 @@ from comc_sim.corridor.behaviour import builtin_behaviours, load_behaviour
 from comc_sim.corridor.demand import vtype_xml
 from comc_sim.corridor.drivers import LaneChangeSpec, W99Spec
 from comc_sim.corridor.scenario import load_scenario
-from comc_sim.experiments.batch import BatchSpec, RunTask, load_spec
+from comc_sim.experiments.spec import BatchSpec, RunTask, load_spec
 from comc_sim.planner.inputs import builtin_scenario_dir
 from comc_sim.sim.runner import simulate
 

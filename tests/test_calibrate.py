@@ -43,7 +43,7 @@ def test_bad_specs_name_file_and_key(tmp_path: Path, body: str, message: str) ->
 
 
 def test_shipped_spec_follows_the_protocol() -> None:
-    spec = load_calibration_spec(Path(__file__).parents[1] / "scenarios" / "calibration.toml")
+    spec = load_calibration_spec(Path(__file__).parents[1] / "experiments" / "calibration.toml")
     assert "2C" in spec.scenarios and len(spec.scenarios) == 4 and len(spec.validation_scenarios) == 2
     assert not set(spec.seeds) & set(range(1, 11)) and not set(spec.validation_seeds) & set(range(1, 11))
     assert spec.duration_s == 3600.0

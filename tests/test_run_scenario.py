@@ -8,6 +8,7 @@ import pytest
 
 from comc_sim.config import ConfigError
 from comc_sim.corridor.scenario import braking_distance_m, load_scenario
+from comc_sim.experiments.spec import load_spec
 from comc_sim.planner.inputs import builtin_scenario_dir, load_paper, parse_params, read_toml
 
 TABLE4 = {
@@ -111,5 +112,7 @@ def test_shockwave_gap_policy_and_its_old_key(tmp_path: Path, body: str, policy:
     assert load_scenario(path).comc.shockwave_policy == policy
 
 
-def test_no_tsw_sensitivity_scenarios_are_off() -> None:
-    assert load_scenario(builtin_scenario_dir() / "no-tsw" / "2C.toml").comc.shockwave_policy == "off"
+def test_the_no_tsw_sensitivity_sets_the_policy_off() -> None:
+    spec = load_spec("no-tsw")
+    assert {t.overrides for t in spec.tasks()} == {(("comc.shockwave_gap", "off"),)}
+    assert load_scenario("2C", overrides=spec.overrides).comc.shockwave_policy == "off"

@@ -21,20 +21,37 @@ SchedulerOption = Annotated[
 INTERRUPTED_EXIT = 130
 """Exit status after Ctrl-C (128 + SIGINT), as a shell reports it."""
 ProgressOption = Annotated[bool, typer.Option(help="Show a progress bar.")]
+SetOption = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        help="Set a scenario key in every run: section.key=value (repeatable), e.g. demand.cav_share=0.4.",
+    ),
+]
 VerboseOption = Annotated[
     bool, typer.Option("--verbose", help="Show SUMO's own warnings live (they are in each run's sumo.log).")
 ]
 
 
 def _run(
-    spec_path: Path, out: Path, jobs: int | None, scheduler: str | None, progress: bool, verbose: bool = False
+    spec_path: Path | str,
+    out: Path,
+    jobs: int | None,
+    scheduler: str | None,
+    progress: bool,
+    verbose: bool = False,
+    assignments: list[str] | None = None,
 ) -> bool:
     """Run a batch spec into ``out``; print what failed; True when every run succeeded."""
-    from comc_sim.experiments.batch import BatchInterruptedError, check_scheduler, load_spec, run_batch
+    from comc_sim.corridor.scenario import parse_override
+    from comc_sim.experiments.batch import BatchInterruptedError, check_scheduler, run_batch
+    from comc_sim.experiments.spec import load_spec
 
     check_jobs(jobs)
     try:
         spec = load_spec(spec_path)
+        if assignments:
+            spec = spec.with_overrides([parse_override(text) for text in assignments])
         check_out_dir(out)
         if scheduler is not None:
             check_scheduler(scheduler)
@@ -69,15 +86,19 @@ def _report(out: Path) -> Path:
 
 @app.command("batch")
 def batch_cmd(
-    spec: Annotated[Path, typer.Argument(help="Batch TOML: scenarios, controllers, seeds, duration_s.")],
+    spec: Annotated[
+        str, typer.Argument(help="Batch TOML (scenarios, controllers, seeds, axes) or a built-in experiment.")
+    ],
     out: Annotated[Path | None, typer.Option("--out", help="Batch folder (default runs/batch-SPEC).")] = None,
     jobs: JobsOption = None,
     scheduler: SchedulerOption = None,
     progress: ProgressOption = True,
     verbose: VerboseOption = False,
+    assignments: SetOption = None,
 ) -> None:
-    """Run a grid of scenarios x controllers x seeds; rerunning resumes where it stopped."""
-    ok = _run(spec, out or Path("runs") / f"batch-{spec.stem}", jobs, scheduler, progress, verbose)
+    """Run a grid of scenarios x axes x controllers x seeds; rerunning resumes where it stopped."""
+    folder = out or Path("runs") / f"batch-{Path(spec).stem}"
+    ok = _run(spec, folder, jobs, scheduler, progress, verbose, assignments)
     if not ok:
         raise typer.Exit(1)
 
@@ -102,10 +123,10 @@ def reproduce_cmd(
     verbose: VerboseOption = False,
 ) -> None:
     """The paper's experiment (batch + report) in one command; ``--quick`` is a reduced default."""
-    from comc_sim.experiments.batch import builtin_spec
+    from comc_sim.experiments.spec import builtin_spec
 
     check_jobs(jobs)
-    name = "quick-batch" if quick else "paper-batch"
+    name = "quick" if quick else "paper"
     folder = out or Path("runs") / ("reproduce-quick" if quick else "reproduce-paper")
     ok = _run(builtin_spec(name), folder, jobs or os.cpu_count(), scheduler, progress, verbose)
     _report(folder)

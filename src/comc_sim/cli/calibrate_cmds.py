@@ -13,7 +13,7 @@ from comc_sim.config import ConfigError
 
 @app.command("calibrate")
 def calibrate_cmd(
-    spec: Annotated[Path, typer.Argument(help="Calibration TOML (e.g. scenarios/calibration.toml).")],
+    spec: Annotated[Path, typer.Argument(help="Calibration TOML (e.g. experiments/calibration.toml).")],
     out: Annotated[
         Path | None, typer.Option("--out", help="Study folder (default runs/calibrate-SPEC).")
     ] = None,
@@ -43,7 +43,7 @@ def calibrate_cmd(
 
 @app.command("map")
 def map_cmd(
-    spec: Annotated[Path, typer.Argument(help="Benefit-map TOML (e.g. scenarios/benefit-map.toml).")],
+    spec: Annotated[Path, typer.Argument(help="Benefit-map TOML (e.g. experiments/benefit-map.toml).")],
     out: Annotated[Path | None, typer.Option("--out", help="Map folder (default runs/map-SPEC).")] = None,
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Worker processes.")] = 2,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,

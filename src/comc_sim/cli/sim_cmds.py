@@ -36,13 +36,20 @@ def run_cmd(
     cav_share: Annotated[
         float | None, typer.Option(help="Share of CAVs, 0-1 (default: the scenario's [demand] cav_share).")
     ] = None,
+    assignments: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set", help="Set a scenario key: section.key=value (repeatable), e.g. comc.shockwave_gap=off."
+        ),
+    ] = None,
 ) -> None:
     """Run one simulation and write its configuration, tables and summary.json."""
     from comc_sim.controllers import CONTROLLERS
-    from comc_sim.corridor.scenario import load_scenario
+    from comc_sim.corridor.scenario import load_scenario, parse_override
 
     try:
-        sc = load_scenario(scenario, behaviour)
+        overrides = [parse_override(text) for text in assignments or []]
+        sc = load_scenario(scenario, behaviour, overrides)
     except ConfigError as err:
         raise fail(str(err)) from None
     if duration is not None:

@@ -8,6 +8,8 @@ merged key by key over the parent's. ``[planner]`` and ``[vehicle]`` are the pla
 from __future__ import annotations
 
 import dataclasses
+import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,6 +28,18 @@ TABLES = (
     "run", "sumo", "adaptive",
 )  # fmt: skip
 """Tables a scenario file may hold (besides the top-level ``extends`` and ``name``)."""
+
+Override = tuple[str, Any]
+"""A scenario key set over its file: ``("demand.cav_share", 0.4)``."""
+
+
+def value_text(value: Any) -> str:
+    """A scenario value as a run key or a message writes it: TOML's true/false, numbers in short form."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
 
 
 @dataclass(frozen=True)
@@ -181,6 +195,8 @@ class RunScenario:
     """Driver-behaviour profile applied over [lane_change] and [w99] (comc_sim.corridor.behaviour)."""
     adaptive: AdaptiveSpec = field(default_factory=AdaptiveSpec)
     """The adaptive CoMC controller's estimator, re-planning and activation rule (docs/adaptive.md)."""
+    overrides: tuple[Override, ...] = ()
+    """Keys set over the file and its profile (``--set``, a batch's ``[set]`` and axes), in order."""
 
     def planner_params(self) -> PlannerParams:
         """The planner's SI parameters from this scenario's ``[planner]`` and ``[vehicle]`` tables."""
@@ -299,21 +315,66 @@ def resolve_path(name_or_path: str) -> Path:
     )
 
 
-def load_scenario(name_or_path: str | Path, behaviour: str | None = None) -> RunScenario:
+def check_override_key(key: object, where: str) -> str:
+    """A ``section.key`` of a scenario file (its table must exist; the key is checked on load)."""
+    if not isinstance(key, str):
+        raise ConfigError(f"{where}: {key!r}: expected a \"section.key\" string")
+    table, dot, name = key.partition(".")
+    if not dot or not name or "." in name:
+        raise ConfigError(f"{where}: {key!r}: expected section.key, e.g. demand.cav_share")
+    if table not in TABLES:
+        raise ConfigError(f"{where}: {key!r}: unknown table {table!r}; allowed: {', '.join(TABLES)}")
+    return key
+
+
+def parse_override(text: str, where: str = "--set") -> Override:
+    """``section.key=value`` as typed on a command line; the value is read as TOML, else as a word."""
+    key, eq, raw = text.partition("=")
+    if not eq or not raw.strip():
+        raise ConfigError(f"{where} {text!r}: expected section.key=value, e.g. {where} demand.cav_share=0.4")
+    key = check_override_key(key.strip(), where)
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()  # a bare word, such as off
+    return key, value
+
+
+def _apply_overrides(data: dict[str, Any], overrides: Sequence[Override], where: str) -> None:
+    """Set each ``section.key`` of ``overrides`` in the merged scenario tables (last one wins)."""
+    for key, value in overrides:
+        table, _, name = check_override_key(key, where).partition(".")
+        if not isinstance(data.get(table, {}), dict):
+            raise ConfigError(f"{where}: {table}: expected a table")
+        data[table] = {**data.get(table, {}), name: value}
+
+
+def load_scenario(
+    name_or_path: str | Path,
+    behaviour: str | None = None,
+    overrides: Sequence[Override] = (),
+    name: str | None = None,
+) -> RunScenario:
     """Load and validate a simulation scenario (path or built-in name).
 
-    ``behaviour`` (a profile name or path) replaces the scenario's own ``behaviour`` key.
+    ``behaviour`` (a profile name or path) replaces the scenario's own ``behaviour`` key;
+    ``overrides`` (``("demand.cav_share", 0.4)``, ...) then set keys over the file and the profile,
+    each validated as the file's own key would be; ``name`` replaces the scenario's name.
     """
     path = resolve_path(str(name_or_path))
     data = _read_chain(path)
     where = str(path)
     profile = _behaviour_profile(data.pop("behaviour", None), behaviour, path, where)
-    for table, overrides in (("lane_change", profile.lane_change), ("w99", profile.w99)):
-        if overrides and isinstance(data.get(table, {}), dict):
-            data[table] = {**data.get(table, {}), **overrides}
-    name = data.pop("name", path.stem)
-    if not isinstance(name, str):
-        raise ConfigError(f"{where}: name: expected a string, got {name!r}")
+    for table, values in (("lane_change", profile.lane_change), ("w99", profile.w99)):
+        if values and isinstance(data.get(table, {}), dict):
+            data[table] = {**data.get(table, {}), **values}
+    if overrides:
+        where = f"{path} with --set {', '.join(f'{k}={value_text(v)}' for k, v in overrides)}"
+        _apply_overrides(data, overrides, where)
+    own_name = data.pop("name", path.stem)
+    if not isinstance(own_name, str):
+        raise ConfigError(f"{where}: name: expected a string, got {own_name!r}")
+    name = name or own_name
     unknown = sorted(set(data) - set(TABLES))
     if unknown:
         raise ConfigError(f"{where}: unknown table {unknown[0]!r}; allowed: {', '.join(TABLES)}")
@@ -331,7 +392,8 @@ def load_scenario(name_or_path: str | Path, behaviour: str | None = None) -> Run
     check_border(network, run, where)
     scenario = RunScenario(
         name=name,
-        source=where,
+        source=str(path),
+        overrides=tuple(overrides),
         planner=planner,
         vehicle=from_mapping(VehicleSpec, data.get("vehicle", {}), f"{where} [vehicle]"),
         w99=from_mapping(W99Spec, data.get("w99", {}), f"{where} [w99]"),

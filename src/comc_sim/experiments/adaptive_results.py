@@ -1,4 +1,4 @@
-"""Issue 14's figures from batch folders: delays by controller, the estimator's error, step following.
+"""Adaptive CoMC's figures from batch folders: delays by controller, the estimator's error, step following.
 
 Pure functions over run folders (``plan_trace.parquet``, ``summary.json``, ``sumo.log``) and the
 demand a run was made from (:func:`comc_sim.corridor.demand.arrivals`, deterministic per seed).
@@ -20,7 +20,7 @@ from comc_sim.experiments.report import load_runs
 from comc_sim.experiments.stats import ci_halfwidth
 
 WINDOW_S = 300.0
-"""The must-show's windows: 5 minutes, not overlapping."""
+"""The estimator's evaluation windows: 5 minutes, not overlapping."""
 
 LOOP_LAG_S = {"main": 15.0, "ramp": 1.0}
 """Travel time from the entry to the estimator's loop (500 m at 120 km/h; 10 m on the ramp)."""

@@ -1,4 +1,4 @@
-"""Experiment batches: a grid of scenarios x controllers x seeds, on long-lived worker processes.
+"""Experiment batches: a spec's grid of runs (:mod:`.spec`) on long-lived worker processes.
 
 Nothing is lost when a batch is interrupted: each run works in a hidden ``.KEY.partial`` folder
 that is renamed to ``runs/KEY`` (an atomic rename) only after every file has been written, so a
@@ -23,10 +23,9 @@ from typing import Any
 
 from tqdm import tqdm
 
-from comc_sim.config import SEED_MAX, ConfigError, from_mapping, read_toml
-from comc_sim.controllers.names import PAPER_COMC
+from comc_sim.config import ConfigError
+from comc_sim.experiments.spec import BatchSpec, RunTask
 from comc_sim.experiments.worker_pool import WorkerDied, imap_unordered
-from comc_sim.planner.inputs import builtin_scenario_dir
 
 RUNS_DIR = "runs"
 """Sub-folder of a batch with one folder per completed run."""
@@ -40,105 +39,6 @@ DASK_CONNECT_TIMEOUT_S = 5.0
 RAW_SUMO_OUTPUTS = ("sumo_fcd.parquet", "sumo_passages.parquet", "net-build")
 """Large raw SUMO files a batch run does not keep (the derived tables hold what the report needs;
 ``sumo.sumocfg`` in the run folder regenerates them)."""
-
-
-@dataclass(frozen=True)
-class BatchSpec:
-    """A grid of runs, as written in a batch TOML file."""
-
-    scenarios: tuple[str, ...]
-    """Scenario names (built-in) or TOML paths (relative to the spec file)."""
-    controllers: tuple[str, ...] = ("base", PAPER_COMC)
-    seeds: tuple[int, ...] = (1,)
-    duration_s: float = field(default=0.0, metadata={"range": (0.0, 86400.0), "unit": "s"})
-    """Horizon of every run; 0 keeps each scenario's own."""
-    keep_raw: bool = False
-    """Keep SUMO's raw FCD and passage files in the run folders."""
-    behaviours: tuple[str, ...] = ()
-    """Driver-behaviour profiles (names or TOML paths); empty: each scenario's own, run keys unchanged."""
-
-    def tasks(self) -> list[RunTask]:
-        """Every run of the grid, in a stable order."""
-        return [
-            RunTask(scenario, controller, seed, self.duration_s, self.keep_raw, behaviour)
-            for scenario in self.scenarios
-            for behaviour in (self.behaviours or ("",))
-            for controller in self.controllers
-            for seed in self.seeds
-        ]
-
-
-@dataclass(frozen=True)
-class RunTask:
-    """One SUMO run of a batch."""
-
-    scenario: str
-    controller: str
-    seed: int
-    duration_s: float = 0.0
-    keep_raw: bool = False
-    behaviour: str = ""
-    """Driver-behaviour profile; "" keeps the scenario's own."""
-
-    @property
-    def key(self) -> str:
-        """Run folder name: ``SCENARIO-CONTROLLER-sSEED`` or ``SCENARIO-BEHAVIOUR-CONTROLLER-sSEED``."""
-        if self.behaviour:
-            return f"{Path(self.scenario).stem}-{Path(self.behaviour).stem}-{self.controller}-s{self.seed}"
-        return f"{Path(self.scenario).stem}-{self.controller}-s{self.seed}"
-
-
-def load_spec(path: Path) -> BatchSpec:
-    """Read a batch TOML: ``scenarios``, ``controllers``, ``seeds`` (a count or a list), ``duration_s``."""
-    data = read_toml(path)
-    where = str(path)
-    seeds = data.get("seeds", 1)
-    if isinstance(seeds, int) and not isinstance(seeds, bool):
-        if seeds < 1:
-            raise ConfigError(f"{where}: seeds = {seeds}: give a count >= 1 or a list of seeds")
-        data["seeds"] = list(range(1, seeds + 1))
-    elif not (isinstance(seeds, list) and seeds and all(isinstance(s, int) and s >= 0 for s in seeds)):
-        raise ConfigError(f"{where}: seeds must be a count >= 1 or a non-empty list of whole numbers >= 0")
-    if max(data["seeds"]) > SEED_MAX:
-        raise ConfigError(f"{where}: seeds: {max(data['seeds'])} is above SUMO's largest seed {SEED_MAX}")
-    if len(set(data["seeds"])) != len(data["seeds"]):
-        raise ConfigError(f"{where}: seeds repeat a seed: {data['seeds']}")
-    for key in ("scenarios", "controllers", "behaviours"):
-        value = data.get(key)
-        if key in data and not (isinstance(value, list) and value and all(isinstance(v, str) for v in value)):
-            raise ConfigError(f"{where}: {key} must be a non-empty list of names")
-    if "scenarios" not in data:
-        raise ConfigError(f"{where}: scenarios: missing (a list of scenario names or TOML paths)")
-    data["scenarios"] = [_scenario_ref(s, path.parent) for s in data["scenarios"]]
-    data["behaviours"] = [_behaviour_ref(b, path.parent, where) for b in data.get("behaviours", [])]
-    spec = from_mapping(BatchSpec, data, where)
-    from comc_sim.controllers import CONTROLLERS
-
-    for name in spec.controllers:
-        if name not in CONTROLLERS:
-            raise ConfigError(f"{where}: controllers: {name!r} unknown; registered: {', '.join(CONTROLLERS)}")
-    check_scenarios(spec, where)
-    return spec
-
-
-def check_scenarios(spec: BatchSpec, where: str) -> None:
-    """Load every scenario of ``spec`` (before a batch folder exists) and check the horizon against it."""
-    from comc_sim.corridor.scenario import load_scenario
-
-    for ref in spec.scenarios:
-        try:
-            scenario = load_scenario(ref)
-        except ConfigError as err:
-            raise ConfigError(f"{where}: scenarios: {Path(ref).name!r}: {err}") from err
-        if "alinea" in spec.controllers:  # the meter's storage is checked where ALINEA runs, so here too
-            scenario.alinea.check_storage(scenario.network.ramp_m, scenario.source)
-        step_s = scenario.run.step_length_s
-        if 0 < spec.duration_s < step_s:
-            raise ConfigError(
-                f"{where}: duration_s = {spec.duration_s:g} is shorter than one simulation step of "
-                f"{scenario.name} ([run] step_length_s = {step_s:g} s); allowed 0 (the scenario's own) "
-                f"or [{step_s:g}, 86400] s"
-            )
 
 
 def check_scheduler(address: str) -> None:
@@ -159,30 +59,6 @@ def check_scheduler(address: str) -> None:
             f"--scheduler {address}: no Dask scheduler answered within {DASK_CONNECT_TIMEOUT_S:g} s "
             f"({type(err).__name__}: {str(err).splitlines()[0] if str(err) else 'no reply'})"
         ) from err
-
-
-def _scenario_ref(name: str, base: Path) -> str:
-    """A built-in scenario name stays a name; a path is made absolute relative to the spec file."""
-    if (builtin_scenario_dir() / f"{name}.toml").exists() and not name.endswith(".toml"):
-        return name
-    return str((base / name).resolve())
-
-
-def _behaviour_ref(name: str, base: Path, where: str) -> str:
-    """A built-in profile name stays a name; a path is made absolute; both must load."""
-    from comc_sim.corridor.behaviour import load_behaviour
-
-    ref = str((base / name).resolve()) if name.endswith(".toml") else name
-    try:
-        load_behaviour(ref)
-    except ConfigError as err:
-        raise ConfigError(f"{where}: behaviours: {err}") from err
-    return ref
-
-
-def builtin_spec(name: str) -> Path:
-    """Path of a batch spec shipped in ``scenarios`` (``paper-batch``, ``quick-batch``)."""
-    return builtin_scenario_dir() / f"{name}.toml"
 
 
 # ---- one run, in a worker process ----------------------------------------------------------------
@@ -213,7 +89,8 @@ def run_task(task: RunTask, batch_dir: str, verbose: bool = False) -> dict[str, 
     failed_record = root / FAILED_DIR / f"{task.key}.json"
     shutil.rmtree(partial, ignore_errors=True)
     try:
-        scenario = load_scenario(task.scenario, task.behaviour or None)
+        name = task.label if task.axes else None  # the scenario under its axes' values
+        scenario = load_scenario(task.scenario, task.behaviour or None, task.overrides, name)
         if task.duration_s > 0:
             scenario = scenario.with_duration(task.duration_s)
         controller = CONTROLLERS[task.controller](scenario, task.seed)

@@ -1,6 +1,6 @@
 """``comc map``: where CoMC pays. Base against CoMC over a demand grid, per driver-behaviour profile.
 
-The spec (e.g. ``scenarios/benefit-map.toml``) gives the mainline and ramp flow ranges, the seeds,
+The spec (e.g. ``experiments/benefit-map.toml``) gives the mainline and ramp flow ranges, the seeds,
 the horizon and the profiles. Every grid cell becomes a scenario file ``OUT/scenarios/mQ-rR.toml``
 that extends the built-in ``defaults.toml`` with that demand; one batch
 (:mod:`comc_sim.experiments.batch`) runs cells x profiles x {base, comc} x seeds, so the map resumes
@@ -30,7 +30,8 @@ import pandas as pd
 
 from comc_sim.config import ConfigError, from_mapping, read_toml
 from comc_sim.controllers.names import PAPER_COMC
-from comc_sim.experiments.batch import BatchSpec, run_batch
+from comc_sim.experiments.batch import run_batch
+from comc_sim.experiments.spec import BatchSpec
 from comc_sim.planner.inputs import builtin_scenario_dir
 
 MAP_CSV = "map.csv"

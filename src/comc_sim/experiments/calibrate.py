@@ -1,6 +1,6 @@
 """``comc calibrate``: fit the uncontrolled driver behaviour (base case only) to the paper's base case.
 
-The spec (TOML, e.g. ``scenarios/calibration.toml``) declares the profile keys to fit with their
+The spec (TOML, e.g. ``experiments/calibration.toml``) declares the profile keys to fit with their
 bounds and reasons, the calibration and validation scenarios and seeds, the horizon, the loss
 weights and the budget. optuna's TPE sampler proposes profiles; each trial is a batch of base runs
 (:mod:`comc_sim.experiments.batch`, ``jobs`` processes), so it is parallel and resumable: the optuna
@@ -31,13 +31,14 @@ from typing import Any
 import pandas as pd
 
 from comc_sim.corridor.behaviour import load_behaviour, profile_toml
-from comc_sim.experiments.batch import BatchSpec, RunTask, is_complete, run_batch, run_folder
+from comc_sim.experiments.batch import is_complete, run_batch, run_folder
 from comc_sim.experiments.calibration_spec import (
     CalibrationSpec,
     LossSpec,
     ParameterSpec,
     load_calibration_spec,
 )
+from comc_sim.experiments.spec import BatchSpec, RunTask
 
 __all__ = ["CalibrationSpec", "LossSpec", "ParameterSpec", "calibrate", "load_calibration_spec"]
 
@@ -187,7 +188,7 @@ def _study(spec: CalibrationSpec, out: Path) -> Any:
         direction="minimize",
     )
     # A resumed study gets a sampler seeded past the trials it holds: the same seed would replay the
-    # random start-up draws of the first session (they reuse their runs, but waste the budget).
+    # random start-up draws of the first invocation (they reuse their runs, but waste the budget).
     study.sampler = optuna.samplers.TPESampler(seed=spec.sampler_seed + len(study.trials))
     stale = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
     for trial in stale:

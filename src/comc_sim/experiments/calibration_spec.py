@@ -1,6 +1,6 @@
 """The calibration spec of ``comc calibrate``: the parameters to fit, the target, the loss, the budget.
 
-Loaded from TOML (``scenarios/calibration.toml``) with errors that name the file, key and range;
+Loaded from TOML (``experiments/calibration.toml``) with errors that name the file, key and range;
 :mod:`comc_sim.experiments.calibrate` runs the study.
 """
 

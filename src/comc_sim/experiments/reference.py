@@ -15,12 +15,12 @@ from pathlib import Path
 
 import pandas as pd
 
-from comc_sim.experiments.batch import load_spec, run_batch
+from comc_sim.experiments.batch import run_batch
 from comc_sim.experiments.report import load_runs
-from comc_sim.planner.inputs import builtin_scenario_dir
+from comc_sim.experiments.spec import builtin_experiment_dir, load_spec
 from comc_sim.sim.metrics import HEADLINE_METRICS, SAFETY_METRICS
 
-REFERENCE_SPEC = builtin_scenario_dir() / "reference-batch.toml"
+REFERENCE_SPEC = builtin_experiment_dir() / "reference.toml"
 """The batch the reference is made from."""
 
 COLUMNS = [*HEADLINE_METRICS, *SAFETY_METRICS]
