@@ -65,7 +65,8 @@ def test_an_override_wins_over_the_file_and_the_behaviour_profile() -> None:
     assert chosen.lane_change.lc_assertive == 1.5
     assert chosen.demand.ramp_vph == 400.0
     assert chosen.overrides == (("lane_change.lc_assertive", 1.5), ("demand.ramp_vph", 400.0))
-    assert list(chosen.resolved()["overrides"]) == [("lane_change.lc_assertive", 1.5), ("demand.ramp_vph", 400.0)]
+    resolved = chosen.resolved()["overrides"]
+    assert list(resolved) == [("lane_change.lc_assertive", 1.5), ("demand.ramp_vph", 400.0)]
 
 
 def write_spec(tmp_path: Path, body: str) -> Path:

@@ -132,3 +132,36 @@ def reproduce_cmd(
     _report(folder)
     if not ok:
         raise typer.Exit(1)
+
+
+@app.command("regenerate")
+def regenerate_cmd(
+    only: Annotated[
+        list[str] | None,
+        typer.Option("--only", help="Rebuild this results folder and those made from it (repeatable)."),
+    ] = None,
+    fresh: Annotated[
+        bool, typer.Option("--fresh", help="Rerun the chosen steps' runs too (after a change of the code).")
+    ] = False,
+    dry_run: Annotated[bool, typer.Option("--dry-run", help="Print the plan only.")] = False,
+    jobs: JobsOption = None,
+) -> None:
+    """Rebuild every results folder in dependency order; resumable (the same command goes on)."""
+    from comc_sim.experiments.regenerate import Context, regenerate
+
+    check_jobs(jobs)
+    root = Path.cwd()
+    if not (root / "experiments").is_dir() or not (root / "results").is_dir():
+        raise fail(f"{root}: not the repository's root (it holds experiments/ and results/)")
+    try:
+        ran = regenerate(Context(root, jobs or os.cpu_count() or 1), only or (), fresh, dry_run, typer.echo)
+    except ConfigError as err:
+        raise fail(str(err)) from err
+    except RuntimeError as err:
+        typer.echo(f"comc regenerate stopped: {err}; run the same command again to resume", err=True)
+        raise typer.Exit(1) from None
+    except KeyboardInterrupt:
+        typer.echo("comc regenerate interrupted; run the same command again to resume", err=True)
+        raise typer.Exit(INTERRUPTED_EXIT) from None
+    if not dry_run:
+        typer.echo(f"regenerated: {', '.join(ran) if ran else 'nothing (every step was done)'}")

@@ -53,6 +53,8 @@ GUI_ZOOM_PCT = 800.0
 GUI_CENTRE_X_M = -100.0
 """Where the sumo-gui view is centred, relative to MP (m): between the ramp's waiting area and the
 acceleration lane."""
+GUI_WINDOW_PX = (1400, 600)
+"""sumo-gui's window (pixels, width and height): the view :data:`GUI_ZOOM_PCT` is chosen for."""
 GUI_DELAY_MS = 20.0
 """sumo-gui delay per step (ms), so the run can be watched; the user can change it in the window."""
 
@@ -205,6 +207,7 @@ class Simulation(SumoFacade):
             command = [sumo_binary(), "-c", str(cfg)]
         else:
             gui_options = ["--start", "--quit-on-end", "--delay", f"{GUI_DELAY_MS:g}"]
+            gui_options += ["--window-size", ",".join(map(str, GUI_WINDOW_PX))]
             command = [sumo_tool("sumo-gui"), "-c", str(cfg), *gui_options]
         with contextlib.redirect_stdout(io.StringIO()) if not self._verbose else contextlib.nullcontext():
             # traci prints its connection retries

@@ -1,0 +1,370 @@
+"""``comc regenerate``: every results folder rebuilt from the code, in dependency order.
+
+Each step makes one folder of ``results/`` with the same commands a user would type (``comc
+batch``, ``comc report``, a script), printed before anything runs. Batches work in
+``runs/regenerate/NAME`` and resume like any batch; a step that completed leaves a stamp there, so
+running the same command again after an interruption goes on where it stopped. ``--only NAME``
+rebuilds that folder and every folder made from it. The calibration is a step like the others but
+runs only when asked for by name: it writes the default driver profile that every other result is
+made with.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from comc_sim.config import ConfigError
+
+WORK_DIR = Path("runs") / "regenerate"
+"""Where the steps' batches run and their stamps are kept (relative to the repository)."""
+
+RESULTS_DIR = Path("results")
+"""The committed results (relative to the repository)."""
+
+PUBLISHED_SUFFIXES = (".csv", ".md", ".png", ".json", ".toml")
+"""The files of a batch or study folder that a results folder keeps (not runs/ or failed/)."""
+
+Action = tuple[str, ...] | Callable[["Context"], None]
+"""A command line (run as a subprocess) or a Python action with its own description."""
+
+
+@dataclass(frozen=True)
+class Context:
+    """Where a regeneration runs: the repository, the work folder and the batches' worker count."""
+
+    root: Path
+    jobs: int
+
+    @property
+    def work(self) -> Path:
+        """The steps' working folder."""
+        return self.root / WORK_DIR
+
+    @property
+    def results(self) -> Path:
+        """The results folders."""
+        return self.root / RESULTS_DIR
+
+
+@dataclass(frozen=True)
+class Publish:
+    """Copy a working folder's report files into a results folder (its README is written apart)."""
+
+    source: str
+    """Folder under the work folder."""
+    target: str
+    """Results folder name."""
+    only: tuple[str, ...] = ()
+    """File names to keep (all of :data:`PUBLISHED_SUFFIXES` when empty)."""
+
+    def __call__(self, ctx: Context) -> None:
+        """Copy the files."""
+        source, target = ctx.work / self.source, ctx.results / self.target
+        target.mkdir(parents=True, exist_ok=True)
+        for path in sorted(source.iterdir()):
+            wanted = path.name in self.only if self.only else path.suffix in PUBLISHED_SUFFIXES
+            if path.is_file() and wanted and path.name != "README.md":
+                shutil.copy2(path, target / path.name)
+
+    def __str__(self) -> str:
+        files = ", ".join(self.only) if self.only else "the report's files"
+        return f"copy {files} of {WORK_DIR / self.source} to {RESULTS_DIR / self.target}/"
+
+
+@dataclass(frozen=True)
+class Reuse:
+    """Link the completed runs one batch shares with another (same key: same scenario, code and seed)."""
+
+    source: str
+    target: str
+    pattern: str
+    """Run folder names to reuse (a glob)."""
+
+    def __call__(self, ctx: Context) -> None:
+        """Link the runs not yet in the target batch."""
+        runs = ctx.work / self.target / "runs"
+        runs.mkdir(parents=True, exist_ok=True)
+        for run in sorted((ctx.work / self.source / "runs").glob(self.pattern)):
+            if (run / "summary.json").is_file() and not (runs / run.name).exists():
+                shutil.copytree(run, runs / run.name, copy_function=_link_or_copy)
+
+    def __str__(self) -> str:
+        return f"reuse the runs {self.pattern} of {WORK_DIR / self.source} in {WORK_DIR / self.target}"
+
+
+def _link_or_copy(source: str, target: str) -> None:
+    """Hard-link a file where the file system allows it, else copy it."""
+    try:
+        Path(target).hardlink_to(source)
+    except OSError:
+        shutil.copy2(source, target)
+
+
+@dataclass(frozen=True)
+class Step:
+    """One results folder: what makes it, and the steps whose results it is made from."""
+
+    name: str
+    description: str
+    actions: tuple[Action, ...]
+    after: tuple[str, ...] = ()
+    on_purpose: bool = False
+    """Run only when named (``--only NAME``)."""
+    notes: tuple[str, ...] = field(default=())
+
+    def lines(self, ctx: Context) -> list[str]:
+        """The step's commands as they are run."""
+        return [_text(action, ctx) for action in self.actions]
+
+
+def _text(action: Action, ctx: Context) -> str:
+    if isinstance(action, tuple):
+        return " ".join(_command(action, ctx))
+    return str(action)
+
+
+def _command(action: tuple[str, ...], ctx: Context) -> list[str]:
+    """The command line with ``{jobs}`` and ``{work}`` filled in."""
+    values = {"jobs": str(ctx.jobs), "work": str(WORK_DIR)}
+    return [part.format(**values) for part in action]
+
+
+def _batch(name: str, spec: str | None = None) -> tuple[Action, ...]:
+    """Run a built-in experiment into the work folder, report it, publish its report."""
+    folder = f"{{work}}/{name}"
+    return (
+        ("comc", "batch", spec or name, "--out", folder, "--jobs", "{jobs}", "--no-progress"),
+        ("comc", "report", folder),
+        Publish(name, name),
+    )
+
+
+CALIBRATION_FILES = ("calibration.toml", "convergence.png", "fit.csv", "fit.md", "trials.csv")
+"""What results/calibration keeps of a calibration study."""
+
+ADAPTIVE_BATCHES = ("adaptive-peak", "adaptive-peak-on", "adaptive-1a", "adaptive-steady", "adaptive-surge")
+"""The adaptive controller's batches (scripts/adaptive_results.py reads them by these names)."""
+
+STEPS: tuple[Step, ...] = (
+    Step(
+        "calibration",
+        "The base case's driver behaviour fitted to the paper's base case (docs/testbed.md); writes the "
+        "default profile scenarios/behaviours/calibrated.toml.",
+        (
+            (
+                "comc", "calibrate", "experiments/calibration.toml", "--out", "{work}/calibration",
+                "--profile-out", "scenarios/behaviours/calibrated.toml", "--jobs", "{jobs}", "--no-progress",
+            ),
+            Publish("calibration", "calibration", CALIBRATION_FILES),
+        ),
+        on_purpose=True,
+    ),
+    Step(
+        "planner",
+        "The planner's figures: Fig. 5 (D against v_C, 1800/500 veh/h) and Fig. 6 (the largest ramp flow).",
+        (
+            ("comc", "plot", "vc-curve", "--main", "1800", "--ramp", "500",
+             "-o", "results/planner/fig5_vc_curve.png"),
+            ("comc", "plot", "capacity", "-o", "results/planner/fig6_capacity.png"),
+        ),
+    ),
+    Step(
+        "paper",
+        "The paper's experiment: six scenarios x {base, CoMC, ALINEA} x 10 seeds x 7200 s; Tables V and "
+        "VI, Figs. 5-9, safety (experiments/paper.toml).",
+        _batch("paper"),
+        after=("calibration",),
+    ),
+    Step(
+        "reference",
+        "The regression reference that tests/test_regression.py compares with (experiments/reference.toml).",
+        (("python", "scripts/update_reference.py"),),
+        after=("calibration",),
+    ),
+    Step(
+        "adaptive",
+        "Adaptive CoMC: its benefit table from results/paper, then its five batches (the steady batch "
+        "reuses the paper batch's CoMC runs: same scenarios, code and seeds), then its tables.",
+        (
+            ("python", "scripts/adaptive_benefit.py"),
+            Reuse("paper", "adaptive-steady", "*-comc-oracle-s*"),
+            *(
+                ("comc", "batch", name, "--out", f"{{work}}/{name}", "--jobs", "{jobs}", "--no-progress")
+                for name in ADAPTIVE_BATCHES
+            ),
+            ("python", "scripts/adaptive_results.py", "--runs", "{work}", "--out", "results/adaptive"),
+        ),
+        after=("paper",),
+    ),
+    Step(
+        "paper-sumo-default",
+        "The paper's experiment under SUMO's LC2013 defaults (experiments/paper-sumo-default.toml).",
+        _batch("paper-sumo-default"),
+    ),
+    Step(
+        "heldout",
+        "The calibrated profile on held-out seeds 201-203, base and CoMC (experiments/heldout.toml).",
+        _batch("heldout"),
+        after=("calibration",),
+    ),
+    Step(
+        "base",
+        "The base case alone, seed 1 x 7200 s per scenario, with its trajectories and contours "
+        "(experiments/base.toml).",
+        _batch("base"),
+        after=("calibration",),
+    ),
+    Step(
+        "mixed",
+        "The penetration sweep: 2B and 2C at 20-100 % CAVs, base, ALINEA and CoMC (experiments/mixed.toml), "
+        "and CoMC's collisions by the vehicles involved.",
+        (
+            *_batch("mixed"),
+            ("python", "scripts/mixed_safety.py", "{work}/mixed"),
+            Publish("mixed", "mixed", ("mixed_safety.csv",)),
+        ),
+        after=("calibration",),
+    ),
+    Step(
+        "map",
+        "Where CoMC pays: base against CoMC over a demand grid, both driver profiles "
+        "(experiments/benefit-map.toml).",
+        (
+            ("comc", "map", "experiments/benefit-map.toml", "--out", "{work}/map",
+             "--jobs", "{jobs}", "--no-progress"),
+            Publish("map", "map", ("benefit-map.toml", "map.csv", "map.md", "map.png")),
+        ),
+        after=("calibration",),
+    ),
+)  # fmt: skip
+"""Every results folder, in dependency order."""
+
+
+def step_names() -> list[str]:
+    """The steps' names (the results folders), in order."""
+    return [step.name for step in STEPS]
+
+
+def dependents(name: str) -> set[str]:
+    """``name`` and every step made from it, directly or not."""
+    found = {name}
+    for step in STEPS:  # in dependency order, so one pass finds every descendant
+        if found & set(step.after):
+            found.add(step.name)
+    return found
+
+
+def plan(only: Sequence[str] = ()) -> list[Step]:
+    """The steps to run: all but the on-purpose ones, or ``only``'s and their dependents."""
+    known = step_names()
+    for name in only:
+        if name not in known:
+            raise ConfigError(f"--only {name}: no such results folder; known: {', '.join(known)}")
+    if not only:
+        return [step for step in STEPS if not step.on_purpose]
+    chosen = set().union(*(dependents(name) for name in only))
+    return [step for step in STEPS if step.name in chosen]
+
+
+def stamp(ctx: Context, step: Step) -> Path:
+    """The file that marks a step as complete."""
+    return ctx.work / f"{step.name}.done"
+
+
+def readme(step: Step, ctx: Context) -> str:
+    """The results folder's README: what it holds and the commands that made it."""
+    lines = [
+        f"# results/{step.name}",
+        "",
+        step.description,
+        "",
+        f"Made by `comc regenerate --only {step.name}`:",
+        "",
+    ]
+    lines += [f"    {line}" for line in step.lines(ctx)]
+    return "\n".join([*lines, ""])
+
+
+def run_step(step: Step, ctx: Context, echo: Callable[[str], None]) -> None:
+    """Run a step's actions in order; a failing command stops the regeneration (no stamp is left)."""
+    folder = ctx.results / step.name
+    folder.mkdir(parents=True, exist_ok=True)
+    for action in step.actions:
+        echo(f"  $ {_text(action, ctx)}")
+        if isinstance(action, tuple):
+            command = _command(action, ctx)
+            if command[0] == "comc":  # the command line of this interpreter's install
+                command = [sys.executable, "-c", "from comc_sim.cli import main; main()", *command[1:]]
+            elif command[0] == "python":
+                command = [sys.executable, *command[1:]]
+            done = subprocess.run(command, cwd=ctx.root, check=False)
+            if done.returncode != 0:
+                raise RuntimeError(f"{step.name}: {_text(action, ctx)} exited with status {done.returncode}")
+        else:
+            action(ctx)
+    (folder / "README.md").write_text(readme(step, ctx))
+
+
+def regenerate(
+    ctx: Context,
+    only: Sequence[str] = (),
+    fresh: bool = False,
+    dry_run: bool = False,
+    echo: Callable[[str], None] = print,
+) -> list[str]:
+    """Print the plan, then run every step not yet complete; return the steps run.
+
+    ``fresh`` first removes the chosen steps' stamps and working folders, so their batches rerun
+    every run (after a change of the code); without it a step's completed runs are kept.
+    """
+    steps = plan(only)
+    if fresh and not dry_run:
+        for step in steps:
+            stamp(ctx, step).unlink(missing_ok=True)
+            for folder in _work_folders(step):
+                shutil.rmtree(ctx.work / folder, ignore_errors=True)
+    elif only and not dry_run:
+        for step in steps:
+            stamp(ctx, step).unlink(missing_ok=True)
+    echo(f"comc regenerate: {len(steps)} steps, work in {WORK_DIR}, {ctx.jobs} jobs")
+    for step in steps:
+        state = "done, skipped" if stamp(ctx, step).exists() else "to run"
+        echo(f"- {step.name} ({state}): {step.description}")
+        for line in step.lines(ctx):
+            echo(f"    {line}")
+    skipped = [s.name for s in STEPS if s.on_purpose and s not in steps]
+    if skipped:
+        echo(f"Not run unless named with --only: {', '.join(skipped)}.")
+    if dry_run:
+        return []
+    ran = []
+    ctx.work.mkdir(parents=True, exist_ok=True)
+    for step in steps:
+        if stamp(ctx, step).exists():
+            continue
+        started = time.perf_counter()
+        echo(f"[{step.name}]")
+        run_step(step, ctx, echo)
+        stamp(ctx, step).write_text(f"{time.strftime('%Y-%m-%dT%H:%M:%S%z')}\n")
+        echo(f"[{step.name}] done in {time.perf_counter() - started:.0f} s")
+        ran.append(step.name)
+    return ran
+
+
+def _work_folders(step: Step) -> set[str]:
+    """The working folders a step's actions write."""
+    folders = set()
+    for action in step.actions:
+        if isinstance(action, tuple) and "--out" in action:
+            out = action[action.index("--out") + 1]
+            if out.startswith("{work}/"):
+                folders.add(out.removeprefix("{work}/"))
+        elif isinstance(action, Reuse):
+            folders.add(action.target)
+    return folders
