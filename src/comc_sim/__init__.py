@@ -27,8 +27,11 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-if TYPE_CHECKING:  # third-party types for the annotations only; nothing of comc_sim here
+if TYPE_CHECKING:  # for the annotations only: nothing is imported when the package is
     import pandas as pd
+
+    from comc_sim.experiments.batch import BatchResult
+    from comc_sim.planner.plan import Plan
 
 __version__ = "0.1.0"
 
@@ -43,7 +46,7 @@ def make_plan(
     ramp_vph: float | None = None,
     scenario: str | Path | None = None,
     variant: str | None = None,
-) -> Any:
+) -> Plan:
     """The planner's optimal CoMC plan (a ``comc_sim.planner.plan.Plan``) for a demand, as ``comc plan``.
 
     Without ``scenario`` the planner uses Table III of the paper and both flows (veh/h) are needed.
@@ -143,7 +146,9 @@ def run_scenario(
     return out
 
 
-def run_batch(spec: str | Path, out_dir: str | Path, jobs: int | None = None, progress: bool = True) -> Any:
+def run_batch(
+    spec: str | Path, out_dir: str | Path, jobs: int | None = None, progress: bool = True
+) -> BatchResult:
     r"""Run a batch spec, as ``comc batch``, into ``out_dir``; return its ``BatchResult`` (done, failed).
 
     ``spec`` is a batch TOML path or a built-in experiment name (``"quick"``, ``"paper"``). Runs
