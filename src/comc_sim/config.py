@@ -48,6 +48,15 @@ def read_toml(path: Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: cannot be read ({err.strerror or err})") from err
 
 
+def path_or_builtin(name_or_path: str | Path, folder: Path) -> Path | None:
+    """A TOML path as given (a ``.toml`` name or an existing path), else ``folder/NAME.toml``, else None."""
+    candidate = Path(name_or_path)
+    if candidate.suffix == ".toml" or candidate.exists():
+        return candidate
+    builtin = folder / f"{name_or_path}.toml"
+    return builtin if builtin.exists() else None
+
+
 def range_text(field: dataclasses.Field[Any]) -> str:
     """Human-readable allowed range of a field, e.g. ``(0, 200] km/h``."""
     lo, hi = field.metadata["range"]

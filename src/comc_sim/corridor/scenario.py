@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from comc_sim.config import ConfigError, from_mapping, read_toml
+from comc_sim.config import ConfigError, from_mapping, path_or_builtin, read_toml
 from comc_sim.corridor.adaptive_spec import AdaptiveSpec
 from comc_sim.corridor.behaviour import DEFAULT_BEHAVIOUR, Behaviour, load_behaviour
 from comc_sim.corridor.controller_specs import AlineaSpec
@@ -303,12 +303,9 @@ def builtin_scenario_names() -> list[str]:
 
 def resolve_path(name_or_path: str) -> Path:
     """A TOML path, or a built-in scenario name such as ``2C``."""
-    candidate = Path(name_or_path)
-    if candidate.suffix == ".toml" or candidate.exists():
-        return candidate
-    builtin = builtin_scenario_dir() / f"{name_or_path}.toml"
-    if builtin.exists():
-        return builtin
+    found = path_or_builtin(name_or_path, builtin_scenario_dir())
+    if found is not None:
+        return found
     names = builtin_scenario_names()
     raise ConfigError(
         f"{name_or_path}: no such file and no built-in scenario of that name; built-in: {', '.join(names)}"

@@ -15,7 +15,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from comc_sim.config import SEED_MAX, ConfigError, from_mapping, read_toml
+from comc_sim.config import SEED_MAX, ConfigError, from_mapping, path_or_builtin, read_toml
 from comc_sim.controllers.names import PAPER_COMC
 from comc_sim.corridor.scenario import Override, check_override_key, value_text
 from comc_sim.planner.inputs import builtin_scenario_dir
@@ -39,12 +39,9 @@ def builtin_experiments() -> list[str]:
 
 def resolve_spec(name_or_path: str | Path) -> Path:
     """A spec's TOML path, or a built-in experiment name such as ``paper``."""
-    candidate = Path(name_or_path)
-    if candidate.suffix == ".toml" or candidate.exists():
-        return candidate
-    builtin = builtin_experiment_dir() / f"{name_or_path}.toml"
-    if builtin.exists():
-        return builtin
+    found = path_or_builtin(name_or_path, builtin_experiment_dir())
+    if found is not None:
+        return found
     raise ConfigError(
         f"{name_or_path}: no such file and no built-in experiment of that name; "
         f"built-in: {', '.join(builtin_experiments())}"
