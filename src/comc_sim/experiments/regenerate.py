@@ -188,26 +188,6 @@ STEPS: tuple[Step, ...] = (
         after=("calibration",),
     ),
     Step(
-        "adaptive",
-        "Adaptive CoMC: its benefit table from results/paper, then its five batches (the steady batch "
-        "reuses the paper batch's CoMC runs: same scenarios, code and seeds), then its tables.",
-        (
-            ("python", "scripts/adaptive_benefit.py"),
-            Reuse("paper", "adaptive-steady", "*-comc-oracle-s*"),
-            *(
-                ("comc", "batch", name, "--out", f"{{work}}/{name}", "--jobs", "{jobs}", "--no-progress")
-                for name in ADAPTIVE_BATCHES
-            ),
-            ("python", "scripts/adaptive_results.py", "--runs", "{work}", "--out", "results/adaptive"),
-        ),
-        after=("paper",),
-    ),
-    Step(
-        "paper-sumo-default",
-        "The paper's experiment under SUMO's LC2013 defaults (experiments/paper-sumo-default.toml).",
-        _batch("paper-sumo-default"),
-    ),
-    Step(
         "heldout",
         "The calibrated profile on held-out seeds 201-203, base and CoMC (experiments/heldout.toml).",
         _batch("heldout"),
@@ -232,6 +212,26 @@ STEPS: tuple[Step, ...] = (
         after=("calibration",),
     ),
     Step(
+        "paper-sumo-default",
+        "The paper's experiment under SUMO's LC2013 defaults (experiments/paper-sumo-default.toml).",
+        _batch("paper-sumo-default"),
+    ),
+    Step(
+        "adaptive",
+        "Adaptive CoMC: its benefit table from results/paper, then its five batches (the steady batch "
+        "reuses the paper batch's CoMC runs: same scenarios, code and seeds), then its tables.",
+        (
+            ("python", "scripts/adaptive_benefit.py"),
+            Reuse("paper", "adaptive-steady", "*-comc-oracle-s*"),
+            *(
+                ("comc", "batch", name, "--out", f"{{work}}/{name}", "--jobs", "{jobs}", "--no-progress")
+                for name in ADAPTIVE_BATCHES
+            ),
+            ("python", "scripts/adaptive_results.py", "--runs", "{work}", "--out", "results/adaptive"),
+        ),
+        after=("paper",),
+    ),
+    Step(
         "map",
         "Where CoMC pays: base against CoMC over a demand grid, both driver profiles "
         "(experiments/benefit-map.toml).",
@@ -243,7 +243,7 @@ STEPS: tuple[Step, ...] = (
         after=("calibration",),
     ),
 )  # fmt: skip
-"""Every results folder, in dependency order."""
+"""Every results folder, in dependency order (the quicker ones first where the order is free)."""
 
 
 def step_names() -> list[str]:
