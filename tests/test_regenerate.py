@@ -59,7 +59,8 @@ def test_the_dry_run_prints_the_plan_and_runs_nothing(tmp_path: Path) -> None:
 @pytest.mark.integration
 def test_a_step_runs_its_commands_writes_its_readme_and_is_not_run_twice(tmp_path: Path) -> None:
     ctx = Context(tmp_path, 1)
-    (tmp_path / "results").mkdir()
+    (tmp_path / "results" / "planner").mkdir(parents=True)
+    (tmp_path / "results" / "planner" / "stale.png").write_bytes(b"left by an earlier make")
     assert regenerate(ctx, only=["planner"], echo=lambda _: None) == ["planner"]
     folder = tmp_path / "results" / "planner"
     assert {p.name for p in folder.iterdir()} == {"fig5_vc_curve.png", "fig6_capacity.png", "README.md"}

@@ -292,9 +292,13 @@ def readme(step: Step, ctx: Context) -> str:
 
 
 def run_step(step: Step, ctx: Context, echo: Callable[[str], None]) -> None:
-    """Run a step's actions in order; a failing command stops the regeneration (no stamp is left)."""
+    """Run a step's actions in order, into its results folder emptied first.
+
+    A failing command stops the regeneration: no stamp is left, and git still holds the folder.
+    """
     folder = ctx.results / step.name
-    folder.mkdir(parents=True, exist_ok=True)
+    shutil.rmtree(folder, ignore_errors=True)  # nothing of an earlier make survives a rebuild
+    folder.mkdir(parents=True)
     for action in step.actions:
         echo(f"  $ {_text(action, ctx)}")
         if isinstance(action, tuple):
