@@ -10,13 +10,13 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test lint bench lock results clean
 
-# uv itself is pinned here; everything else comes from uv.lock (`uv sync --frozen` never re-resolves).
+# uv itself is pinned here; everything else comes from uv.lock (`uv sync --locked` never re-resolves, and stops if pyproject.toml changed without it).
 $(UV):
 	$(PYTHON) -m venv $(TOOLS)
 	$(TOOLS)/bin/pip install --quiet --disable-pip-version-check uv==$(UV_VERSION)
 
 $(STAMP): $(UV) uv.lock pyproject.toml
-	UV_PROJECT_ENVIRONMENT=$(VENV) $(UV) sync --frozen --extra dev --python $(PYTHON)
+	UV_PROJECT_ENVIRONMENT=$(VENV) $(UV) sync --locked --extra dev --python $(PYTHON)
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -8,6 +8,8 @@ alone and matplotlib in ``plots`` alone.
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -43,6 +45,9 @@ def imports_of(path: Path) -> list[tuple[str, int, bool]]:
     tree = ast.parse(path.read_text(), str(path))
     top = {id(node) for node in tree.body}
     for node in ast.walk(tree):
+        dynamic = dynamic_import(node)
+        if dynamic and dynamic.startswith("comc_sim"):
+            found.append((dynamic, node.lineno, False))
         if isinstance(node, ast.Import):
             found += [
                 (a.name, node.lineno, id(node) in top) for a in node.names if a.name.startswith("comc_sim")
@@ -59,6 +64,16 @@ def imports_of(path: Path) -> list[tuple[str, int, bool]]:
             targets = subs if len(subs) == len(node.names) else [base, *subs]
             found += [(t, node.lineno, id(node) in top) for t in targets]
     return found
+
+
+def dynamic_import(node: ast.AST) -> str | None:
+    """The module of ``importlib.import_module("...")`` or ``__import__("...")`` with a constant name."""
+    if not isinstance(node, ast.Call) or not node.args or not isinstance(node.args[0], ast.Constant):
+        return None
+    func = node.func
+    name = func.attr if isinstance(func, ast.Attribute) else func.id if isinstance(func, ast.Name) else ""
+    value = node.args[0].value
+    return value if name in {"import_module", "__import__"} and isinstance(value, str) else None
 
 
 def domain_of(module: str) -> str:
@@ -96,6 +111,10 @@ def test_the_front_door_imports_nothing_at_import_time() -> None:
     """``import comc_sim`` stays light and has no side effect: its entry points import on call."""
     eager = [f"line {line}: {t}" for t, line, top in imports_of(PACKAGE / "__init__.py") if top]
     assert eager == []
+    code = "import sys, comc_sim; print(sorted(m for m in sys.modules if m.split('.')[0] in HEAVY))"
+    heavy = "HEAVY = {'comc_sim', 'numpy', 'pandas', 'pyarrow', 'libsumo', 'traci', 'matplotlib'}\n"
+    done = subprocess.run([sys.executable, "-c", heavy + code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "['comc_sim']"
 
 
 def test_the_module_graph_has_no_cycle() -> None:
@@ -125,6 +144,7 @@ def third_party_importers(prefixes: tuple[str, ...]) -> set[str]:
             names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
             if isinstance(node, ast.ImportFrom) and not node.level:
                 names = [node.module or ""]
+            names += [dynamic] if (dynamic := dynamic_import(node)) else []
             if any(n == p or n.startswith(p + ".") for n in names for p in prefixes):
                 found.add(domain_of(module_name(path)))
     return found

@@ -49,7 +49,7 @@ def test_a_malformed_assignment_is_refused(text: str, message: str) -> None:
 
 def test_an_override_is_validated_as_the_file_s_own_key_would_be() -> None:
     with pytest.raises(
-        ConfigError, match=r"2C.toml with --set demand.cav_share=1.5 \[demand\]\.cav_share.*allowed"
+        ConfigError, match=r"2C.toml with demand.cav_share=1.5 \[demand\]\.cav_share.*allowed"
     ):
         load_scenario("2C", overrides=[("demand.cav_share", 1.5)])
     with pytest.raises(ConfigError, match="unknown key 'cav_shares'; allowed keys are"):
@@ -162,6 +162,25 @@ def test_a_batch_over_an_axis_records_each_value(tmp_path: Path) -> None:
         folder = tmp_path / "batch" / "runs" / key
         assert json.loads((folder / "task.json").read_text())["axes"] == [["demand.ramp_vph", ramp]]
         assert json.loads((folder / "config.json").read_text())["scenario"]["demand"]["ramp_vph"] == ramp
+
+
+def test_a_set_profile_array_is_validated_like_the_file_s(tmp_path: Path) -> None:
+    body = 'scenarios = ["2C"]\n[set]\n"demand.main_profile" = [[0.0, 1600.0], [3600.0, 1800.0]]\n'
+    spec = load_spec(write_spec(tmp_path, body))
+    assert spec.overrides == (("demand.main_profile", [[0.0, 1600.0], [3600.0, 1800.0]]),)
+    bad = write_spec(tmp_path, 'scenarios = ["2C"]\n[set]\n"demand.main_profile" = [[0.0, -5.0]]\n')
+    with pytest.raises(ConfigError, match="main_profile"):
+        load_spec(bad)
+
+
+@pytest.mark.integration
+def test_a_batch_refuses_to_resume_into_runs_made_with_other_settings(tmp_path: Path) -> None:
+    spec = load_spec(write_spec(tmp_path, 'scenarios = ["2C"]\ncontrollers = ["base"]\nduration_s = 60.0\n'))
+    assert run_batch(spec, tmp_path / "batch", jobs=1, progress=False).done == ["2C-base-s1"]
+    other = spec.with_overrides([("demand.ramp_vph", 100.0)])
+    with pytest.raises(ConfigError, match="2C-base-s1: made with overrides = \\[\\], this batch asks for"):
+        run_batch(other, tmp_path / "batch", jobs=1, progress=False)
+    assert run_batch(spec, tmp_path / "batch", jobs=1, progress=False).skipped == ["2C-base-s1"]
 
 
 def test_the_command_line_refuses_a_bad_assignment_before_running(tmp_path: Path) -> None:

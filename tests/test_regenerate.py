@@ -77,3 +77,18 @@ def test_the_command_refuses_to_run_outside_the_repository(
     done = CliRunner().invoke(app, ["regenerate", "--dry-run"])
     assert done.exit_code != 0
     assert "not the repository's root" in done.output
+
+
+@pytest.mark.integration
+def test_the_same_request_again_resumes_and_a_new_one_rebuilds(tmp_path: Path) -> None:
+    ctx = Context(tmp_path, 1)
+    (tmp_path / "results").mkdir()
+    quiet: list[str] = []
+    (tmp_path / "runs" / "regenerate").mkdir(parents=True)
+    # an interrupted `--only planner` that had finished its one step: the same call goes on
+    (tmp_path / "runs" / "regenerate" / "request.json").write_text('{"only": ["planner"], "fresh": false}')
+    (tmp_path / "runs" / "regenerate" / "planner.done").write_text("earlier\n")
+    assert regenerate(ctx, only=["planner"], echo=quiet.append) == []
+    assert not (tmp_path / "runs" / "regenerate" / "request.json").exists()
+    # a new request for the folder rebuilds it
+    assert regenerate(ctx, only=["planner"], echo=quiet.append) == ["planner"]

@@ -366,7 +366,7 @@ def load_scenario(
         if values and isinstance(data.get(table, {}), dict):
             data[table] = {**data.get(table, {}), **values}
     if overrides:
-        where = f"{path} with --set {', '.join(f'{k}={value_text(v)}' for k, v in overrides)}"
+        where = f"{path} with {', '.join(f'{k}={value_text(v)}' for k, v in overrides)}"
         _apply_overrides(data, overrides, where)
     own_name = data.pop("name", path.stem)
     if not isinstance(own_name, str):

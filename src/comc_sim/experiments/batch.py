@@ -151,11 +151,38 @@ class BatchResult:
 
 
 def prepare(batch_dir: Path, spec: BatchSpec) -> list[RunTask]:
-    """Create the batch folder, write the resolved spec, clear partial runs; return the runs to do."""
+    """Create the batch folder, write the resolved spec, clear partial runs; return the runs to do.
+
+    A completed run is kept only if it was made with this spec's settings (its ``task.json``):
+    a batch folder never mixes runs of two settings under one key.
+    """
+    tasks = spec.tasks()
+    for task in tasks:
+        check_made_alike(batch_dir, task)
     (batch_dir / RUNS_DIR).mkdir(parents=True, exist_ok=True)
     (batch_dir / "batch.json").write_text(json.dumps(asdict(spec), indent=2) + "\n")
     remove_partial_runs(batch_dir)
-    return spec.tasks()
+    return tasks
+
+
+MADE_WITH = ("duration_s", "overrides")
+"""A completed run's settings that its key does not show (scenario, behaviour, axes, controller and
+seed are in the key)."""
+
+
+def check_made_alike(batch_dir: Path, task: RunTask) -> None:
+    """Refuse a completed run of ``task``'s key that was made with other settings."""
+    stored_path = run_folder(batch_dir, task) / "task.json"
+    if not is_complete(batch_dir, task) or not stored_path.is_file():
+        return
+    stored = json.loads(stored_path.read_text())
+    wanted = json.loads(json.dumps(asdict(task)))
+    for name in MADE_WITH:
+        if stored.get(name, wanted[name] if name == "duration_s" else []) != wanted[name]:
+            raise ConfigError(
+                f"{stored_path.parent}: made with {name} = {stored.get(name)!r}, this batch asks for "
+                f"{wanted[name]!r}; give the batch another --out (or remove that run folder)"
+            )
 
 
 def remove_partial_runs(batch_dir: Path) -> None:

@@ -11,6 +11,7 @@ made with.
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 import sys
@@ -27,8 +28,14 @@ WORK_DIR = Path("runs") / "regenerate"
 RESULTS_DIR = Path("results")
 """The committed results (relative to the repository)."""
 
+REQUEST_FILE = "request.json"
+"""The regeneration under way (its --only and --fresh): the same request again resumes it."""
+
 PUBLISHED_SUFFIXES = (".csv", ".md", ".png", ".json", ".toml")
 """The files of a batch or study folder that a results folder keeps (not runs/ or failed/)."""
+
+BATCH_RUNS_FAILED = 1
+"""``comc batch``'s exit status when every run ended and some failed: a result, not a stop."""
 
 Action = tuple[str, ...] | Callable[["Context"], None]
 """A command line (run as a subprocess) or a Python action with its own description."""
@@ -64,9 +71,12 @@ class Publish:
     """File names to keep (all of :data:`PUBLISHED_SUFFIXES` when empty)."""
 
     def __call__(self, ctx: Context) -> None:
-        """Copy the files."""
+        """Copy the files (a file named in :attr:`only` must be there)."""
         source, target = ctx.work / self.source, ctx.results / self.target
         target.mkdir(parents=True, exist_ok=True)
+        missing = [name for name in self.only if not (source / name).is_file()]
+        if missing:
+            raise RuntimeError(f"{source} holds no {', '.join(missing)}")
         for path in sorted(source.iterdir()):
             wanted = path.name in self.only if self.only else path.suffix in PUBLISHED_SUFFIXES
             if path.is_file() and wanted and path.name != "README.md":
@@ -75,6 +85,21 @@ class Publish:
     def __str__(self) -> str:
         files = ", ".join(self.only) if self.only else "the report's files"
         return f"copy {files} of {WORK_DIR / self.source} to {RESULTS_DIR / self.target}/"
+
+
+@dataclass(frozen=True)
+class Copy:
+    """Copy a file of the repository (the spec an experiment was made from) into a results folder."""
+
+    source: str
+    target: str
+
+    def __call__(self, ctx: Context) -> None:
+        """Copy the file."""
+        shutil.copy2(ctx.root / self.source, ctx.results / self.target / Path(self.source).name)
+
+    def __str__(self) -> str:
+        return f"copy {self.source} to {RESULTS_DIR / self.target}/"
 
 
 @dataclass(frozen=True)
@@ -92,7 +117,10 @@ class Reuse:
         runs.mkdir(parents=True, exist_ok=True)
         for run in sorted((ctx.work / self.source / "runs").glob(self.pattern)):
             if (run / "summary.json").is_file() and not (runs / run.name).exists():
-                shutil.copytree(run, runs / run.name, copy_function=_link_or_copy)
+                partial = runs / f".{run.name}.partial-reuse"  # a batch clears what Ctrl-C leaves
+                shutil.rmtree(partial, ignore_errors=True)
+                shutil.copytree(run, partial, copy_function=_link_or_copy)
+                partial.replace(runs / run.name)
 
     def __str__(self) -> str:
         return f"reuse the runs {self.pattern} of {WORK_DIR / self.source} in {WORK_DIR / self.target}"
@@ -161,7 +189,8 @@ STEPS: tuple[Step, ...] = (
                 "comc", "calibrate", "experiments/calibration.toml", "--out", "{work}/calibration",
                 "--profile-out", "scenarios/behaviours/calibrated.toml", "--jobs", "{jobs}", "--no-progress",
             ),
-            Publish("calibration", "calibration", CALIBRATION_FILES),
+            Publish("calibration", "calibration", CALIBRATION_FILES[1:]),
+            Copy("experiments/calibration.toml", "calibration"),
         ),
         on_purpose=True,
     ),
@@ -238,7 +267,8 @@ STEPS: tuple[Step, ...] = (
         (
             ("comc", "map", "experiments/benefit-map.toml", "--out", "{work}/map",
              "--jobs", "{jobs}", "--no-progress"),
-            Publish("map", "map", ("benefit-map.toml", "map.csv", "map.md", "map.png")),
+            Publish("map", "map", ("map.csv", "map.md", "map.png")),
+            Copy("experiments/benefit-map.toml", "map"),
         ),
         after=("calibration",),
     ),
@@ -307,9 +337,16 @@ def run_step(step: Step, ctx: Context, echo: Callable[[str], None]) -> None:
                 command = [sys.executable, "-c", "from comc_sim.cli import main; main()", *command[1:]]
             elif command[0] == "python":
                 command = [sys.executable, *command[1:]]
-            done = subprocess.run(command, cwd=ctx.root, check=False)
-            if done.returncode != 0:
-                raise RuntimeError(f"{step.name}: {_text(action, ctx)} exited with status {done.returncode}")
+            with subprocess.Popen(command, cwd=ctx.root) as child:
+                try:
+                    status = child.wait()
+                except KeyboardInterrupt:  # Ctrl-C reached the child too: let it clean up first
+                    child.wait()
+                    raise
+            if status == BATCH_RUNS_FAILED and action[:2] == ("comc", "batch"):
+                echo(f"  {step.name}: some runs failed (the batch's failed/ folder); the report lists them")
+            elif status != 0:
+                raise RuntimeError(f"{step.name}: {_text(action, ctx)} exited with status {status}")
         else:
             action(ctx)
     (folder / "README.md").write_text(readme(step, ctx))
@@ -328,17 +365,20 @@ def regenerate(
     every run (after a change of the code); without it a step's completed runs are kept.
     """
     steps = plan(only)
-    if fresh and not dry_run:
-        for step in steps:
+    request = json.dumps({"only": sorted(only), "fresh": fresh})
+    pending = ctx.work / REQUEST_FILE
+    resuming = pending.is_file() and pending.read_text() == request
+    if not dry_run and not resuming:  # a repeated request resumes: nothing is cleared again
+        for step in steps if (fresh or only) else ():
             stamp(ctx, step).unlink(missing_ok=True)
-            for folder in _work_folders(step):
+            for folder in _work_folders(step) if fresh else ():
                 shutil.rmtree(ctx.work / folder, ignore_errors=True)
-    elif only and not dry_run:
-        for step in steps:
-            stamp(ctx, step).unlink(missing_ok=True)
+        ctx.work.mkdir(parents=True, exist_ok=True)
+        pending.write_text(request)
     echo(f"comc regenerate: {len(steps)} steps, work in {WORK_DIR}, {ctx.jobs} jobs")
     for step in steps:
-        state = "done, skipped" if stamp(ctx, step).exists() else "to run"
+        again = dry_run and (fresh or only) and not resuming
+        state = "done, skipped" if stamp(ctx, step).exists() and not again else "to run"
         echo(f"- {step.name} ({state}): {step.description}")
         for line in step.lines(ctx):
             echo(f"    {line}")
@@ -358,6 +398,7 @@ def regenerate(
         stamp(ctx, step).write_text(f"{time.strftime('%Y-%m-%dT%H:%M:%S%z')}\n")
         echo(f"[{step.name}] done in {time.perf_counter() - started:.0f} s")
         ran.append(step.name)
+    pending.unlink(missing_ok=True)
     return ran
 
 

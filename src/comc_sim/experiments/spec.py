@@ -9,6 +9,7 @@ would be, before a batch folder exists; a run's key and its ``config.json`` reco
 from __future__ import annotations
 
 import itertools
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from importlib import resources
@@ -128,6 +129,7 @@ class BatchSpec:
     def with_overrides(self, overrides: Sequence[Override], where: str = "--set") -> BatchSpec:
         """The same grid with ``overrides`` set for every run (after the spec's own), checked on load."""
         spec = replace(self, overrides=(*self.overrides, *overrides))
+        check_keys(spec, where)
         check_scenarios(spec, where)
         return spec
 
@@ -162,6 +164,7 @@ def load_spec(path_or_name: Path | str) -> BatchSpec:
     axes = _axes(data.pop("axes", {}), where)
     fixed = _fixed(data.pop("set", {}), where)
     spec = replace(from_mapping(BatchSpec, data, where), axes=axes, overrides=fixed)
+    check_keys(spec, f"{where} [set]")
     from comc_sim.controllers import CONTROLLERS
 
     for name in spec.controllers:
@@ -169,6 +172,18 @@ def load_spec(path_or_name: Path | str) -> BatchSpec:
             raise ConfigError(f"{where}: controllers: {name!r} unknown; registered: {', '.join(CONTROLLERS)}")
     check_scenarios(spec, where)
     return spec
+
+
+def check_keys(spec: BatchSpec, where: str) -> None:
+    """A key set for every run may be neither an axis (the axis would win) nor the spec's horizon."""
+    axes = {key for key, _ in spec.axes}
+    for key, _ in spec.overrides:
+        if key in axes:
+            raise ConfigError(f"{where}: {key!r} is an axis of the spec; set it there, not for every run")
+        if key == "run.duration_s" and spec.duration_s > 0:
+            raise ConfigError(
+                f"{where}: {key!r}: the spec's duration_s = {spec.duration_s:g} sets every run's horizon"
+            )
 
 
 def _axes(table: object, where: str) -> tuple[tuple[str, tuple[Any, ...]], ...]:
@@ -180,6 +195,8 @@ def _axes(table: object, where: str) -> tuple[tuple[str, tuple[Any, ...]], ...]:
         check_override_key(key, f"{where} [axes]")
         if not (isinstance(values, list) and values):
             raise ConfigError(f"{where} [axes] {key!r}: expected a non-empty list of values, got {values!r}")
+        if not all(isinstance(v, str | int | float) for v in values):
+            raise ConfigError(f"{where} [axes] {key!r}: values must be numbers, strings or true/false")
         labels = [value_text(v) for v in values]
         if len(set(labels)) != len(labels):
             raise ConfigError(f"{where} [axes] {key!r}: values repeat: {values}")
@@ -202,9 +219,10 @@ def check_scenarios(spec: BatchSpec, where: str) -> None:
 
     seen = set()
     for task in spec.tasks():
-        if (task.scenario, task.overrides) in seen:
+        variant = json.dumps([task.scenario, task.overrides])  # values may be TOML arrays (lists)
+        if variant in seen:
             continue
-        seen.add((task.scenario, task.overrides))
+        seen.add(variant)
         try:
             scenario = load_scenario(task.scenario, overrides=task.overrides)
         except ConfigError as err:
