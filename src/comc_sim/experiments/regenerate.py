@@ -173,6 +173,20 @@ def _batch(name: str, spec: str | None = None) -> tuple[Action, ...]:
     )
 
 
+PAPER_SCENARIOS = ("1A", "1B", "1C", "2A", "2B", "2C")
+"""Table IV's scenarios."""
+
+
+def _base_plots(scenario: str) -> tuple[Action, ...]:
+    """The trajectories (3600-3900 s) and the speed contour of one base run of ``experiments/base.toml``."""
+    run = f"{{work}}/base/runs/{scenario}-base-s1"
+    return (
+        ("comc", "plot", "trajectories", run, "--window", "3600", "3900",
+         "-o", f"results/base/trajectories_{scenario}.png"),
+        ("comc", "plot", "contour", run, "-o", f"results/base/contour_{scenario}.png"),
+    )
+
+
 CALIBRATION_FILES = ("calibration.toml", "convergence.png", "fit.csv", "fit.md", "trials.csv")
 """What results/calibration keeps of a calibration study."""
 
@@ -224,9 +238,9 @@ STEPS: tuple[Step, ...] = (
     ),
     Step(
         "base",
-        "The base case alone, seed 1 x 7200 s per scenario, with its trajectories and contours "
-        "(experiments/base.toml).",
-        _batch("base"),
+        "The base case alone, seed 1 x 7200 s per scenario, with its trajectories (3600-3900 s) and "
+        "speed contours (experiments/base.toml).",
+        (*_batch("base"), *(plot for scenario in PAPER_SCENARIOS for plot in _base_plots(scenario))),
         after=("calibration",),
     ),
     Step(
