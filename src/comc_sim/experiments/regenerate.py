@@ -145,6 +145,7 @@ class Step:
     on_purpose: bool = False
     """Run only when named (``--only NAME``)."""
     notes: tuple[str, ...] = field(default=())
+    """What the folder's files hold, for its README (Markdown lines)."""
 
     def lines(self, ctx: Context) -> list[str]:
         """The step's commands as they are run."""
@@ -273,6 +274,19 @@ STEPS: tuple[Step, ...] = (
             ("python", "scripts/adaptive_results.py", "--runs", "{work}", "--out", "results/adaptive"),
         ),
         after=("paper",),
+        notes=(
+            "- `report.md`: the tables (delays and safety per batch, the estimator's error, step following,",
+            "  the peak's emergency brakes by controller mode); docs/adaptive.md discusses them.",
+            "- `delays.csv`, `delays.png`: overall, mainline and ramp delay (mean, 95 % CI), throughput,",
+            "  safety sums.",
+            "- `estimator.csv`: per adaptive steady run, the mean absolute error of the 5-minute estimates",
+            "  against the nominal rate and against the vehicles demanded in each window.",
+            "- `step_follow.csv`: ramp-surge, seconds from each demand step until the plan's ramp input is",
+            "  within 15 % of the new demand.",
+            "- `plan_trace_{peak,ramp_surge}_s1.{csv,png}`: one plan trace each, as a table and over time.",
+            "- `peak_emergency_brakes_by_mode.csv`: the adaptive peak runs' emergency-brake warnings",
+            "  (sumo.log), by what the controller was doing then.",
+        ),
     ),
     Step(
         "map",
@@ -332,6 +346,7 @@ def readme(step: Step, ctx: Context) -> str:
         "",
     ]
     lines += [f"    {line}" for line in step.lines(ctx)]
+    lines += ["", *step.notes] if step.notes else []
     return "\n".join([*lines, ""])
 
 
