@@ -254,6 +254,13 @@ STEPS: tuple[Step, ...] = (
             Publish("mixed", "mixed", ("mixed_safety.csv",)),
         ),
         after=("calibration",),
+        notes=(
+            "- `penetration.csv`, `fig_penetration.png`: delays (means with the 95 % CI over seeds) and",
+            "  safety sums against the CAV share, per demand and controller; docs/mixed-traffic.md.",
+            "- `mixed_safety.csv`: CoMC's collisions by the vehicles involved (both controlled, both CAVs,",
+            "  any controlled), per scenario.",
+            "- The batch's report (Tables V and VI, Figs. 7-9, safety) with a row per demand and share.",
+        ),
     ),
     Step(
         "paper-sumo-default",
