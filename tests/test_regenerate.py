@@ -9,7 +9,8 @@ from typer.testing import CliRunner
 
 from comc_sim.cli import app
 from comc_sim.config import ConfigError
-from comc_sim.experiments.regenerate import STEPS, Context, dependents, plan, readme, regenerate, step_names
+from comc_sim.experiments.regenerate import STEPS, dependents, plan, readme, regenerate, step_names
+from comc_sim.experiments.steps import Context
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -147,7 +147,8 @@ def regenerate_cmd(
     jobs: JobsOption = None,
 ) -> None:
     """Rebuild every results folder in dependency order; resumable (the same command goes on)."""
-    from comc_sim.experiments.regenerate import Context, regenerate
+    from comc_sim.experiments.regenerate import regenerate
+    from comc_sim.experiments.steps import Context
 
     check_jobs(jobs)
     root = Path.cwd()

@@ -17,151 +17,22 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from comc_sim.config import ConfigError
-
-WORK_DIR = Path("runs") / "regenerate"
-"""Where the steps' batches run and their stamps are kept (relative to the repository)."""
-
-RESULTS_DIR = Path("results")
-"""The committed results (relative to the repository)."""
-
-REQUEST_FILE = "request.json"
-"""The regeneration under way (its --only and --fresh): the same request again resumes it."""
-
-PUBLISHED_SUFFIXES = (".csv", ".md", ".png", ".json", ".toml")
-"""The files of a batch or study folder that a results folder keeps (not runs/ or failed/)."""
-
-BATCH_RUNS_FAILED = 1
-"""``comc batch``'s exit status when every run ended and some failed: a result, not a stop."""
-
-Action = tuple[str, ...] | Callable[["Context"], None]
-"""A command line (run as a subprocess) or a Python action with its own description."""
-
-
-@dataclass(frozen=True)
-class Context:
-    """Where a regeneration runs: the repository, the work folder and the batches' worker count."""
-
-    root: Path
-    jobs: int
-
-    @property
-    def work(self) -> Path:
-        """The steps' working folder."""
-        return self.root / WORK_DIR
-
-    @property
-    def results(self) -> Path:
-        """The results folders."""
-        return self.root / RESULTS_DIR
-
-
-@dataclass(frozen=True)
-class Publish:
-    """Copy a working folder's report files into a results folder (its README is written apart)."""
-
-    source: str
-    """Folder under the work folder."""
-    target: str
-    """Results folder name."""
-    only: tuple[str, ...] = ()
-    """File names to keep (all of :data:`PUBLISHED_SUFFIXES` when empty)."""
-
-    def __call__(self, ctx: Context) -> None:
-        """Copy the files (a file named in :attr:`only` must be there)."""
-        source, target = ctx.work / self.source, ctx.results / self.target
-        target.mkdir(parents=True, exist_ok=True)
-        missing = [name for name in self.only if not (source / name).is_file()]
-        if missing:
-            raise RuntimeError(f"{source} holds no {', '.join(missing)}")
-        for path in sorted(source.iterdir()):
-            wanted = path.name in self.only if self.only else path.suffix in PUBLISHED_SUFFIXES
-            if path.is_file() and wanted and path.name != "README.md":
-                shutil.copy2(path, target / path.name)
-
-    def __str__(self) -> str:
-        files = ", ".join(self.only) if self.only else "the report's files"
-        return f"copy {files} of {WORK_DIR / self.source} to {RESULTS_DIR / self.target}/"
-
-
-@dataclass(frozen=True)
-class Copy:
-    """Copy a file of the repository (the spec an experiment was made from) into a results folder."""
-
-    source: str
-    target: str
-
-    def __call__(self, ctx: Context) -> None:
-        """Copy the file."""
-        shutil.copy2(ctx.root / self.source, ctx.results / self.target / Path(self.source).name)
-
-    def __str__(self) -> str:
-        return f"copy {self.source} to {RESULTS_DIR / self.target}/"
-
-
-@dataclass(frozen=True)
-class Reuse:
-    """Link the completed runs one batch shares with another (same key: same scenario, code and seed)."""
-
-    source: str
-    target: str
-    pattern: str
-    """Run folder names to reuse (a glob)."""
-
-    def __call__(self, ctx: Context) -> None:
-        """Link the runs not yet in the target batch."""
-        runs = ctx.work / self.target / "runs"
-        runs.mkdir(parents=True, exist_ok=True)
-        for run in sorted((ctx.work / self.source / "runs").glob(self.pattern)):
-            if (run / "summary.json").is_file() and not (runs / run.name).exists():
-                partial = runs / f".{run.name}.partial-reuse"  # a batch clears what Ctrl-C leaves
-                shutil.rmtree(partial, ignore_errors=True)
-                shutil.copytree(run, partial, copy_function=_link_or_copy)
-                partial.replace(runs / run.name)
-
-    def __str__(self) -> str:
-        return f"reuse the runs {self.pattern} of {WORK_DIR / self.source} in {WORK_DIR / self.target}"
-
-
-def _link_or_copy(source: str, target: str) -> None:
-    """Hard-link a file where the file system allows it, else copy it."""
-    try:
-        Path(target).hardlink_to(source)
-    except OSError:
-        shutil.copy2(source, target)
-
-
-@dataclass(frozen=True)
-class Step:
-    """One results folder: what makes it, and the steps whose results it is made from."""
-
-    name: str
-    description: str
-    actions: tuple[Action, ...]
-    after: tuple[str, ...] = ()
-    on_purpose: bool = False
-    """Run only when named (``--only NAME``)."""
-    notes: tuple[str, ...] = field(default=())
-    """What the folder's files hold, for its README (Markdown lines)."""
-
-    def lines(self, ctx: Context) -> list[str]:
-        """The step's commands as they are run."""
-        return [_text(action, ctx) for action in self.actions]
-
-
-def _text(action: Action, ctx: Context) -> str:
-    if isinstance(action, tuple):
-        return " ".join(_command(action, ctx))
-    return str(action)
-
-
-def _command(action: tuple[str, ...], ctx: Context) -> list[str]:
-    """The command line with ``{jobs}`` and ``{work}`` filled in."""
-    values = {"jobs": str(ctx.jobs), "work": str(WORK_DIR)}
-    return [part.format(**values) for part in action]
+from comc_sim.experiments.steps import (
+    BATCH_RUNS_FAILED,
+    REQUEST_FILE,
+    WORK_DIR,
+    Action,
+    Context,
+    Copy,
+    Publish,
+    Reuse,
+    Step,
+    action_text,
+    command_line,
+)
 
 
 def _batch(name: str, spec: str | None = None) -> tuple[Action, ...]:
@@ -366,9 +237,9 @@ def run_step(step: Step, ctx: Context, echo: Callable[[str], None]) -> None:
     shutil.rmtree(folder, ignore_errors=True)  # nothing of an earlier make survives a rebuild
     folder.mkdir(parents=True)
     for action in step.actions:
-        echo(f"  $ {_text(action, ctx)}")
+        echo(f"  $ {action_text(action, ctx)}")
         if isinstance(action, tuple):
-            command = _command(action, ctx)
+            command = command_line(action, ctx)
             if command[0] == "comc":  # the command line of this interpreter's install
                 command = [sys.executable, "-c", "from comc_sim.cli import main; main()", *command[1:]]
             elif command[0] == "python":
@@ -382,7 +253,7 @@ def run_step(step: Step, ctx: Context, echo: Callable[[str], None]) -> None:
             if status == BATCH_RUNS_FAILED and action[:2] == ("comc", "batch"):
                 echo(f"  {step.name}: some runs failed (the batch's failed/ folder); the report lists them")
             elif status != 0:
-                raise RuntimeError(f"{step.name}: {_text(action, ctx)} exited with status {status}")
+                raise RuntimeError(f"{step.name}: {action_text(action, ctx)} exited with status {status}")
         else:
             action(ctx)
     (folder / "README.md").write_text(readme(step, ctx))
