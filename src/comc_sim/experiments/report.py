@@ -18,7 +18,6 @@ import pandas as pd
 from comc_sim.config import read_toml
 from comc_sim.controllers.names import ADAPTIVE_COMC, PAPER_COMC, paper_key
 from comc_sim.experiments.batch import FAILED_DIR, RUNS_DIR
-from comc_sim.experiments.spec import axis_label
 from comc_sim.experiments.stats import ci_halfwidth
 from comc_sim.planner.inputs import builtin_scenario_dir
 from comc_sim.sim.metrics import COMC_METRICS, SAFETY_METRICS, STREAMS, TRAVEL_METRICS
@@ -42,7 +41,7 @@ def load_runs(batch_dir: Path) -> pd.DataFrame:
         rows.append(
             {
                 "run": summary_path.parent.name,
-                "scenario": _label(task, summary),
+                "scenario": Path(task.get("scenario", summary.get("scenario", "?"))).stem,
                 "controller": task.get("controller", summary.get("controller", "?")),
                 "seed": task.get("seed", summary.get("seed")),
                 "behaviour": summary.get("behaviour", "sumo-default"),
@@ -50,13 +49,6 @@ def load_runs(batch_dir: Path) -> pd.DataFrame:
             }
         )
     return pd.DataFrame(rows)
-
-
-def _label(task: dict[str, Any], summary: dict[str, Any]) -> str:
-    """A run's scenario as its batch names it (``RunTask.label``): the file's stem, then its axes' values."""
-    stem = Path(str(task.get("scenario", summary.get("scenario", "?")))).stem
-    label = axis_label(task.get("axes", []))
-    return f"{stem}-{label}" if label else stem
 
 
 def load_failures(batch_dir: Path) -> pd.DataFrame:
