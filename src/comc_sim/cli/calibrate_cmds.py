@@ -35,8 +35,10 @@ def calibrate_cmd(
         raise fail(str(err)) from err
     folder = out or Path("runs") / f"calibrate-{spec.stem}"
     result = calibrate(calibration, folder, jobs=jobs, progress=progress, profile_out=profile_out)
-    values = ", ".join(f"{k} = {v:g}" for k, v in result.best_values.items())
-    typer.echo(f"best loss {result.best_loss:.4f}: {values}")
+    values = ", ".join(f"{k} = {v:g}" for k, v in result.chosen_values.items())
+    row = result.trials.set_index("trial").loc[result.chosen_trial]
+    objectives = f"ramp {row['ramp']:.4f}, mainline {row['mainline']:.4f}"
+    typer.echo(f"chosen trial #{result.chosen_trial} ({objectives}): {values}")
     for path in result.files:
         typer.echo(f"wrote {path}")
 

@@ -126,6 +126,9 @@ def _vtype(vtype_id: str, cc0_m: float, cc1_s: float, scenario: RunScenario, w: 
         "lcCooperativeSpeed": lc.lc_cooperative_speed,
         "lcCooperativeHelpTime": lc.lc_cooperative_help_time_s,
         "lcSigma": lc.lc_sigma,
+        "lcLookaheadLeft": lc.lc_lookahead_left,
+        "lcCooperativeMinSpeed": lc.lc_cooperative_min_speed,
+        "lcCooperativeHelpThreshold": lc.lc_cooperative_help_threshold_mps,
     }  # written only when a profile sets them, so SUMO's defaults stay SUMO's
     attrs.update({k: value for k, value in optional.items() if value is not None})
     body = " ".join(f'{k}="{val}"' for k, val in attrs.items())

@@ -69,3 +69,12 @@ class LaneChangeSpec:
     """lcCooperativeHelpTime: after this wait of a merger, drivers yield to it fully (SUMO: 60 s)."""
     lc_sigma: float | None = field(default=None, metadata={"range": (0.0, 1.0)})
     """lcSigma: lateral imperfection (SUMO: 0)."""
+    lc_lookahead_left: float | None = field(default=None, metadata={"range": (0.0, 100.0), "open": "lo"})
+    """lcLookaheadLeft: strategic look-ahead of a change to the left against one to the right (SUMO: 2)."""
+    lc_cooperative_min_speed: float | None = field(default=None, metadata={"range": (0.0, 1.0)})
+    """lcCooperativeMinSpeed: a driver below this share of its lane's speed limit does not help (SUMO: 0)."""
+    lc_cooperative_help_threshold_mps: float | None = field(
+        default=None, metadata={"range": (0.0, 100.0), "unit": "m/s"}
+    )
+    """lcCooperativeHelpThreshold: a driver this much faster than the merger's planned speed does not help,
+    until the merger has waited lcCooperativeHelpTime (SUMO: -1, always helps)."""

@@ -1,4 +1,4 @@
-"""The calibration spec of ``comc calibrate``: the parameters to fit, the target, the loss, the budget.
+"""The calibration spec of ``comc calibrate``: the parameters to fit, the objectives, the sampler, the budget.
 
 Loaded from TOML (``experiments/calibration.toml``) with errors that name the file, key and range;
 :mod:`comc_sim.experiments.calibrate` runs the study.
@@ -36,20 +36,28 @@ class ParameterSpec:
         return self.key.split(".", 1)[1]
 
 
+SAMPLERS = ("tpe", "nsga2")
+"""optuna's multi-objective samplers ``comc calibrate`` can use."""
+
+CHOICES = ("minmax",)
+"""How the profile is chosen from the front: ``minmax`` takes the feasible Pareto trial whose worse
+objective is smallest (both streams matched as well as each other allows)."""
+
+
 @dataclass(frozen=True)
-class LossSpec:
-    """Weights of the loss terms (module docstring)."""
+class ObjectiveSpec:
+    """The two objectives (ramp, mainline), the safety constraint and the choice on the front."""
 
     delay_offset_s: float = field(default=5.0, metadata={"range": (0.0, 100.0), "open": "lo", "unit": "s"})
     """c: keeps the log ratio of small delays (1A mainline ~1 s) from dominating."""
-    throughput_weight: float = field(default=1.0, metadata={"range": (0.0, 100.0)})
+    throughput_weight: float = field(default=0.25, metadata={"range": (0.0, 100.0)})
+    """Weight of the 2C throughput term in the mainline objective."""
     throughput_scale_vph: float = field(
         default=100.0, metadata={"range": (0.0, 10000.0), "open": "lo", "unit": "veh/h"}
     )
-    unsafe_weight: float = field(default=1.0, metadata={"range": (0.0, 1000.0)})
-    """Per collision or teleport per run."""
-    emergency_brake_weight: float = field(default=0.02, metadata={"range": (0.0, 1000.0)})
-    """Per emergency brake per run."""
+    max_unsafe_per_run: float = field(default=0.1, metadata={"range": (0.0, 100.0)})
+    """Constraint: collisions plus teleports per run; a trial above it is infeasible (never chosen)."""
+    choice: str = "minmax"
 
 
 @dataclass(frozen=True)
@@ -65,12 +73,20 @@ class CalibrationSpec:
     duration_s: float
     trials: int
     parameters: tuple[ParameterSpec, ...]
-    loss: LossSpec
+    objectives: ObjectiveSpec
+    sampler: str = "tpe"
+    startup_trials: int = 10
+    """TPE: random trials before the model (optuna ``n_startup_trials``); enqueued starts count."""
+    population: int = 16
+    """NSGA-II: the population size (optuna ``population_size``)."""
     sampler_seed: int = 0
-    start: dict[str, float] = field(default_factory=dict)
-    """First trial's values (e.g. the probe of SUMO-NOTES), by parameter key."""
+    starts: tuple[dict[str, float], ...] = ()
+    """First trials' values (e.g. the probes of SUMO-NOTES), by parameter key; missing keys are sampled."""
     base_behaviour: str = "sumo-default"
     """Profile whose values the fitted keys replace (every other key stays as in it)."""
+    seed_study: str = ""
+    """A batch spec (name or path) of base runs over many seeds: the noise of the objectives against the
+    number of seeds a trial runs, drawn in the convergence figure."""
 
 
 def load_calibration_spec(path: Path) -> CalibrationSpec:
@@ -82,7 +98,8 @@ def load_calibration_spec(path: Path) -> CalibrationSpec:
     where = str(path)
     allowed = {
         "name", "description", "scenarios", "validation_scenarios", "seeds", "validation_seeds",
-        "duration_s", "trials", "sampler_seed", "start", "loss", "parameter", "base_behaviour",
+        "duration_s", "trials", "sampler", "startup_trials", "population", "sampler_seed", "starts",
+        "objectives", "parameter", "base_behaviour", "seed_study",
     }  # fmt: skip
     unknown = sorted(set(data) - allowed)
     if unknown:
@@ -114,7 +131,15 @@ def load_calibration_spec(path: Path) -> CalibrationSpec:
         raise ConfigError(f"{where}: [[parameter]] repeats a key")
     data["parameters"] = params
     del data["parameter"]
-    data["loss"] = from_mapping(LossSpec, data.get("loss", {}), f"{where} [loss]")
+    data["objectives"] = from_mapping(ObjectiveSpec, data.get("objectives", {}), f"{where} [objectives]")
+    if data["objectives"].choice not in CHOICES:
+        raise ConfigError(
+            f"{where} [objectives]: choice = {data['objectives'].choice!r}; allowed: {', '.join(CHOICES)}"
+        )
+    starts = data.get("starts", [])
+    if not (isinstance(starts, list) and all(isinstance(s, dict) for s in starts)):
+        raise ConfigError(f"{where}: starts: expected an array of tables (parameter key = value)")
+    data["starts"] = tuple(starts)
     data.setdefault("description", "")
     data.setdefault("validation_scenarios", [])
     data.setdefault("validation_seeds", [])
@@ -136,7 +161,24 @@ def load_calibration_spec(path: Path) -> CalibrationSpec:
     for name in (*spec.scenarios, *spec.validation_scenarios):
         load_scenario(name)
     load_behaviour(spec.base_behaviour)
-    unknown_start = sorted(set(spec.start) - {p.key for p in params})
-    if unknown_start:
-        raise ConfigError(f"{where}: start: {unknown_start[0]!r} is not a [[parameter]] key")
+    for i, start in enumerate(spec.starts):
+        unknown_start = sorted(set(start) - {p.key for p in params})
+        if unknown_start:
+            raise ConfigError(f"{where}: starts #{i + 1}: {unknown_start[0]!r} is not a [[parameter]] key")
+        for p in params:
+            if p.key in start and not p.low <= start[p.key] <= p.high:
+                raise ConfigError(
+                    f"{where}: starts #{i + 1}: {p.key} = {start[p.key]!r}; allowed [{p.low:g}, {p.high:g}]"
+                )
+    if spec.sampler not in SAMPLERS:
+        raise ConfigError(f"{where}: sampler = {spec.sampler!r}; allowed: {', '.join(SAMPLERS)}")
+    for key, value in (("startup_trials", spec.startup_trials), ("population", spec.population)):
+        if not (isinstance(value, int) and value >= 2):
+            raise ConfigError(f"{where}: {key} = {value!r}; allowed a whole number >= 2")
+    if spec.seed_study:
+        from comc_sim.experiments.spec import load_spec
+
+        study = load_spec(spec.seed_study)
+        if study.controllers != ("base",):
+            raise ConfigError(f'{where}: seed_study {spec.seed_study!r}: controllers must be ["base"]')
     return spec
