@@ -66,7 +66,7 @@ def test_bad_profiles_name_file_key_and_range(tmp_path: Path, body: str, message
 
 def test_unknown_profile_name_lists_the_builtins() -> None:
     with pytest.raises(
-        ConfigError, match=r"'calibratd': no such profile; built-in: calibrated, sumo-default"
+        ConfigError, match=r"'calibratd': no such profile; built-in: calibrated, calibrated-v1, sumo-default"
     ):
         load_scenario("1A", "calibratd")
 

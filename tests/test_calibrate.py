@@ -21,6 +21,7 @@ from comc_sim.experiments.calibrate import (
 )
 from comc_sim.experiments.calibration_report import choose, seed_noise
 from comc_sim.experiments.report import load_paper_results
+from comc_sim.experiments.spec import load_spec
 
 HEAD = 'name = "t"\nscenarios = ["1A"]\nseeds = [101]\nduration_s = 150.0\ntrials = 2\n'
 PARAM = '[[parameter]]\nkey = "lane_change.lc_assertive"\nlow = 1.0\nhigh = 2.0\nreason = "r"\n'
@@ -71,6 +72,10 @@ def test_shipped_spec_follows_the_protocol() -> None:
     assert not set(spec.seeds) & set(range(1, 11)) and not set(spec.validation_seeds) & set(range(1, 11))
     assert spec.duration_s == 3600.0
     assert all(p.table == "lane_change" for p in spec.parameters)
+    assert spec.sampler in ("tpe", "nsga2") and len(spec.parameters) == 8 and spec.starts
+    # the seed study measures the noise at the trials' own seeds, and none of them is held out
+    study = load_spec(spec.seed_study)
+    assert set(spec.seeds) <= set(study.seeds) and not set(study.seeds) & set(spec.validation_seeds)
 
 
 def test_objectives_by_hand() -> None:

@@ -59,7 +59,9 @@ def _base_plots(scenario: str) -> tuple[Action, ...]:
     )
 
 
-CALIBRATION_FILES = ("calibration.toml", "convergence.png", "fit.csv", "fit.md", "trials.csv")
+CALIBRATION_FILES = (
+    "calibration.toml", "convergence.png", "fit.csv", "fit.md", "front.png", "seed_noise.csv", "trials.csv",
+)  # fmt: skip
 """What results/calibration keeps of a calibration study."""
 
 ADAPTIVE_BATCHES = ("adaptive-peak", "adaptive-peak-on", "adaptive-1a", "adaptive-steady", "adaptive-surge")
@@ -77,6 +79,7 @@ STEPS: tuple[Step, ...] = (
             ),
             Publish("calibration", "calibration", CALIBRATION_FILES[1:]),
             Copy("experiments/calibration.toml", "calibration"),
+            Copy("experiments/calibration-seeds.toml", "calibration"),
         ),
         on_purpose=True,
     ),
