@@ -42,8 +42,8 @@ BAD_SPECS = [
     (HEAD + 'validation_scenarios = ["1A"]\n' + PARAM, r"validation_scenarios repeat calibration scenarios"),
     (HEAD, r"parameter: missing"),
     (
-        HEAD + PARAM + "[objectives]\nmax_unsafe_per_run = -1.0\n",
-        r"\[objectives\]\.max_unsafe_per_run: -1\.0 is out of range",
+        HEAD + PARAM + "[objectives]\nmax_teleports_per_run = -1.0\n",
+        r"\[objectives\]\.max_teleports_per_run: -1\.0 is out of range",
     ),
     (HEAD + PARAM + '[objectives]\nchoice = "best"\n', r"choice = 'best'; allowed: minmax"),
     (HEAD + 'sampler = "cmaes"\n' + PARAM, r"sampler = 'cmaes'; allowed: tpe, nsga2"),
@@ -94,9 +94,9 @@ def test_objectives_by_hand() -> None:
     assert terms["mainline_delay"] == pytest.approx(main_2c / 2)
     assert terms["throughput"] == pytest.approx(0.25)  # 100 veh/h above 2128.5, scale 100, weight 0.25
     assert terms["mainline"] == pytest.approx(main_2c / 2 + 0.25)
-    assert terms["unsafe_per_run"] == pytest.approx(2 / 4) and terms["emergency_per_run"] == pytest.approx(
-        1.0
-    )
+    assert terms["unsafe_per_run"] == pytest.approx(2 / 4)
+    assert terms["emergency_per_run"] == pytest.approx(1.0)
+    assert terms["collisions_per_run"] == pytest.approx(1 / 4) == terms["teleports_per_run"]
 
 
 def test_choice_is_the_feasible_front_point_with_the_smallest_worse_objective() -> None:

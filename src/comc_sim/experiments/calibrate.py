@@ -16,8 +16,9 @@ Objectives (lower is better), over the calibration scenarios S, delays as means 
     mainline = mean_s ln((main_s + c) / (paper_main_s + c))^2 + w_q ((q_2C - paper_q_2C) / scale_q)^2
 
 with delays as the tables report them (section + insertion wait, :data:`comc_sim.sim.metrics.DELAY_BASIS`).
-Constraint: (collisions + teleports) / runs <= ``max_unsafe_per_run`` (a base that matches by
-crashing is no fit). A trial with a failed run gets :data:`FAILED_LOSS` on both objectives.
+Constraints: collisions / runs <= ``max_collisions_per_run`` and teleports / runs <=
+``max_teleports_per_run`` (a base that matches by crashing, or by removing stuck mergers, is no
+fit). A trial with a failed run gets :data:`FAILED_LOSS` on both objectives.
 :mod:`comc_sim.experiments.calibration_report` picks the profile from the front and writes the tables.
 """
 
@@ -146,13 +147,16 @@ def objective_terms(results: pd.DataFrame, paper: Any, obj: ObjectiveSpec) -> di
         "mainline_delay": main_delay,
         "throughput": obj.throughput_weight * throughput_term,
         "unsafe_per_run": float(results["collisions"].sum() + results["teleports"].sum()) / runs,
+        "collisions_per_run": float(results["collisions"].sum()) / runs,
+        "teleports_per_run": float(results["teleports"].sum()) / runs,
         "emergency_per_run": float(results["emergency_brakes"].sum()) / runs,
     }
 
 
 FAILED_TERMS = {
     "ramp": FAILED_LOSS, "mainline": FAILED_LOSS, "mainline_delay": math.nan, "throughput": math.nan,
-    "unsafe_per_run": math.nan, "emergency_per_run": math.nan,
+    "unsafe_per_run": math.nan, "collisions_per_run": math.nan, "teleports_per_run": math.nan,
+    "emergency_per_run": math.nan,
 }  # fmt: skip
 """The terms of a trial with a failed run."""
 
@@ -239,10 +243,12 @@ def calibrate(
             trial.set_user_attr(name, value)
         trial.set_user_attr("profile", profile_id(values))
         trial.set_user_attr("results", results.to_dict(orient="records"))
-        unsafe = terms["unsafe_per_run"]
-        trial.set_constraint(
-            "unsafe", 1.0 if math.isnan(unsafe) else unsafe - spec.objectives.max_unsafe_per_run
-        )
+        for count, limit in (
+            ("collisions", spec.objectives.max_collisions_per_run),
+            ("teleports", spec.objectives.max_teleports_per_run),
+        ):
+            value = terms[f"{count}_per_run"]
+            trial.set_constraint(count, 1.0 if math.isnan(value) else value - limit)
         return tuple(terms[name] for name in OBJECTIVES)
 
     done = len(completed(study))

@@ -15,7 +15,10 @@ import pandas as pd
 
 from comc_sim.experiments.calibration_spec import CalibrationSpec
 
-TERMS = ("ramp", "mainline", "mainline_delay", "throughput", "unsafe_per_run", "emergency_per_run")
+TERMS = (
+    "ramp", "mainline", "mainline_delay", "throughput", "unsafe_per_run", "collisions_per_run",
+    "teleports_per_run", "emergency_per_run",
+)  # fmt: skip
 """The trial attributes the trials table keeps (the two objectives first)."""
 
 PER_SCENARIO = ("mainline_delay_s", "ramp_delay_s", "throughput_vph")
@@ -155,12 +158,14 @@ def fit_markdown(
         "",
         f"{len(trials)} trials ({spec.sampler}, {len(spec.parameters)} keys), "
         f"{int(trials['feasible'].sum())} "
-        f"feasible (collisions + teleports <= {spec.objectives.max_unsafe_per_run:g} per run), "
+        f"feasible (per run: collisions <= {spec.objectives.max_collisions_per_run:g}, teleports <= "
+        f"{spec.objectives.max_teleports_per_run:g}), "
         f"{len(front)} on the feasible Pareto front (front.png).",
         f"Chosen: trial #{int(chosen['trial'])}, {feasible}, by `{spec.objectives.choice}` (the front's "
         f"trial whose worse objective is smallest): ramp {chosen['ramp']:.4f}, mainline "
         f"{chosen['mainline']:.4f} (delay {chosen['mainline_delay']:.4f} + 2C throughput "
-        f"{chosen['throughput']:.4f}); {chosen['unsafe_per_run']:.3f} collisions + teleports and "
+        f"{chosen['throughput']:.4f}); per run {chosen['collisions_per_run']:.3f} collisions, "
+        f"{chosen['teleports_per_run']:.3f} teleports and "
         f"{chosen['emergency_per_run']:.2f} emergency brakes per run.",
         f"Runs: controller base, {spec.duration_s:g} s; delay = section + insertion wait. Calibration "
         f"scenarios {', '.join(spec.scenarios)}; validation {', '.join(spec.validation_scenarios) or '-'}.",
@@ -185,13 +190,13 @@ def fit_markdown(
             f"| {int(r['teleports'])} | {int(r['emergency_brakes'])} |"
         )
     lines += ["", "The feasible front (ramp against mainline objective):", "",
-              "| trial | ramp | mainline | unsafe per run | "
+              "| trial | ramp | mainline | collisions per run | teleports per run | "
               + " | ".join(p.key for p in spec.parameters) + " |",
-              "|---|---|---|---|" + "---|" * len(spec.parameters)]  # fmt: skip
+              "|---|---|---|---|---|" + "---|" * len(spec.parameters)]  # fmt: skip
     for _, r in front.sort_values("ramp").iterrows():
         vals = " | ".join(f"{r[p.key]:g}" for p in spec.parameters)
         lines.append(
             f"| {int(r['trial'])} | {r['ramp']:.4f} | {r['mainline']:.4f} "
-            f"| {r['unsafe_per_run']:.3f} | {vals} |"
+            f"| {r['collisions_per_run']:.3f} | {r['teleports_per_run']:.3f} | {vals} |"
         )
     return "\n".join(lines) + "\n"
