@@ -95,9 +95,18 @@ STEPS: tuple[Step, ...] = (
     Step(
         "paper",
         "The paper's experiment: six scenarios x {base, CoMC, ALINEA} x 10 seeds x 7200 s; Tables V and "
-        "VI, Figs. 5-9, safety (experiments/paper.toml).",
-        _batch("paper"),
+        "VI, Figs. 5-9, safety (experiments/paper.toml), and the collisions and emergency brakes by class.",
+        (
+            *_batch("paper"),
+            ("python", "scripts/base_safety.py", "{work}/paper", "--compare", "comc-oracle", "alinea"),
+            Publish("paper", "paper", ("base_safety.csv", "base_safety.md")),
+        ),
         after=("calibration",),
+        notes=(
+            "- `base_safety.csv`, `base_safety.md`: every collision and emergency brake of the base runs,",
+            "  classed by place, streams and lane changes (scripts/base_safety.py; docs/testbed.md), and the",
+            "  counts by class for base, CoMC and ALINEA.",
+        ),
     ),
     Step(
         "reference",

@@ -1,0 +1,43 @@
+"""scripts/base_safety.py on a real base run: every counted event is classed and placed on the corridor."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+from comc_sim import run_scenario
+
+SCRIPT = Path(__file__).parents[1] / "scripts" / "base_safety.py"
+
+
+def load_script() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("base_safety", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["base_safety"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.integration
+def test_every_emergency_brake_of_a_real_run_is_classed(tmp_path: Path) -> None:
+    script = load_script()
+    run_dir = tmp_path / "batch" / "runs" / "2C-base-s7"
+    run_scenario("2C", "base", seed=7, duration_s=900.0, out_dir=run_dir)
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["emergency_brakes"] > 0  # the regression reference's 2C base run brakes 3 times
+    events = script.classify(script.complete_runs(tmp_path / "batch", "base"))
+    brakes = events[events["kind"] == "emergency_brake"]
+    assert len(brakes) == summary["emergency_brakes"]
+    assert (events["kind"] == "collision").sum() == summary["collisions"]
+    assert set(events["class"]) <= set(script.CLASSES)
+    assert set(brakes["section"]) <= {"ramp", "acc_0", "acc_1", "main_up", "main_down", "junction"}
+    text = script.report(tmp_path / "batch", "base", tmp_path / "base_safety.csv")
+    n = summary["emergency_brakes"]
+    assert f"emergency_brake: {n} classed / {n} in summary.json" in text
+    assert (tmp_path / "base_safety.csv").is_file()
