@@ -16,9 +16,10 @@ Objectives (lower is better), over the calibration scenarios S, delays as means 
     mainline = mean_s ln((main_s + c) / (paper_main_s + c))^2 + w_q ((q_2C - paper_q_2C) / scale_q)^2
 
 with delays as the tables report them (section + insertion wait, :data:`comc_sim.sim.metrics.DELAY_BASIS`).
-Constraints: collisions / runs <= ``max_collisions_per_run`` and teleports / runs <=
-``max_teleports_per_run`` (a base that matches by crashing, or by removing stuck mergers, is no
-fit). A trial with a failed run gets :data:`FAILED_LOSS` on both objectives.
+Constraints, per run: collisions <= ``max_collisions_per_run``, teleports <=
+``max_teleports_per_run``, emergency brakes <= ``max_emergency_brakes_per_run`` (a base that
+matches by crashing, by removing stuck mergers or by braking hard is no fit). A trial with a
+failed run gets :data:`FAILED_LOSS` on both objectives.
 :mod:`comc_sim.experiments.calibration_report` picks the profile from the front and writes the tables.
 """
 
@@ -246,6 +247,7 @@ def calibrate(
         for count, limit in (
             ("collisions", spec.objectives.max_collisions_per_run),
             ("teleports", spec.objectives.max_teleports_per_run),
+            ("emergency", spec.objectives.max_emergency_brakes_per_run),
         ):
             value = terms[f"{count}_per_run"]
             trial.set_constraint(count, 1.0 if math.isnan(value) else value - limit)

@@ -159,7 +159,8 @@ def fit_markdown(
         f"{len(trials)} trials ({spec.sampler}, {len(spec.parameters)} keys), "
         f"{int(trials['feasible'].sum())} "
         f"feasible (per run: collisions <= {spec.objectives.max_collisions_per_run:g}, teleports <= "
-        f"{spec.objectives.max_teleports_per_run:g}), "
+        f"{spec.objectives.max_teleports_per_run:g}, emergency brakes <= "
+        f"{spec.objectives.max_emergency_brakes_per_run:g}), "
         f"{len(front)} on the feasible Pareto front (front.png).",
         f"Chosen: trial #{int(chosen['trial'])}, {feasible}, by `{spec.objectives.choice}` (the front's "
         f"trial whose worse objective is smallest): ramp {chosen['ramp']:.4f}, mainline "

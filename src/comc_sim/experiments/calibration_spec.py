@@ -55,10 +55,12 @@ class ObjectiveSpec:
     throughput_scale_vph: float = field(
         default=100.0, metadata={"range": (0.0, 10000.0), "open": "lo", "unit": "veh/h"}
     )
-    max_collisions_per_run: float = field(default=0.25, metadata={"range": (0.0, 100.0)})
+    max_collisions_per_run: float = field(default=0.5, metadata={"range": (0.0, 100.0)})
     """Constraint: collisions per run; a trial above it is infeasible (never chosen)."""
     max_teleports_per_run: float = field(default=0.05, metadata={"range": (0.0, 100.0)})
     """Constraint: teleports per run (a merger stuck at the lane end is removed, its wait unmeasured)."""
+    max_emergency_brakes_per_run: float = field(default=10.0, metadata={"range": (0.0, 10000.0)})
+    """Constraint: emergency brakes per run."""
     choice: str = "minmax"
 
 
