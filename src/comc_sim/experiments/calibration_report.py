@@ -43,7 +43,7 @@ def trials_table(spec: CalibrationSpec, trials: Sequence[Any], front: Collection
         rows.append(row)
     table = pd.DataFrame(rows).sort_values("trial", ignore_index=True)
     table["minmax"] = table[["ramp", "mainline"]].max(axis=1)
-    table["best_minmax_so_far"] = table["minmax"].where(table["feasible"]).cummin()
+    table["best_minmax_so_far"] = table["minmax"].where(table["feasible"]).cummin().ffill()
     return table
 
 

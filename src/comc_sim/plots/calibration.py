@@ -26,7 +26,7 @@ def plot_convergence(
     """
     with plt.rc_context(PAPER_RC):
         panels = 2 if not noise.empty else 1
-        fig, axes = plt.subplots(1, panels, figsize=(3.5 * panels, 2.8), squeeze=False)
+        fig, axes = plt.subplots(1, panels, figsize=(3.9 * panels, 3.0), squeeze=False)
         if not noise.empty:
             ax = axes[0, 0]
             spread = noise.dropna(subset=["sd"])
@@ -56,6 +56,7 @@ def plot_convergence(
         ax.legend(fontsize="x-small")
         if title:
             fig.suptitle(title, fontsize="small")
+        fig.tight_layout()
         fig.savefig(out)
         plt.close(fig)
     return out
