@@ -266,6 +266,23 @@ def contact_kind(collider_speed_mps: float) -> str:
     return "creep" if collider_speed_mps < CREEP_SPEED_MPS else "moving"
 
 
+def make_event(
+    run: Run, kind: str, time_s: float, lane: str, pos_m: float, pair: tuple[str, str | None],
+    changes: tuple[RecentChange, RecentChange], speeds: tuple[float, float], contact: str, decel_mps2: float,
+) -> Event:
+    """One classed event: ``pair`` is (the vehicle that hit or braked, the one ahead), ``changes`` theirs."""
+    section = SECTIONS.get(lane, "junction")
+    (veh, ahead_veh), (ego, ahead) = pair, changes
+    return Event(
+        run=run.name, scenario=run.scenario, seed=run.seed, kind=kind, time_s=time_s, lane=lane,
+        section=section, pos_m=pos_m, vehicles=f"{veh}>{ahead_veh or '-'}",
+        streams=f"{stream_of(run, veh)}>{stream_of(run, ahead_veh)}",
+        ego_changed_lane=ego.changed, ahead_changed_lane=ahead.changed, ego_lane_change_s=ego.at_s,
+        ahead_lane_change_s=ahead.at_s, speed_mps=speeds[0], speed_diff_mps=speeds[0] - speeds[1],
+        contact=contact, decel_mps2=decel_mps2, event_class=event_class(section, ego, ahead),
+    )  # fmt: skip
+
+
 def collisions(run: Run, run_dir: Path) -> list[Event]:
     """The run's collisions (``collisions.csv``), classed."""
     table = pd.read_csv(run_dir / "collisions.csv")
@@ -274,33 +291,10 @@ def collisions(run: Run, run_dir: Path) -> list[Event]:
     colliders, victims, lanes = (table[c].astype(str).tolist() for c in ("collider", "victim", "lane"))
     times, positions = (table[c].astype(float).tolist() for c in ("time_s", "pos_m"))
     for collider, victim, lane, t, pos in zip(colliders, victims, lanes, times, positions, strict=True):
-        section = SECTIONS.get(lane, "junction")
-        ego = recent_change(run, collider, t, lane)
-        ahead = recent_change(run, victim, t, lane)
-        v_collider, v_victim = speeds.get((collider, victim, round(t, 3)), (math.nan, math.nan))
-        out.append(
-            Event(
-                run=run.name,
-                scenario=run.scenario,
-                seed=run.seed,
-                kind="collision",
-                time_s=t,
-                lane=lane,
-                section=section,
-                pos_m=pos,
-                vehicles=f"{collider}>{victim}",
-                streams=f"{stream_of(run, collider)}>{stream_of(run, victim)}",
-                ego_changed_lane=ego.changed,
-                ahead_changed_lane=ahead.changed,
-                ego_lane_change_s=ego.at_s,
-                ahead_lane_change_s=ahead.at_s,
-                speed_mps=v_collider,
-                speed_diff_mps=v_collider - v_victim,
-                contact=contact_kind(v_collider),
-                decel_mps2=math.nan,
-                event_class=event_class(section, ego, ahead),
-            )
-        )
+        changes = (recent_change(run, collider, t, lane), recent_change(run, victim, t, lane))
+        v = speeds.get((collider, victim, round(t, 3)), (math.nan, math.nan))
+        pair = (collider, victim)
+        out.append(make_event(run, "collision", t, lane, pos, pair, changes, v, contact_kind(v[0]), math.nan))
     return out
 
 
@@ -310,33 +304,11 @@ def emergency_brakes(run: Run, run_dir: Path) -> list[Event]:
     out = []
     for m in EMERGENCY.finditer(log):
         veh, lane, t = m["veh"], m["lane"], float(m["time"])
-        section = SECTIONS.get(lane, "junction")
         leader, v_own, v_leader = leader_at(run, veh, t, lane)
-        ego = recent_change(run, veh, t, lane)
-        ahead = recent_change(run, leader, t)
-        out.append(
-            Event(
-                run=run.name,
-                scenario=run.scenario,
-                seed=run.seed,
-                kind="emergency_brake",
-                time_s=t,
-                lane=lane,
-                section=section,
-                pos_m=lane_pos_m(run, veh, t, lane),
-                vehicles=f"{veh}>{leader or '-'}",
-                streams=f"{stream_of(run, veh)}>{stream_of(run, leader)}",
-                ego_changed_lane=ego.changed,
-                ahead_changed_lane=ahead.changed,
-                ego_lane_change_s=ego.at_s,
-                ahead_lane_change_s=ahead.at_s,
-                speed_mps=v_own,
-                speed_diff_mps=v_own - v_leader,
-                contact="",
-                decel_mps2=float(m["decel"]),
-                event_class=event_class(section, ego, ahead),
-            )
-        )
+        changes = (recent_change(run, veh, t, lane), recent_change(run, leader, t))
+        pos = lane_pos_m(run, veh, t, lane)
+        v, decel = (v_own, v_leader), float(m["decel"])
+        out.append(make_event(run, "emergency_brake", t, lane, pos, (veh, leader), changes, v, "", decel))
     return out
 
 
