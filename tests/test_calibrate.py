@@ -19,7 +19,7 @@ from comc_sim.experiments.calibrate import (
     objective_terms,
     profile_id,
 )
-from comc_sim.experiments.calibration_report import choose, seed_noise
+from comc_sim.experiments.calibration_report import choose, noise_tolerance, seed_noise
 from comc_sim.experiments.report import load_paper_results
 from comc_sim.experiments.spec import load_spec
 
@@ -106,6 +106,19 @@ def test_choice_is_the_feasible_front_point_with_the_smallest_worse_objective() 
     )  # fmt: skip
     table["minmax"] = table[["ramp", "mainline"]].max(axis=1)
     assert int(choose(table)["trial"]) == 1  # 3 is better on both, but unsafe
+    # within the seed noise 1 (0.25) and 2 (0.3) are tied: the smaller sum wins (2: 0.4 against 0.45)
+    assert int(choose(table, tolerance=0.06)["trial"]) == 2
+    assert int(choose(table, tolerance=0.04)["trial"]) == 1
+
+
+def test_noise_tolerance_is_the_larger_objectives_median_sd_scaled_past_the_study() -> None:
+    noise = pd.DataFrame(
+        {"profile": ["a", "b", "c"] * 2, "seeds": [4] * 6, "objective": ["ramp"] * 3 + ["main"] * 3,
+         "sd": [0.01, 0.02, 0.03, 0.1, 0.3, 0.2]}
+    )  # fmt: skip
+    assert noise_tolerance(noise, 4) == pytest.approx(0.2)
+    assert noise_tolerance(noise, 16) == pytest.approx(0.1)  # 1/sqrt(k) beyond the study's 4 seeds
+    assert noise_tolerance(pd.DataFrame(), 6) == 0.0
 
 
 def test_seed_noise_shrinks_with_seeds_and_is_zero_without_noise() -> None:

@@ -298,6 +298,7 @@ def finish(
         choose,
         fit_markdown,
         fit_table,
+        noise_tolerance,
         seed_noise,
         trials_table,
     )
@@ -307,7 +308,15 @@ def finish(
     paper = load_paper_results()
     trials = trials_table(spec, completed(study), {t.number for t in study.best_trials})
     trials.to_csv(out / "trials.csv", index=False)
-    chosen = choose(trials, spec.objectives.choice)
+    noise = pd.DataFrame()
+    if spec.seed_study:
+        runs = seed_study_runs(spec, out)
+        noise = seed_noise(runs, lambda means: {
+            k: v for k, v in objective_terms(means, paper, spec.objectives).items() if k in OBJECTIVES
+        })  # fmt: skip
+        noise.to_csv(out / "seed_noise.csv", index=False)
+    tolerance = noise_tolerance(noise, len(spec.seeds))
+    chosen = choose(trials, spec.objectives.choice, tolerance)
     best = next(t for t in completed(study) if t.number == int(chosen["trial"]))
     values = {p.key: float(best.params[p.key]) for p in spec.parameters}
     tables = profile_tables(spec, values)
@@ -332,14 +341,7 @@ def finish(
         valid_results = scenario_results(out / "batch", batch.tasks())
     fit = fit_table(spec, paper, calib_results, valid_results)
     fit.to_csv(out / "fit.csv", index=False)
-    noise = pd.DataFrame()
-    if spec.seed_study:
-        runs = seed_study_runs(spec, out)
-        noise = seed_noise(runs, lambda means: {
-            k: v for k, v in objective_terms(means, paper, spec.objectives).items() if k in OBJECTIVES
-        })  # fmt: skip
-        noise.to_csv(out / "seed_noise.csv", index=False)
-    (out / "fit.md").write_text(fit_markdown(spec, values, chosen, trials, fit))
+    (out / "fit.md").write_text(fit_markdown(spec, values, chosen, trials, fit, tolerance))
     title = f"comc calibrate: {spec.name}"
     figures = [
         plot_convergence(trials, noise, len(spec.seeds), out / "convergence.png", title=title),

@@ -47,16 +47,37 @@ def trials_table(spec: CalibrationSpec, trials: Sequence[Any], front: Collection
     return table
 
 
-def choose(table: pd.DataFrame, choice: str = "minmax") -> pd.Series:
-    """The chosen trial: on the feasible front, the one whose worse objective is smallest."""
+def choose(table: pd.DataFrame, choice: str = "minmax", tolerance: float = 0.0) -> pd.Series:
+    """The chosen trial: on the feasible front, the one whose worse objective is smallest.
+
+    Front trials whose worse objective is within ``tolerance`` of the smallest (the objectives' seed
+    noise, :func:`noise_tolerance`) are tied: seed noise cannot order them, and the tie goes to the
+    smallest sum of the two objectives (the better fit of all the targets together).
+    """
     if choice != "minmax":
         raise ValueError(f"choice {choice!r}; allowed: minmax")
     candidates = table[table["pareto"] & table["feasible"]]
     if candidates.empty:
         candidates = table  # no feasible trial: the least bad one, and fit.md says it is infeasible
-    position = int(np.argmin(candidates["minmax"].to_numpy()))
-    row: pd.Series = candidates.iloc[position]
+    tied = candidates[candidates["minmax"] <= candidates["minmax"].min() + tolerance]
+    position = int(np.argmin((tied["ramp"] + tied["mainline"]).to_numpy()))
+    row: pd.Series = tied.iloc[position]
     return row
+
+
+def noise_tolerance(noise: pd.DataFrame, seeds: int) -> float:
+    """The objectives' seed noise at ``seeds`` seeds a trial (0 without a seed study).
+
+    Per objective the median over the seed study's profiles of its SD, the larger of the two; beyond
+    the study's largest number of seeds the SD is scaled by 1/sqrt(k).
+    """
+    spread = noise.dropna(subset=["sd"]) if "sd" in noise else noise
+    if spread.empty:
+        return 0.0
+    k = min(seeds, int(spread["seeds"].max()))
+    at_k = spread[spread["seeds"] == k]
+    medians = at_k.groupby("objective")["sd"].median() * math.sqrt(k / seeds)
+    return float(medians.max())
 
 
 def fit_table(
@@ -149,9 +170,12 @@ def fit_markdown(
     chosen: pd.Series,
     trials: pd.DataFrame,
     fit: pd.DataFrame,
+    tolerance: float = 0.0,
 ) -> str:
     """The fit as a Markdown report: the study, the chosen profile and the table, ours [paper]."""
     front = trials[trials["pareto"] & trials["feasible"]]
+    tied = front[front["minmax"] <= front["minmax"].min() + tolerance] if not front.empty else front
+    ties = ", ".join(f"#{int(t)}" for t in tied["trial"])
     feasible = "feasible" if bool(chosen["feasible"]) else "INFEASIBLE (no trial met the safety constraint)"
     lines = [
         f"# Calibration `{spec.name}`: base case against the paper's base (Table VI)",
@@ -163,7 +187,8 @@ def fit_markdown(
         f"{spec.objectives.max_emergency_brakes_per_run:g}), "
         f"{len(front)} on the feasible Pareto front (front.png).",
         f"Chosen: trial #{int(chosen['trial'])}, {feasible}, by `{spec.objectives.choice}` (the front's "
-        f"trial whose worse objective is smallest): ramp {chosen['ramp']:.4f}, mainline "
+        f"trial whose worse objective is smallest; within the seed noise {tolerance:.3f} of it {ties} are "
+        f"tied, and the smallest sum of the two objectives wins): ramp {chosen['ramp']:.4f}, mainline "
         f"{chosen['mainline']:.4f} (delay {chosen['mainline_delay']:.4f} + 2C throughput "
         f"{chosen['throughput']:.4f}); per run {chosen['collisions_per_run']:.3f} collisions, "
         f"{chosen['teleports_per_run']:.3f} teleports and "
