@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from comc_sim.config import ConfigError
 from comc_sim.controllers.base import BaseController, Controller, Facade, LaneChanges, Role
 from comc_sim.corridor.scenario import RunScenario
 from comc_sim.planner.plan import Variant
@@ -65,11 +66,37 @@ def _alinea(scenario: RunScenario, seed: int) -> Controller:
     return AlineaController(scenario.alinea, accel_mps2=accel)
 
 
+ONE_LANE_ONLY = {
+    "comc": "it appoints F and releases platoons for one lane's flow; on more lanes nobody keeps the "
+    "left lanes' vehicles out of F's gap",
+    "comc-oracle": "its plan is for one lane's flow; on more lanes nobody keeps the left lanes' vehicles "
+    "out of F's gap",
+    "alinea": "its occupancy loop covers one lane",
+}
+"""Controllers that drive a one-lane freeway only, and why."""
+
+
+def _one_lane(name: str, factory: ControllerFactory) -> ControllerFactory:
+    """``factory``, refusing a scenario with more than one mainline lane with the reason why."""
+
+    def build(scenario: RunScenario, seed: int) -> Controller:
+        lanes = scenario.network.main_lanes
+        if lanes > 1:
+            raise ConfigError(
+                f"{scenario.source}: [network] main_lanes = {lanes}: controller {name!r} drives a "
+                f"one-lane freeway only ({ONE_LANE_ONLY[name]}); allowed main_lanes = 1, or controller 'base'"
+            )
+        return factory(scenario, seed)
+
+    build.__doc__ = factory.__doc__
+    return build
+
+
 CONTROLLERS: dict[str, ControllerFactory] = {
     "base": _base,
-    "comc": _comc,
-    "comc-oracle": _comc_oracle,
-    "alinea": _alinea,
+    "comc": _one_lane("comc", _comc),
+    "comc-oracle": _one_lane("comc-oracle", _comc_oracle),
+    "alinea": _one_lane("alinea", _alinea),
 }
 """Registered controllers by name."""
 

@@ -32,12 +32,14 @@ HDV_SUFFIX = "_hdv"
 
 @dataclass(frozen=True)
 class Arrival:
-    """One demanded vehicle: id, stream, desired depart time (s), and whether it is a CAV."""
+    """One demanded vehicle: id, stream, desired depart time (s), whether it is a CAV, its entry lane."""
 
     veh_id: str
     stream: str
     depart_s: float
     cav: bool = True
+    lane: int = 0
+    """SUMO lane index it enters on (0 the rightmost; a ramp vehicle's is 0)."""
 
     @property
     def vtype(self) -> str:
@@ -68,8 +70,9 @@ def poisson_times_s(flow_vph: float, duration_s: float, rng: np.random.Generator
 def arrivals(scenario: RunScenario, seed: int) -> list[Arrival]:
     """All demanded vehicles of a run, sorted by depart time (ties: mainline first)."""
     # The first two children drive the arrival times (as before mixed traffic existed); the next
-    # two, who is a CAV, so the same seed gives the same arrivals at every CAV share.
-    main_ss, ramp_ss, main_kind_ss, ramp_kind_ss = np.random.SeedSequence(seed).spawn(4)
+    # two, who is a CAV, so the same seed gives the same arrivals at every CAV share; the fifth, the
+    # mainline vehicles' lanes (drawn on a multi-lane freeway only).
+    main_ss, ramp_ss, main_kind_ss, ramp_kind_ss, lane_ss = np.random.SeedSequence(seed).spawn(5)
     duration_s = scenario.run.duration_s
     share = scenario.demand.cav_share
     out: list[Arrival] = []
@@ -84,9 +87,13 @@ def arrivals(scenario: RunScenario, seed: int) -> list[Arrival]:
         else:
             times = poisson_times_s(flow, duration_s, rng)
         cav = np.random.default_rng(kind_ss).random(len(times)) < share
+        lanes = np.zeros(len(times), dtype=np.int64)
+        if stream == "main" and scenario.network.multilane:
+            shares = scenario.demand.lane_shares(scenario.network.main_lanes)
+            lanes = np.random.default_rng(lane_ss).choice(len(shares), size=len(times), p=shares)
         out.extend(
-            Arrival(f"{stream}.{i}", stream, float(t), bool(c))
-            for i, (t, c) in enumerate(zip(times, cav, strict=True))
+            Arrival(f"{stream}.{i}", stream, float(t), bool(c), int(k))
+            for i, (t, c, k) in enumerate(zip(times, cav, lanes, strict=True))
         )
     out.sort(key=lambda a: (a.depart_s, a.stream != "main", int(a.veh_id.split(".")[1])))
     return out
@@ -159,7 +166,7 @@ def routes_xml(scenario: RunScenario, geometry: CorridorGeometry, demand: list[A
     for a in demand:
         lines.append(
             f'    <vehicle id="{a.veh_id}" type="{a.vtype}" route="{a.stream}" '
-            f'depart="{a.depart_s:.{DEPART_DECIMALS}f}" departLane="0" departPos="base" '
+            f'depart="{a.depart_s:.{DEPART_DECIMALS}f}" departLane="{a.lane}" departPos="base" '
             f'departSpeed="{speed}"/>'
         )
     lines.append("</routes>")

@@ -1,8 +1,11 @@
 """The case-study corridor of Section IV-A: a geometry dataclass, its plain XML and the netconvert build.
 
-A single-lane freeway (``main_up``) meets a single-lane on-ramp (``ramp``) at the merge point MP;
-both feed a two-lane acceleration-lane edge (``acc``) whose lane 0 is a dead end, followed by the
-single-lane ``main_down``. Connections are explicit (SUMO-NOTES: netconvert otherwise crosses them).
+A freeway of ``main_lanes`` lanes (``main_up``; one in the paper) meets a single-lane on-ramp
+(``ramp``) at the merge point MP; both feed the acceleration-lane edge (``acc``, one lane more than
+the freeway) whose lane 0 is a dead end, followed by ``main_down``. The acceleration lane joins the
+rightmost lane, the merge lane. Connections are explicit (SUMO-NOTES: netconvert otherwise crosses
+them). Lane indices count from the right, as SUMO's do: mainline lane k is lane k of ``main_up`` and
+``main_down`` and lane k + 1 of ``acc``.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ RAMP_END = "ramp_end"
 METER_NODE = "n_meter"
 """The ramp meter's node: a traffic light with the one connection ``ramp`` -> ``ramp_end``."""
 ACC = "acc"
-"""Two-lane edge of the acceleration lane (lane 0: dead-end acceleration lane, lane 1: through lane)."""
+"""Edge of the acceleration lane (lane 0: the dead-end acceleration lane, lanes 1.. the through lanes)."""
 MAIN_DOWN = "main_down"
 """Mainline edge downstream of the end of the acceleration lane."""
 
@@ -56,6 +59,14 @@ def default_network_dir() -> Path:
     return package.parents[1] / "networks"
 
 
+MAX_MAIN_LANES = 4
+"""Most mainline lanes a corridor may have."""
+
+KEEP_OUT = "authority"
+"""Lane ``changeRight`` value that lets no ordinary vehicle change right from the merge lane into the
+acceleration lane (an empty value would not forbid everyone: SUMO #15241)."""
+
+
 @dataclass(frozen=True)
 class CorridorGeometry:
     """Lengths (m) and design speeds (m/s) of the corridor; every position is relative to MP."""
@@ -78,6 +89,21 @@ class CorridorGeometry:
     """Design speed of the on-ramp."""
     ramp_meter_m: float = field(default=0.0, metadata={"range": (0.0, 5000.0), "unit": "m"})
     """Stop line of a ramp meter (a traffic light) this far upstream of MP; 0: no meter."""
+    main_lanes: int = field(default=1, metadata={"range": (1, MAX_MAIN_LANES), "unit": "lanes"})
+    """Mainline lanes upstream and downstream of the acceleration lane (1: the paper's freeway)."""
+
+    @property
+    def multilane(self) -> bool:
+        """Whether the freeway has more than one lane."""
+        return self.main_lanes > 1
+
+    def acc_lane_index(self, main_lane: int) -> int:
+        """Lane index on ``acc`` of mainline lane ``main_lane`` (lane 0 there is the acceleration lane)."""
+        return main_lane + 1
+
+    def main_lane_of(self, edge: str, lane_index: int) -> int:
+        """Mainline lane of a SUMO lane index on a mainline edge; -1 for the acceleration lane."""
+        return lane_index - 1 if edge == ACC else lane_index
 
     @property
     def metered(self) -> bool:
@@ -193,28 +219,41 @@ def plain_xml(geometry: CorridorGeometry) -> dict[str, str]:
         nod.append(f'    <node id="{node_id}" x="{x:.3f}" y="{y:.3f}" type="{kind}" radius="0"/>')
     nod.append("</nodes>")
     ramp_to = METER_NODE if g.metered else "n_mp"
+    lanes = g.main_lanes
     edges = [
-        (MAIN_UP, "n_main_start", "n_mp", 1, g.main_speed_mps, g.upstream_m, 3),
+        (MAIN_UP, "n_main_start", "n_mp", lanes, g.main_speed_mps, g.upstream_m, 3),
         (RAMP, "n_ramp_start", ramp_to, 1, g.ramp_speed_mps, g.ramp_m - g.ramp_meter_m, 2),
-        (ACC, "n_mp", "n_acc_end", 2, g.main_speed_mps, g.acc_lane_m, 3),
-        (MAIN_DOWN, "n_acc_end", "n_main_end", 1, g.main_speed_mps, g.downstream_m, 3),
+        (ACC, "n_mp", "n_acc_end", lanes + 1, g.main_speed_mps, g.acc_lane_m, 3),
+        (MAIN_DOWN, "n_acc_end", "n_main_end", lanes, g.main_speed_mps, g.downstream_m, 3),
     ]
     if g.metered:
         edges.append((RAMP_END, METER_NODE, "n_mp", 1, g.ramp_speed_mps, g.ramp_meter_m, 2))
     edg = ["<edges>"]
-    for edge_id, frm, to, lanes, speed, length, prio in edges:
-        edg.append(
-            f'    <edge id={quoteattr(edge_id)} from={quoteattr(frm)} to={quoteattr(to)} numLanes="{lanes}"'
-            f' speed="{speed:.6f}" length="{length:.3f}" priority="{prio}"/>'
+    for edge_id, frm, to, count, speed, length, prio in edges:
+        head = (
+            f'    <edge id={quoteattr(edge_id)} from={quoteattr(frm)} to={quoteattr(to)} numLanes="{count}"'
+            f' speed="{speed:.6f}" length="{length:.3f}" priority="{prio}"'
         )
+        if edge_id == ACC and g.multilane:
+            # On one lane, lcKeepRight = lcSpeedGain = 0 keep mainline vehicles out of the acceleration
+            # lane; on more, those return to SUMO's values, and the merge lane forbids the change.
+            edg.append(head + ">")
+            edg.append(f'        <lane index="{g.acc_lane_index(0)}" changeRight="{KEEP_OUT}"/>')
+            edg.append("    </edge>")
+        else:
+            edg.append(head + "/>")
     edg.append("</edges>")
     ramp_in = RAMP_END if g.metered else RAMP
-    con = [
-        "<connections>",
-        f'    <connection from="{MAIN_UP}" to="{ACC}" fromLane="0" toLane="1"/>',
-        f'    <connection from="{ramp_in}" to="{ACC}" fromLane="0" toLane="0"/>',
-        f'    <connection from="{ACC}" to="{MAIN_DOWN}" fromLane="1" toLane="0"/>',
-    ]
+    con = ["<connections>"]
+    con.extend(
+        f'    <connection from="{MAIN_UP}" to="{ACC}" fromLane="{k}" toLane="{g.acc_lane_index(k)}"/>'
+        for k in range(lanes)
+    )
+    con.append(f'    <connection from="{ramp_in}" to="{ACC}" fromLane="0" toLane="0"/>')
+    con.extend(
+        f'    <connection from="{ACC}" to="{MAIN_DOWN}" fromLane="{g.acc_lane_index(k)}" toLane="{k}"/>'
+        for k in range(lanes)
+    )
     if g.metered:
         con.append(f'    <connection from="{RAMP}" to="{RAMP_END}" fromLane="0" toLane="0"/>')
     con.append("</connections>")

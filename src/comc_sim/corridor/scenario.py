@@ -18,7 +18,7 @@ from comc_sim.config import ConfigError, from_mapping, path_or_builtin, read_tom
 from comc_sim.corridor.adaptive_spec import AdaptiveSpec
 from comc_sim.corridor.behaviour import DEFAULT_BEHAVIOUR, Behaviour, load_behaviour
 from comc_sim.corridor.controller_specs import AlineaSpec
-from comc_sim.corridor.demand_profile import Profile, check_profile
+from comc_sim.corridor.demand_spec import DemandSpec
 from comc_sim.corridor.drivers import HdvSpec, LaneChangeSpec, W99Spec
 from comc_sim.corridor.network import CorridorGeometry
 from comc_sim.planner.inputs import PlannerParams, PlannerSpec, VehicleSpec, builtin_scenario_dir, mps_to_kmh
@@ -101,31 +101,6 @@ class CoMCSpec:
         if self.enforce_shockwave_gap is None:
             return self.shockwave_gap
         return "strict" if self.enforce_shockwave_gap else "off"
-
-
-@dataclass(frozen=True)
-class DemandSpec:
-    """Poisson demand (exponential headways) of the two streams."""
-
-    main_vph: float = field(metadata={"range": (0.0, 5000.0), "unit": "veh/h"})
-    ramp_vph: float = field(metadata={"range": (0.0, 5000.0), "unit": "veh/h"})
-    depart_speed: str = "desired"
-    """SUMO departSpeed: "desired" inserts at the design speed only when that is safe (else it waits)."""
-    cav_share: float = field(default=1.0, metadata={"range": (0.0, 1.0), "unit": ""})
-    """Share of CAVs in both streams; the others are human-driven (``[hdv]``), drawn per vehicle."""
-    main_profile: Profile = ()
-    """Time-varying mainline demand, ``[[start_s, flow_vph], ...]`` (:mod:`comc_sim.corridor.demand_profile`);
-    empty: constant ``main_vph``, which stays the nominal demand a fixed plan is made for."""
-    ramp_profile: Profile = ()
-    """Time-varying ramp demand, as ``main_profile``."""
-
-    def validate(self) -> None:
-        """Known departSpeed keywords only; well-formed profiles."""
-        check_profile("main_profile", self.main_profile)
-        check_profile("ramp_profile", self.ramp_profile)
-        allowed = ("desired", "max", "avg", "speedLimit", "last", "random")
-        if self.depart_speed not in allowed:
-            raise ConfigError(f"depart_speed = {self.depart_speed!r}; allowed {', '.join(allowed)}")
 
 
 @dataclass(frozen=True)
@@ -286,17 +261,20 @@ def _read_chain(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
 
 
 def builtin_scenario_names() -> list[str]:
-    """Names of the built-in simulation scenarios: the shipped files with ``extends`` or ``[demand]``.
+    """Names of the built-in simulation scenarios: the shipped files whose chain holds a ``[demand]``.
 
-    Batch specs, ``defaults.toml``, ``paper.toml`` and ``paper-results.toml`` are not scenarios.
+    Shared settings (``defaults.toml``, ``multilane.toml``), ``paper.toml`` and ``paper-results.toml``
+    are not scenarios.
     """
     names = []
     for path in sorted(builtin_scenario_dir().glob("*.toml")):
         try:
             data = read_toml(path)
+            if "extends" in data:
+                data = _read_chain(path)
         except ConfigError:
             continue
-        if "extends" in data or "demand" in data:
+        if "demand" in data:
             names.append(path.stem)
     return names
 
@@ -387,6 +365,12 @@ def load_scenario(
     check_ramp(planner, network, control, where)
     check_cross_sections(network, run, where)
     check_border(network, run, where)
+    demand = from_mapping(DemandSpec, data["demand"], f"{where} [demand]")
+    if demand.main_lane_shares and len(demand.main_lane_shares) != network.main_lanes:
+        raise ConfigError(
+            f"{where} [demand] main_lane_shares: {len(demand.main_lane_shares)} shares for "
+            f"[network] main_lanes = {network.main_lanes}; allowed: one share per lane"
+        )
     scenario = RunScenario(
         name=name,
         source=str(path),
@@ -400,7 +384,7 @@ def load_scenario(
         control=control,
         comc=from_mapping(CoMCSpec, data.get("comc", {}), f"{where} [comc]"),
         alinea=from_mapping(AlineaSpec, data.get("alinea", {}), f"{where} [alinea]"),
-        demand=from_mapping(DemandSpec, data["demand"], f"{where} [demand]"),
+        demand=demand,
         run=run,
         sumo=from_mapping(SumoSpec, data.get("sumo", {}), f"{where} [sumo]"),
         behaviour=profile.name,

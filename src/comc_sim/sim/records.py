@@ -23,10 +23,12 @@ from comc_sim.corridor.scenario import RunScenario
 from comc_sim.sim.sumo_files import (  # the names of the files read here, for the readers' imports
     COLLISIONS,
     CROSS_SECTIONS,
+    LANE_CHANGES,
     PASSAGES,
     ROUTES,
     STATISTICS,
     TRIPINFO,
+    split_lane_detector,
 )
 
 
@@ -44,13 +46,18 @@ class RunRecords:
     trips: pd.DataFrame
     """veh, depart_s, insertion_delay_s, arrival_s (NaN if unfinished)."""
     passages: pd.DataFrame
-    """detector, veh, time_s: front bumper crossing a measured-section end."""
+    """detector, veh, time_s, lane: front bumper crossing a measured-section end (lane: the mainline lane)."""
     cross_sections: pd.DataFrame
-    """begin_s, end_s, dist_m, vehicles, flow_vph, speed_mps, harmonic_speed_mps."""
+    """begin_s, end_s, dist_m, vehicles, flow_vph, speed_mps, harmonic_speed_mps: all lanes together."""
+    lane_cross_sections: pd.DataFrame
+    """The same per mainline lane (``lane``, 0 the merge lane), with ``occupancy_pct``."""
     collisions: pd.DataFrame
     """time_s, collider, victim, type, lane, pos_m: one row per step of contact."""
     statistics: dict[str, float]
     """SUMO's run statistics (loaded, inserted, running, waiting, teleports, emergency_brakes, ...)."""
+    lane_changes: pd.DataFrame
+    """time_s, veh, stream, edge, from_lane, to_lane, x_m, speed_mps, reason: every lane change SUMO
+    made (:func:`read_lane_changes`; empty on a one-lane freeway, where SUMO is not asked for them)."""
 
 
 def _num(series: pd.Series) -> pd.Series:
@@ -98,11 +105,13 @@ def read_passages(path: Path) -> pd.DataFrame:
     """Front-bumper crossings ("enter" events) of the instant induction loops."""
     raw = _read_parquet(path, ["instantOut_state", "instantOut_id", "instantOut_vehID", "instantOut_time"])
     enter = raw[raw["instantOut_state"] == "enter"]
+    detectors = [split_lane_detector(d) for d in enter["instantOut_id"].astype(str)]
     return pd.DataFrame(
         {
-            "detector": enter["instantOut_id"].astype(str).to_numpy(),
+            "detector": [d for d, _ in detectors],
             "veh": enter["instantOut_vehID"].astype(str).to_numpy(),
             "time_s": _num(enter["instantOut_time"]).to_numpy(),
+            "lane": np.asarray([k for _, k in detectors], dtype=np.int64),
         }
     )
 
@@ -191,23 +200,50 @@ def _take(distinct: list[str], indices: pa.Array) -> pa.Array:
     return pa.array(distinct, pa.large_string()).take(indices)
 
 
-def read_cross_sections(path: Path) -> pd.DataFrame:
-    """E1 intervals per cross-section (speeds NaN where no vehicle passed)."""
+def read_lane_cross_sections(path: Path) -> pd.DataFrame:
+    """E1 intervals per cross-section and mainline lane (speeds NaN where no vehicle passed)."""
     raw = pd.read_parquet(path)
     speed = raw["interval_speed"].astype(float)
     harmonic = raw["interval_harmonicMeanSpeed"].astype(float)
+    detectors = [split_lane_detector(d) for d in raw["interval_id"].astype(str)]
     frame = pd.DataFrame(
         {
             "begin_s": raw["interval_begin"].astype(float),
             "end_s": raw["interval_end"].astype(float),
-            "dist_m": raw["interval_id"].astype(str).str.removeprefix("xs_").astype(float),
+            "dist_m": [float(d.removeprefix("xs_")) for d, _ in detectors],
+            "lane": np.asarray([k for _, k in detectors], dtype=np.int64),
             "vehicles": raw["interval_nVehContrib"].astype(int),
             "flow_vph": raw["interval_flow"].astype(float),
             "speed_mps": speed.where(speed >= 0),
             "harmonic_speed_mps": harmonic.where(harmonic >= 0),
+            "occupancy_pct": raw["interval_occupancy"].astype(float),
         }
     )
-    return frame.sort_values(["begin_s", "dist_m"], ignore_index=True)
+    return frame.sort_values(["begin_s", "dist_m", "lane"], ignore_index=True)
+
+
+def pool_lanes(lanes: pd.DataFrame) -> pd.DataFrame:
+    """Cross-section intervals of all lanes together; one lane's table is returned as it was.
+
+    Vehicles and flows add up; the speeds are the mean over every vehicle that passed, arithmetic
+    and harmonic.
+    """
+    columns = ["begin_s", "end_s", "dist_m", "vehicles", "flow_vph", "speed_mps", "harmonic_speed_mps"]
+    if lanes.empty or lanes["lane"].nunique() == 1:
+        return lanes[columns].reset_index(drop=True)
+    n = lanes["vehicles"]
+    work = lanes.assign(
+        weighted=(lanes["speed_mps"] * n).fillna(0.0),
+        inverse=(n / lanes["harmonic_speed_mps"]).where(n > 0, 0.0),
+    )
+    pooled = work.groupby(["begin_s", "end_s", "dist_m"], as_index=False).agg(
+        vehicles=("vehicles", "sum"), flow_vph=("flow_vph", "sum"), weighted=("weighted", "sum"),
+        inverse=("inverse", "sum"),
+    )  # fmt: skip
+    passed = pooled["vehicles"] > 0
+    pooled["speed_mps"] = (pooled["weighted"] / pooled["vehicles"]).where(passed)
+    pooled["harmonic_speed_mps"] = (pooled["vehicles"] / pooled["inverse"]).where(passed)
+    return pooled[columns].sort_values(["begin_s", "dist_m"], ignore_index=True)
 
 
 def read_collisions(path: Path) -> pd.DataFrame:
@@ -224,6 +260,31 @@ def read_collisions(path: Path) -> pd.DataFrame:
         for el in ET.parse(path).getroot().iter("collision")
     ]
     return pd.DataFrame(rows, columns=["time_s", "collider", "victim", "type", "lane", "pos_m"])
+
+
+LANE_CHANGE_COLUMNS = [
+    "time_s", "veh", "stream", "edge", "from_lane", "to_lane", "x_m", "speed_mps", "reason",
+]  # fmt: skip
+"""The lane-change table's columns: lanes are mainline lanes (0 the merge lane, -1 the acceleration lane)."""
+
+
+def read_lane_changes(path: Path, geometry: CorridorGeometry) -> pd.DataFrame:
+    """SUMO's lane-change output as a table (empty when the file is absent)."""
+    if not path.exists():
+        return pd.DataFrame({name: pd.Series(dtype=object) for name in LANE_CHANGE_COLUMNS})
+    rows = []
+    for el in ET.parse(path).getroot().iter("change"):
+        from_lane, to_lane = el.get("from", ""), el.get("to", "")
+        edge, _, from_index = from_lane.rpartition("_")
+        to_index = to_lane.rpartition("_")[2]
+        veh = el.get("id", "")
+        rows.append((
+            float(el.get("time", "nan")), veh, stream_of(veh), edge,
+            geometry.main_lane_of(edge, int(from_index)), geometry.main_lane_of(edge, int(to_index)),
+            geometry.x_m(edge, float(el.get("pos", "nan"))), float(el.get("speed", "nan")),
+            el.get("reason", ""),
+        ))  # fmt: skip
+    return pd.DataFrame(rows, columns=LANE_CHANGE_COLUMNS)
 
 
 def read_statistics(path: Path) -> dict[str, float]:
@@ -252,6 +313,7 @@ def read_statistics(path: Path) -> dict[str, float]:
 
 def read_run(out_dir: Path, scenario: RunScenario, seed: int, sumo_version: str, wall_s: float) -> RunRecords:
     """Read every SUMO output of a finished run."""
+    lanes = read_lane_cross_sections(out_dir / CROSS_SECTIONS)
     return RunRecords(
         out_dir=out_dir,
         scenario=scenario,
@@ -261,7 +323,9 @@ def read_run(out_dir: Path, scenario: RunScenario, seed: int, sumo_version: str,
         demand=read_demand(out_dir / ROUTES),
         trips=read_trips(out_dir / TRIPINFO),
         passages=read_passages(out_dir / PASSAGES),
-        cross_sections=read_cross_sections(out_dir / CROSS_SECTIONS),
+        cross_sections=pool_lanes(lanes),
+        lane_cross_sections=lanes,
         collisions=read_collisions(out_dir / COLLISIONS),
         statistics=read_statistics(out_dir / STATISTICS),
+        lane_changes=read_lane_changes(out_dir / LANE_CHANGES, scenario.network),
     )

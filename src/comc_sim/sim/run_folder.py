@@ -38,14 +38,14 @@ EXIT_DETECTOR = sumo_files.EXIT
 """Instant induction loop at the end of the measured section (shared by both streams)."""
 
 
-def mainline_position(geometry: CorridorGeometry, dist_m: float) -> tuple[str, float]:
-    """(lane id, lane position) of the mainline through lane at ``dist_m`` from the mainline entry."""
+def mainline_position(geometry: CorridorGeometry, dist_m: float, main_lane: int = 0) -> tuple[str, float]:
+    """(lane id, lane position) of mainline lane ``main_lane`` at ``dist_m`` from the mainline entry."""
     x_m = dist_m - geometry.upstream_m
     if x_m < 0:
-        return f"{MAIN_UP}_0", dist_m
+        return f"{MAIN_UP}_{main_lane}", dist_m
     if x_m < geometry.acc_lane_m:
-        return f"{ACC}_1", x_m
-    return f"{MAIN_DOWN}_0", min(x_m - geometry.acc_lane_m, geometry.downstream_m)
+        return f"{ACC}_{geometry.acc_lane_index(main_lane)}", x_m
+    return f"{MAIN_DOWN}_{main_lane}", min(x_m - geometry.acc_lane_m, geometry.downstream_m)
 
 
 def cross_section_distances_m(scenario: RunScenario) -> list[float]:
@@ -60,11 +60,16 @@ def detectors_xml(
 ) -> str:
     """Instant loops at the measured-section ends, E1 loops at the cross-sections and a controller's."""
     border = scenario.run.border_m
+    lanes = range(geometry.main_lanes)
+    lane_id = sumo_files.lane_detector_id
     lines = ["<additional>"]
     instant = [
-        (ENTRY_DETECTOR["main"], f"{MAIN_UP}_0", border),
+        *((lane_id(ENTRY_DETECTOR["main"], k, len(lanes)), f"{MAIN_UP}_{k}", border) for k in lanes),
         (ENTRY_DETECTOR["ramp"], f"{RAMP}_0", border),
-        (EXIT_DETECTOR, f"{MAIN_DOWN}_0", geometry.downstream_m - border),
+        *(
+            (lane_id(EXIT_DETECTOR, k, len(lanes)), f"{MAIN_DOWN}_{k}", geometry.downstream_m - border)
+            for k in lanes
+        ),
     ]
     for det_id, lane, pos in instant:
         lines.append(
@@ -73,11 +78,12 @@ def detectors_xml(
         )
     period = scenario.run.cross_section_period_s
     for dist in cross_section_distances_m(scenario):
-        lane, pos = mainline_position(geometry, dist)
-        lines.append(
-            f'    <inductionLoop id="xs_{dist:.0f}" lane="{lane}" pos="{pos:.3f}" period="{period:g}" '
-            f'file="{sumo_files.CROSS_SECTIONS}"/>'
-        )
+        for k in lanes:
+            lane, pos = mainline_position(geometry, dist, k)
+            lines.append(
+                f'    <inductionLoop id="{lane_id(f"xs_{dist:.0f}", k, len(lanes))}" lane="{lane}" '
+                f'pos="{pos:.3f}" period="{period:g}" file="{sumo_files.CROSS_SECTIONS}"/>'
+            )
     for loop in loops:
         if loop.stream == "ramp":  # on the ramp edge (a controller with loops there has no meter)
             lane, pos = f"{RAMP}_0", geometry.ramp_m + loop.x_m
@@ -94,7 +100,7 @@ def detectors_xml(
 def sumo_options(scenario: RunScenario, seed: int) -> dict[str, str]:
     """The SUMO options of a run (written to ``sumo.sumocfg``)."""
     s = scenario.sumo
-    return {
+    options = {
         "net-file": NET_FILE,
         "route-files": ROUTES_FILE,
         "additional-files": DETECTORS_FILE,
@@ -117,6 +123,9 @@ def sumo_options(scenario: RunScenario, seed: int) -> dict[str, str]:
         "no-step-log": "true",
         "duration-log.disable": "true",
     }
+    if scenario.network.multilane:
+        options["lanechange-output"] = sumo_files.LANE_CHANGES
+    return options
 
 
 def sumocfg_xml(options: dict[str, str]) -> str:
@@ -168,7 +177,7 @@ def write_outputs(
     the wall time from ``wall_start_s`` (a ``time.perf_counter()``)
     to the summary, the derived tables included.
     """
-    from comc_sim.sim import metrics, records
+    from comc_sim.sim import lanes, metrics, records
 
     out = rec.out_dir
     vehicles = metrics.vehicle_table(rec)
@@ -178,9 +187,13 @@ def write_outputs(
     records.write_trajectories(out / sumo_files.FCD, out / "trajectories.parquet", scenario.network, window_m)
     metrics.cross_section_speeds(rec).to_parquet(out / "cross_sections.parquet", index=False)
     metrics.collision_pairs(rec).to_csv(out / "collisions.csv", index=False)
+    if scenario.network.multilane:  # a one-lane run's folder stays as it was
+        rec.lane_cross_sections.to_parquet(out / "lane_cross_sections.parquet", index=False)
+        rec.lane_changes.to_parquet(out / "lane_changes.parquet", index=False)
     for name, table in controller.tables().items():
         table.to_parquet(out / f"{name}.parquet", index=False)
     result: dict[str, object] = dict(metrics.summary(rec, vehicles))
+    result.update(lanes.lane_summary(rec))
     result.update(extra or {})
     result.update(controller.summary())
     result["sumo_warnings"] = sumo_log.count_warnings(out / sumo_files.LOG)

@@ -1,0 +1,161 @@
+"""The corridor on more than one mainline lane: network, demand, detectors, lane measurements."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import sumolib
+
+from comc_sim.config import ConfigError
+from comc_sim.controllers import CONTROLLERS
+from comc_sim.corridor.demand import arrivals
+from comc_sim.corridor.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry, build_network
+from comc_sim.corridor.scenario import builtin_scenario_names, load_scenario
+from comc_sim.sim.lanes import lane_change_sections, moved_left_before_merge
+from comc_sim.sim.records import pool_lanes
+from comc_sim.sim.run_folder import detectors_xml
+from comc_sim.sim.runner import simulate
+from comc_sim.sim.sumo_files import lane_detector_id, split_lane_detector
+
+
+@pytest.mark.parametrize("lanes", [2, 3, 4])
+def test_network_joins_the_acceleration_lane_to_the_rightmost_lane(tmp_path: Path, lanes: int) -> None:
+    net = sumolib.net.readNet(str(build_network(CorridorGeometry(main_lanes=lanes), tmp_path)))
+    assert len(net.getEdge(MAIN_UP).getLanes()) == lanes
+    assert len(net.getEdge(ACC).getLanes()) == lanes + 1
+    assert len(net.getEdge(MAIN_DOWN).getLanes()) == lanes
+    out = {
+        lane.getID(): [c.getToLane().getID() for c in lane.getOutgoing()]
+        for edge in net.getEdges()
+        for lane in edge.getLanes()
+    }
+    assert out[f"{RAMP}_0"] == [f"{ACC}_0"]
+    assert out[f"{ACC}_0"] == []  # the acceleration lane is a dead end
+    for k in range(lanes):
+        assert out[f"{MAIN_UP}_{k}"] == [f"{ACC}_{k + 1}"]
+        assert out[f"{ACC}_{k + 1}"] == [f"{MAIN_DOWN}_{k}"]
+    for lane in net.getEdge(ACC).getLanes():
+        assert lane.getLength() == pytest.approx(240.0, abs=1.0)
+    text = (tmp_path / "corridor.net.xml").read_text()
+    assert text.count('changeRight="authority"') == 1
+    assert '<lane id="acc_1" index="1"' in text.split('changeRight="authority"')[0].rsplit("\n", 1)[-1]
+
+
+def test_one_lane_net_has_no_lane_rule(tmp_path: Path) -> None:
+    build_network(CorridorGeometry(), tmp_path)
+    assert "changeRight" not in (tmp_path / "corridor.net.xml").read_text()
+
+
+def test_main_lanes_out_of_range_names_the_key() -> None:
+    with pytest.raises(ConfigError, match=r"main_lanes.*allowed \[1, 4\]"):
+        load_scenario("2L-2C", overrides=[("network.main_lanes", 5)])
+
+
+def test_lane_shares_must_match_the_lanes_and_add_up() -> None:
+    with pytest.raises(ConfigError, match="one share per lane"):
+        load_scenario("2L-2C", overrides=[("demand.main_lane_shares", [0.2, 0.3, 0.5])])
+    with pytest.raises(ConfigError, match=r"add up to 0\.9"):
+        load_scenario("2L-2C", overrides=[("demand.main_lane_shares", [0.4, 0.5])])
+
+
+def test_lanes_are_drawn_with_their_shares_and_leave_the_arrival_times_alone() -> None:
+    two = load_scenario("2L-2C", overrides=[("demand.main_lane_shares", [0.3, 0.7])])
+    one = load_scenario("2C", overrides=[("demand.main_vph", 3600.0)])
+    a2, a1 = arrivals(two, seed=7), arrivals(one, seed=7)
+    assert [(a.veh_id, a.depart_s) for a in a2] == [(a.veh_id, a.depart_s) for a in a1]
+    assert all(a.lane == 0 for a in a1)
+    main = np.array([a.lane for a in a2 if a.stream == "main"])
+    assert set(main) == {0, 1}
+    assert (main == 0).mean() == pytest.approx(0.3, abs=0.02)  # 7200 vehicles: SD of the share 0.005
+    assert all(a.lane == 0 for a in a2 if a.stream == "ramp")
+
+
+def test_builtin_scenarios_include_the_multilane_ones_but_not_their_shared_file() -> None:
+    names = builtin_scenario_names()
+    assert {"2L-1A", "2L-2C", "2L-2D", "3L-2C"} <= set(names)
+    assert "multilane" not in names and "defaults" not in names
+    assert load_scenario("3L-2C").network.main_lanes == 3
+    s = load_scenario("2L-1A")
+    assert (s.lane_change.lc_speed_gain, s.lane_change.lc_keep_right) == (1.0, 1.0)
+    assert load_scenario("1A").lane_change.lc_keep_right == 0.0
+
+
+def test_detectors_are_one_per_lane_on_more_lanes_and_keep_their_names_on_one() -> None:
+    two = load_scenario("2L-2C")
+    text = detectors_xml(two, two.network)
+    assert 'id="entry_main_L0" lane="main_up_0"' in text and 'id="entry_main_L1" lane="main_up_1"' in text
+    assert 'id="exit_L1" lane="main_down_1"' in text
+    assert 'id="xs_2100_L1" lane="acc_2"' in text  # 100 m past MP, on the acceleration-lane edge
+    one = load_scenario("2C")
+    text1 = detectors_xml(one, one.network)
+    assert 'id="entry_main" lane="main_up_0"' in text1 and "_L0" not in text1
+    assert split_lane_detector(lane_detector_id("xs_500", 1, 2)) == ("xs_500", 1)
+    assert split_lane_detector("xs_500") == ("xs_500", 0)
+
+
+def test_pooled_lanes_add_flows_and_weigh_speeds_by_vehicles() -> None:
+    lanes = pd.DataFrame({
+        "begin_s": [0.0, 0.0, 0.0, 0.0], "end_s": [300.0] * 4, "dist_m": [500.0, 500.0, 600.0, 600.0],
+        "lane": [0, 1, 0, 1], "vehicles": [10, 30, 0, 5], "flow_vph": [120.0, 360.0, 0.0, 60.0],
+        "speed_mps": [10.0, 30.0, np.nan, 20.0], "harmonic_speed_mps": [10.0, 30.0, np.nan, 20.0],
+        "occupancy_pct": [1.0, 2.0, 0.0, 1.0],
+    })  # fmt: skip
+    pooled = pool_lanes(lanes)
+    assert list(pooled["vehicles"]) == [40, 5]
+    assert list(pooled["flow_vph"]) == [480.0, 60.0]
+    assert pooled["speed_mps"].iloc[0] == pytest.approx(25.0)
+    assert pooled["harmonic_speed_mps"].iloc[0] == pytest.approx(40 / (10 / 10 + 30 / 30))
+    assert pooled["speed_mps"].iloc[1] == pytest.approx(20.0)
+    one = pool_lanes(lanes[lanes["lane"] == 0])
+    assert list(one.columns) == [
+        "begin_s", "end_s", "dist_m", "vehicles", "flow_vph", "speed_mps", "harmonic_speed_mps",
+    ]  # fmt: skip
+
+
+def test_lane_change_sections_and_moves_left() -> None:
+    changes = pd.DataFrame({
+        "time_s": [1.0, 2.0, 3.0, 4.0], "veh": ["main.1", "main.1", "main.2", "ramp.0"],
+        "stream": ["main", "main", "main", "ramp"], "edge": [MAIN_UP, MAIN_UP, ACC, ACC],
+        "from_lane": [0, 0, 1, -1], "to_lane": [1, 1, 0, 0], "x_m": [-150.0, -50.0, 20.0, 30.0],
+        "speed_mps": [30.0] * 4, "reason": ["cooperative"] * 4,
+    })  # fmt: skip
+    assert list(moved_left_before_merge(changes)) == ["main.1"]
+    sections = lane_change_sections(changes)
+    assert sections.to_dict("records") == [
+        {"from_m": -200.0, "stream": "main", "direction": "left", "changes": 1},
+        {"from_m": -100.0, "stream": "main", "direction": "left", "changes": 1},
+        {"from_m": 0.0, "stream": "main", "direction": "right", "changes": 1},
+        {"from_m": 0.0, "stream": "ramp", "direction": "left", "changes": 1},
+    ]
+
+
+@pytest.mark.parametrize("name", ["comc", "comc-oracle", "alinea"])
+def test_one_lane_controllers_refuse_more_lanes(name: str) -> None:
+    refusal = rf"main_lanes = 2: controller '{name}' drives a one-lane freeway only"
+    with pytest.raises(ConfigError, match=refusal):
+        CONTROLLERS[name](load_scenario("2L-2C"), 1)
+
+
+@pytest.mark.integration
+def test_two_lane_base_run_measures_each_lane(tmp_path: Path) -> None:
+    scenario = load_scenario("2L-2C").with_duration(400.0)
+    simulate(scenario, CONTROLLERS["base"](scenario, 3), seed=3, out_dir=tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["main_lanes"] == 2
+    assert summary["collisions"] == 0 and summary["teleports"] == 0
+    lanes = pd.read_parquet(tmp_path / "lane_cross_sections.parquet")
+    assert set(lanes["lane"]) == {0, 1}
+    pooled = pd.read_parquet(tmp_path / "cross_sections.parquet")
+    assert pooled["vehicles"].sum() == lanes["vehicles"].sum() > 0
+    changes = pd.read_parquet(tmp_path / "lane_changes.parquet")
+    assert not (changes["to_lane"] == -1).any()  # nobody changes into the acceleration lane
+    ramp = changes[changes["stream"] == "ramp"]
+    assert ((ramp["from_lane"] == -1) & (ramp["to_lane"] == 0)).sum() > 0
+    assert summary["lane_changes"] == len(changes)
+    assert summary["lane0_flow_entry_vph"] > 0 and summary["lane1_flow_entry_vph"] > 0
+    vehicles = pd.read_parquet(tmp_path / "vehicles.parquet")
+    assert vehicles["completed"].sum() == summary["vehicles_completed"] > 100
