@@ -128,6 +128,7 @@ def test_seed_noise_shrinks_with_seeds_and_is_zero_without_noise() -> None:
             noisy = 10.0 + 4.0 * (seed % 3)
             rows.append({"profile": "p", "scenario": scenario, "seed": seed, "mainline_delay_s": noisy,
                          "ramp_delay_s": 20.0, "overall_delay_s": 12.0, "throughput_vph": 2000.0,
+                         "insertion_backlog": 0, "mean_insertion_delay_s": 0.5,
                          "collisions": 0, "teleports": 0, "emergency_brakes": 0})  # fmt: skip
     def objectives(means: pd.DataFrame) -> dict[str, float]:
         return {"main": float(means["mainline_delay_s"].mean()), "ramp": float(means["ramp_delay_s"].mean())}

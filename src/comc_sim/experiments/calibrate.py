@@ -37,6 +37,7 @@ import pandas as pd
 
 from comc_sim.corridor.behaviour import load_behaviour, profile_toml
 from comc_sim.experiments.batch import is_complete, run_batch, run_folder
+from comc_sim.experiments.calibration_report import SAFETY_COLUMNS, SUMMARY_COLUMNS, scenario_means
 from comc_sim.experiments.calibration_spec import (
     CalibrationSpec,
     ObjectiveSpec,
@@ -53,14 +54,6 @@ FAILED_LOSS = 1e6
 DELAYS = ("mainline_delay_s", "ramp_delay_s")
 """The fitted delays of each calibration scenario (the paper's base rows of Table VI)."""
 
-SUMMARY_COLUMNS = (
-    "mainline_delay_s", "ramp_delay_s", "overall_delay_s", "throughput_vph", "insertion_backlog",
-    "mean_insertion_delay_s",
-)  # fmt: skip
-"""Per-scenario means over seeds kept for each trial."""
-
-SAFETY_COLUMNS = ("collisions", "teleports", "emergency_brakes")
-"""Per-scenario sums over seeds kept for each trial."""
 
 
 # ---- one trial -----------------------------------------------------------------------------------
@@ -115,11 +108,7 @@ def scenario_results(batch_dir: Path, tasks: list[RunTask]) -> pd.DataFrame:
     runs = pd.DataFrame(rows)
     for col in (*SUMMARY_COLUMNS, *SAFETY_COLUMNS):
         runs[col] = pd.to_numeric(runs[col], errors="coerce")
-    grouped = runs.groupby("scenario", sort=True)
-    out = grouped[list(SUMMARY_COLUMNS)].mean()
-    out[list(SAFETY_COLUMNS)] = grouped[list(SAFETY_COLUMNS)].sum()
-    out["runs"] = grouped.size()
-    return out.reset_index()
+    return scenario_means(runs)
 
 
 def objective_terms(results: pd.DataFrame, paper: Any, obj: ObjectiveSpec) -> dict[str, float]:

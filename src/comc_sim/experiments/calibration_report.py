@@ -15,6 +15,15 @@ import pandas as pd
 
 from comc_sim.experiments.calibration_spec import CalibrationSpec
 
+SUMMARY_COLUMNS = (
+    "mainline_delay_s", "ramp_delay_s", "overall_delay_s", "throughput_vph", "insertion_backlog",
+    "mean_insertion_delay_s",
+)  # fmt: skip
+"""Per-scenario means over seeds kept for each trial."""
+
+SAFETY_COLUMNS = ("collisions", "teleports", "emergency_brakes")
+"""Per-scenario sums over seeds kept for each trial."""
+
 TERMS = (
     "ramp", "mainline", "mainline_delay", "throughput", "unsafe_per_run", "collisions_per_run",
     "teleports_per_run", "emergency_per_run",
@@ -134,24 +143,22 @@ def seed_noise(
             values: dict[str, list[float]] = {}
             for _ in range(draws):
                 pick = rng.choice(seeds, size=k, replace=True)
-                for name, value in objectives(_means(pd.concat([by_seed[s] for s in pick]))).items():
+                for name, value in objectives(scenario_means(pd.concat([by_seed[s] for s in pick]))).items():
                     values.setdefault(name, []).append(value)
             for name, vals in values.items():
                 rows.append({"profile": profile, "seeds": k, "objective": name,
                              "mean": float(np.mean(vals)), "sd": float(np.std(vals, ddof=1))})  # fmt: skip
-        for name, value in objectives(_means(frame)).items():
+        for name, value in objectives(scenario_means(frame)).items():
             rows.append({"profile": profile, "seeds": len(seeds), "objective": name, "all": value})
     table = pd.DataFrame(rows)
     return table.groupby(["profile", "seeds", "objective"], as_index=False).first()
 
 
-def _means(runs: pd.DataFrame) -> pd.DataFrame:
-    """Per-scenario means of the delays and throughput, sums of the safety counts (one trial's view)."""
+def scenario_means(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per scenario: means over seeds of the summary columns, sums of the safety counts (a trial's view)."""
     grouped = runs.groupby("scenario", sort=True)
-    out = grouped[["mainline_delay_s", "ramp_delay_s", "overall_delay_s", "throughput_vph"]].mean()
-    out[["collisions", "teleports", "emergency_brakes"]] = grouped[
-        ["collisions", "teleports", "emergency_brakes"]
-    ].sum()
+    out = grouped[list(SUMMARY_COLUMNS)].mean()
+    out[list(SAFETY_COLUMNS)] = grouped[list(SAFETY_COLUMNS)].sum()
     out["runs"] = grouped.size()
     return out.reset_index()
 
