@@ -133,7 +133,7 @@ def test_lane_change_sections_and_moves_left() -> None:
     ]
 
 
-@pytest.mark.parametrize("name", ["comc", "comc-oracle", "alinea"])
+@pytest.mark.parametrize("name", ["comc", "comc-oracle"])
 def test_one_lane_controllers_refuse_more_lanes(name: str) -> None:
     refusal = rf"main_lanes = 2: controller '{name}' drives a one-lane freeway only"
     with pytest.raises(ConfigError, match=refusal):

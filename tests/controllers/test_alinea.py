@@ -288,3 +288,26 @@ def test_a_vehicle_teleported_out_of_the_queue_is_dropped_and_counted() -> None:
     sim.advance(ctl, 61.0)  # through the next green, which lets the new head go
     assert gone not in ctl.queue.vehicles and ctl.released == 7
     assert ctl.summary()["vehicles_lost"] == 1
+
+
+def test_on_two_lanes_the_regulator_reads_the_mean_occupancy_of_both_lanes() -> None:
+    sim, ctl = FakeFacade(), AlineaController(SPEC, main_lanes=2)
+    assert [(loop.loop_id, loop.lane, loop.x_m) for loop in ctl.needs.loops] == [
+        (f"{LOOP_ID}_L0", 0, SPEC.detector_x_m), (f"{LOOP_ID}_L1", 1, SPEC.detector_x_m),
+    ]  # fmt: skip
+    ctl.start(sim)
+    sim.occupancy_pct[f"{LOOP_ID}_L0"] = 26.0
+    sim.occupancy_pct[f"{LOOP_ID}_L1"] = 14.0  # mean 20 %: 10 % above the target, as on one lane at 20 %
+    sim.advance(ctl, 180.0)
+    assert [c.rate_vph for c in ctl.cycles] == pytest.approx([1800.0, 1100.0, 400.0, 240.0])
+
+
+@pytest.mark.integration
+def test_alinea_meters_a_two_lane_freeway(tmp_path: Path) -> None:
+    scenario = load_scenario("2L-2C").with_duration(600.0)
+    summary = simulate(scenario, CONTROLLERS["alinea"](scenario, 2), seed=2, out_dir=tmp_path)
+    detectors = (tmp_path / "detectors.add.xml").read_text()
+    assert f'id="{LOOP_ID}_L0" lane="acc_1"' in detectors and f'id="{LOOP_ID}_L1" lane="acc_2"' in detectors
+    assert summary["meter_cycles"] >= 10  # one every 60 s
+    assert summary["collisions"] == 0 and summary["teleports"] == 0
+    assert summary["vehicles_completed_ramp"] > 0

@@ -63,7 +63,7 @@ def _alinea(scenario: RunScenario, seed: int) -> Controller:
     # the slowest start from the stop line: a human driver's cc8 in mixed traffic, else the CAVs' a_max
     a_max = scenario.planner_params().a_max
     accel = min(a_max, scenario.hdv.cc8_mps2) if scenario.demand.cav_share < 1.0 else a_max
-    return AlineaController(scenario.alinea, accel_mps2=accel)
+    return AlineaController(scenario.alinea, accel_mps2=accel, main_lanes=scenario.network.main_lanes)
 
 
 ONE_LANE_ONLY = {
@@ -71,7 +71,6 @@ ONE_LANE_ONLY = {
     "left lanes' vehicles out of F's gap",
     "comc-oracle": "its plan is for one lane's flow; on more lanes nobody keeps the left lanes' vehicles "
     "out of F's gap",
-    "alinea": "its occupancy loop covers one lane",
 }
 """Controllers that drive a one-lane freeway only, and why."""
 
@@ -96,7 +95,7 @@ CONTROLLERS: dict[str, ControllerFactory] = {
     "base": _base,
     "comc": _one_lane("comc", _comc),
     "comc-oracle": _one_lane("comc-oracle", _comc_oracle),
-    "alinea": _one_lane("alinea", _alinea),
+    "alinea": _alinea,
 }
 """Registered controllers by name."""
 

@@ -35,6 +35,11 @@ from comc_sim.controllers.comc.state import Counters
 from comc_sim.corridor.controller_specs import AlineaSpec
 
 LOOP_ID = "alinea_occupancy"
+
+
+def lane_loop_id(lane: int, main_lanes: int) -> str:
+    """The occupancy loop on mainline lane ``lane``: :data:`LOOP_ID` itself on a one-lane freeway."""
+    return LOOP_ID if main_lanes == 1 else f"{LOOP_ID}_L{lane}"
 """The controller's occupancy loop."""
 
 QUEUED_MPS = 2.0
@@ -132,11 +137,16 @@ class AlineaController:
     """ALINEA with queue management, driving a ramp meter through the facade."""
 
     def __init__(
-        self, spec: AlineaSpec | None = None, decision_period_s: float = 0.1, accel_mps2: float = 2.75
+        self,
+        spec: AlineaSpec | None = None,
+        decision_period_s: float = 0.1,
+        accel_mps2: float = 2.75,
+        main_lanes: int = 1,
     ) -> None:
         """``decision_period_s``: how often the signal is set and arrivals get their stop.
 
-        The green is rounded to it; ``accel_mps2``: a ramp vehicle's acceleration from the line (cc8).
+        The green is rounded to it; ``accel_mps2``: a ramp vehicle's acceleration from the line (cc8);
+        ``main_lanes``: the freeway's lanes, each with a loop at the detector's cross-section.
         """
         self.spec = spec or AlineaSpec()
         self.accel_mps2 = accel_mps2
@@ -161,7 +171,10 @@ class AlineaController:
         self.decision_period_s = decision_period_s
         self.needs = SumoNeeds(
             ramp_meter_m=self.spec.stop_line_m,
-            loops=(ControlLoop(LOOP_ID, self.spec.detector_x_m, self.spec.cycle_s),),
+            loops=tuple(
+                ControlLoop(lane_loop_id(k, main_lanes), self.spec.detector_x_m, self.spec.cycle_s, lane=k)
+                for k in range(main_lanes)
+            ),
         )
         self.cycles: list[MeterCycle] = []
         self._rate_vph = self.spec.max_rate_vph
@@ -180,7 +193,7 @@ class AlineaController:
         now = sim.time_s()
         current = self.cycles[-1]
         if now >= current.start_s + self.spec.cycle_s - 1e-9:
-            occupancy = sim.loop_occupancy_pct(LOOP_ID)
+            occupancy = self._occupancy_pct(sim)
             by_alinea = alinea_rate(self._alinea_vph, occupancy, self.spec)
             self._alinea_vph = by_alinea
             demand = self._arrivals * 3600.0 / (now - current.start_s)
@@ -197,6 +210,11 @@ class AlineaController:
             self._show(sim, Signal.AMBER)
         else:
             self._show(sim, Signal.RED)
+
+    def _occupancy_pct(self, sim: Facade) -> float:
+        """The cross-section's occupancy: the mean over its lanes' loops (one lane: that loop's)."""
+        readings = [sim.loop_occupancy_pct(loop.loop_id) for loop in self.needs.loops]
+        return sum(readings) / len(readings)
 
     def _begin_cycle(
         self, sim: Facade, now: float, occupancy: float, demand_vph: float, queued: int, override: bool

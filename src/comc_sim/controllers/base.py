@@ -45,13 +45,16 @@ class Role(Enum):
 class ControlLoop:
     """An induction loop a controller reads: ``x_m`` from MP, ``period_s`` intervals.
 
-    On the through lane (``stream`` "main") or on the on-ramp (``stream`` "ramp", x_m < 0).
+    On a through lane (``stream`` "main", mainline lane ``lane``) or on the on-ramp (``stream``
+    "ramp", x_m < 0).
     """
 
     loop_id: str
     x_m: float
     period_s: float
     stream: str = "main"
+    lane: int = 0
+    """Mainline lane (0 the merge lane) of a loop on the through lanes."""
 
 
 @dataclass(frozen=True)

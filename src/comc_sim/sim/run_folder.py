@@ -88,7 +88,7 @@ def detectors_xml(
         if loop.stream == "ramp":  # on the ramp edge (a controller with loops there has no meter)
             lane, pos = f"{RAMP}_0", geometry.ramp_m + loop.x_m
         else:
-            lane, pos = mainline_position(geometry, geometry.upstream_m + loop.x_m)
+            lane, pos = mainline_position(geometry, geometry.upstream_m + loop.x_m, loop.lane)
         lines.append(
             f'    <inductionLoop id="{loop.loop_id}" lane="{lane}" pos="{pos:.3f}" '
             f'period="{loop.period_s:g}" file="{CONTROL_LOOPS_FILE}"/>'
