@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -13,6 +13,9 @@ from comc_sim.cli.checks import check_finite, check_image
 from comc_sim.config import ConfigError, read_toml
 from comc_sim.planner.inputs import PlannerParams, load_paper, mps_to_kmh, parse_params
 from comc_sim.planner.plan import VARIANTS, Plan, Variant
+
+if TYPE_CHECKING:
+    from comc_sim.planner.multilane import LanePlan
 
 ParamsOption = Annotated[
     Path | None,
@@ -78,6 +81,94 @@ def format_plan(plan: Plan) -> str:
     return "\n".join(lines)
 
 
+def format_lanes(plan: LanePlan) -> str:
+    """A multi-lane plan: the lane flows and the courtesy moves, then the merge lane's CoMC plan."""
+    ramp, variant = plan.merge.ramp_vph, plan.merge.variant
+    head = f"CoMC plan for {plan.n_lanes} mainline lanes, ramp {ramp:.0f} veh/h ({variant})"
+    flows_in = ", ".join(f"{q:.0f}" for q in plan.lane_flows_vph)
+    rows = [
+        ("lane flows, lane 0 (merge lane) first", flows_in, "veh/h"),
+        (f"courtesy bound c_max ({plan.bound_by})", f"{plan.courtesy_bound_vph:.1f}", "veh/h"),
+    ]
+    if plan.feasible:
+        rows += [
+            ("courtesy flow c, lane 0 -> 1 before SC", f"{plan.courtesy_vph:.1f}", "veh/h"),
+            (
+                "lane flows after the courtesy moves",
+                ", ".join(f"{q:.0f}" for q in plan.lane_flows_after_vph),
+                "veh/h",
+            ),
+            (
+                f"courtesy delay ({plan.courtesy_cost_s:.3f} s per move)",
+                f"{plan.courtesy_delay_veh_s_per_h:.0f}",
+                "veh s/h",
+            ),
+            ("total delay D(c)", f"{plan.delay_veh_s_per_h:.0f}", "veh s/h"),
+        ]
+    width = max(len(r[0]) for r in rows)
+    lines = [head] + [f"  {name:<{width}}  {value:>12} {unit}" for name, value, unit in rows]
+    if not plan.feasible:
+        return "\n".join([*lines, f"  infeasible: {plan.reason}"])
+    merge = "\n".join(f"  {line}" for line in format_plan(plan.merge).splitlines())
+    return "\n".join([*lines, "merge lane (lane 0) after the courtesy moves:", merge])
+
+
+def parse_lane_flows(text: str, n_lanes: int) -> tuple[float, ...]:
+    """``--lane-flows Q0,Q1,...``: one finite flow (veh/h) per lane, lane 0 first, or a clear error."""
+    example = ",".join(f"{1800 - 200 * lane}" for lane in range(n_lanes))
+    hint = f"give {n_lanes} flows in veh/h, lane 0 (the merge lane) first, e.g. --lane-flows {example}"
+    flows = []
+    for item in text.split(","):
+        try:
+            value = float(item)
+        except ValueError:
+            raise fail(f"--lane-flows {text!r}: {item.strip()!r} is not a number; {hint}") from None
+        check_finite("--lane-flows", value)
+        flows.append(value)
+    if len(flows) != n_lanes:
+        raise fail(f"--lane-flows {text!r}: {len(flows)} flows for --lanes {n_lanes}; {hint}")
+    return tuple(flows)
+
+
+def lane_flows_from(main: float | None, lane_flows: str | None, lanes: int) -> tuple[tuple[float, ...], str]:
+    """The lane flows from ``--main`` (split equally) or ``--lane-flows``, with the option they came from."""
+    from comc_sim.planner.multilane import split_flow
+
+    if lane_flows is None:
+        if main is None:
+            raise fail(f"give --main VPH (total over the {lanes} lanes) or --lane-flows, and --ramp VPH")
+        return split_flow(main, lanes), f"--main {main:g} over {lanes} lanes"
+    flows = parse_lane_flows(lane_flows, lanes)
+    if main is not None and abs(sum(flows) - main) > 1e-6 * max(abs(main), 1.0):
+        raise fail(
+            f"--main {main:g} and --lane-flows {lane_flows!r} (sum {sum(flows):g}) disagree; "
+            "give one of them, or make them agree"
+        )
+    return flows, f"--lane-flows {lane_flows!r}"
+
+
+def lanes_plan(
+    main: float | None,
+    lane_flows: str | None,
+    lanes: int,
+    ramp: float | None,
+    variant: Variant,
+    courtesy: bool,
+    params_path: Path | None,
+) -> LanePlan:
+    """``comc plan --lanes N``: the lane flows from the options, checked, and the multi-lane plan."""
+    from comc_sim.planner.multilane import DEFAULT_COURTESY, check_lane_flows, plan_lanes
+
+    check_finite("--main", main)
+    flows, where = lane_flows_from(main, lane_flows, lanes)
+    if ramp is None:
+        raise fail("give --ramp VPH")
+    check_finite("--ramp", ramp)
+    params = load_params(params_path)
+    check_lane_flows(params, flows, where)
+    return plan_lanes(params, flows, ramp, variant, DEFAULT_COURTESY if courtesy else None)
+
+
 def table4_text(variant: Variant, params_path: Path | None) -> str:
     """Our plans for the six scenarios of Table IV beside the paper's, with the differences."""
     from comc_sim.planner.model import plan_for
@@ -108,8 +199,22 @@ def table4_text(variant: Variant, params_path: Path | None) -> str:
 
 @app.command()
 def plan(
-    main: Annotated[float | None, typer.Option("--main", help="Mainline flow (veh/h).")] = None,
+    main: Annotated[
+        float | None, typer.Option("--main", help="Mainline flow (veh/h); with --lanes N, the total.")
+    ] = None,
     ramp: Annotated[float | None, typer.Option("--ramp", help="Ramp arrival flow (veh/h).")] = None,
+    lanes: Annotated[
+        int, typer.Option("--lanes", help="Mainline lanes, 1-4; lane 0 is the one the ramp joins.")
+    ] = 1,
+    lane_flows: Annotated[
+        str | None,
+        typer.Option(
+            "--lane-flows", help="Each lane's flow (veh/h), lane 0 first: Q0,Q1,... (one per lane)."
+        ),
+    ] = None,
+    no_courtesy: Annotated[
+        bool, typer.Option("--no-courtesy", help="No courtesy lane changes from lane 0 to lane 1.")
+    ] = False,
     variant: VariantOption = "tabulated",
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
     table4: Annotated[
@@ -117,22 +222,39 @@ def plan(
     ] = False,
     params: ParamsOption = None,
 ) -> None:
-    """Compute the optimal CoMC plan (n, v_C, d) for a demand pair; exit 2 if none is feasible."""
+    """Compute the optimal CoMC plan (n, v_C, d) for a demand pair; exit 2 if none is feasible.
+
+    With --lanes N > 1 the planner also picks the courtesy flow c moved from lane 0 to lane 1.
+    """
     from comc_sim.planner.model import plan_for
+    from comc_sim.planner.multilane import MAX_LANES
 
     chosen = check_variant(variant)
+    if not 1 <= lanes <= MAX_LANES:
+        raise fail(f"--lanes {lanes}: allowed whole numbers 1-{MAX_LANES}")
+    result: Plan | LanePlan
     try:
         if table4:
+            if lanes != 1 or lane_flows is not None:
+                raise fail("--table4 is the single-lane Table IV; drop --lanes and --lane-flows")
             typer.echo(table4_text(chosen, params))
             return
-        if main is None or ramp is None:
-            raise fail("give --main VPH and --ramp VPH (or --table4)")
-        check_finite("--main", main)
-        check_finite("--ramp", ramp)
-        result = plan_for(load_params(params), main, ramp, chosen)
+        if lanes > 1:
+            result = lanes_plan(main, lane_flows, lanes, ramp, chosen, not no_courtesy, params)
+        else:
+            if lane_flows is not None:  # one lane: the same as --main, and the same output
+                main = lane_flows_from(main, lane_flows, 1)[0][0]
+            if main is None or ramp is None:
+                raise fail("give --main VPH and --ramp VPH (or --table4)")
+            check_finite("--main", main)
+            check_finite("--ramp", ramp)
+            result = plan_for(load_params(params), main, ramp, chosen)
     except ConfigError as err:
         raise fail(str(err)) from err
-    typer.echo(json.dumps(result.as_json(), indent=2) if as_json else format_plan(result))
+    if as_json:
+        typer.echo(json.dumps(result.as_json(), indent=2))
+    else:
+        typer.echo(format_plan(result) if isinstance(result, Plan) else format_lanes(result))
     if not result.feasible:
         raise typer.Exit(2)
 

@@ -1,11 +1,19 @@
-"""An independent brute-force solver of the planner's problem (checks :func:`.model.solve`)."""
+"""Independent brute-force solvers of the planner's problems, to check the fast ones.
+
+:func:`solve_bruteforce` checks :func:`.model.solve` (one lane); :func:`plan_lanes_bruteforce`
+checks :func:`.multilane.plan_lanes` (the courtesy flow on N lanes).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
+from comc_sim.planner.inputs import SECONDS_PER_HOUR, PlannerParams
 from comc_sim.planner.model import Model, infeasible_plan, make_plan, why_infeasible
-from comc_sim.planner.plan import Plan
+from comc_sim.planner.multilane import DEFAULT_COURTESY, CourtesySpec, LanePlan, lane_problem
+from comc_sim.planner.plan import Plan, Variant
 
 BRUTE_SPEED_STEP_MPS = 0.002
 """Speed grid of the brute-force solver (m/s; 0.0072 km/h)."""
@@ -42,3 +50,41 @@ def solve_bruteforce(model: Model, speed_step_mps: float = BRUTE_SPEED_STEP_MPS)
         return infeasible_plan(model, why_infeasible(model))
     i, j = np.unravel_index(int(np.argmin(value)), value.shape)
     return make_plan(model, int(n[i, 0]), float(d[i, j]), float(v[0, j]))
+
+
+BRUTE_COURTESY_STEP_VPH = 2.0
+"""Courtesy-flow grid of the multi-lane brute force (veh/h)."""
+
+BRUTE_COURTESY_VERIFIED = 3
+"""Best grid points of the multi-lane brute force re-solved with :func:`solve_bruteforce`."""
+
+
+def plan_lanes_bruteforce(
+    params: PlannerParams,
+    lane_flows_vph: Sequence[float],
+    ramp_vph: float,
+    variant: Variant = "tabulated",
+    courtesy: CourtesySpec | None = DEFAULT_COURTESY,
+    step_vph: float = BRUTE_COURTESY_STEP_VPH,
+) -> LanePlan:
+    """Check of :func:`.multilane.plan_lanes`: every courtesy flow on a fine grid, no search.
+
+    D(c) is evaluated with :func:`.model.solve` at every ``step_vph`` from 0 to c_max (both included); the
+    few best grid points are solved again with :func:`solve_bruteforce`, which is independent of the
+    breakpoint method, and the best of those is returned, so the merge-lane plan is the brute force's.
+    """
+    problem = lane_problem(params, lane_flows_vph, ramp_vph, variant, courtesy)
+    grid = np.append(np.arange(0.0, problem.c_max, step_vph / SECONDS_PER_HOUR), problem.c_max)
+    values = np.array([problem.objective(float(c))[0] for c in grid])
+    if not np.any(np.isfinite(values)):
+        return problem.infeasible()
+    candidates = []
+    for i in np.argsort(values)[:BRUTE_COURTESY_VERIFIED]:
+        c = float(grid[i])
+        plan = solve_bruteforce(problem.model(c))
+        if plan.feasible:
+            candidates.append((plan.delay_veh_s_per_h + problem.courtesy_delay(c), c, plan))
+    if not candidates:
+        return problem.infeasible()
+    _value, c, plan = min(candidates, key=lambda item: item[0])
+    return problem.result(c, plan)
