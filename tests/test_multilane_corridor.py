@@ -16,7 +16,7 @@ from comc_sim.corridor.demand import arrivals
 from comc_sim.corridor.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry, build_network
 from comc_sim.corridor.scenario import builtin_scenario_names, load_scenario
 from comc_sim.sim.lanes import lane_change_sections, moved_left_before_merge
-from comc_sim.sim.records import pool_lanes
+from comc_sim.sim.records import pool_lanes, read_lane_changes
 from comc_sim.sim.run_folder import detectors_xml
 from comc_sim.sim.runner import simulate
 from comc_sim.sim.sumo_files import lane_detector_id, split_lane_detector
@@ -53,6 +53,24 @@ def test_one_lane_net_has_no_lane_rule(tmp_path: Path) -> None:
 def test_main_lanes_out_of_range_names_the_key() -> None:
     with pytest.raises(ConfigError, match=r"main_lanes.*allowed \[1, 4\]"):
         load_scenario("2L-2C", overrides=[("network.main_lanes", 5)])
+
+
+def test_mainline_demand_is_bounded_per_lane() -> None:
+    too_many = r"main_vph: 6000 is out of range for \[network\] main_lanes = 1; allowed \[0, 5000\]"
+    with pytest.raises(ConfigError, match=too_many):
+        load_scenario("2C", overrides=[("demand.main_vph", 6000.0)])
+    assert load_scenario("2L-2C", overrides=[("demand.main_vph", 6000.0)]).demand.main_vph == 6000.0
+
+
+def test_depart_speed_is_checked() -> None:
+    with pytest.raises(ConfigError, match="depart_speed = 'bogus'; allowed desired"):
+        load_scenario("2C", overrides=[("demand.depart_speed", "bogus")])
+
+
+def test_shares_close_to_one_are_drawn_as_given() -> None:
+    thirds = load_scenario("3L-2C", overrides=[("demand.main_lane_shares", [0.3333333] * 3)])
+    lanes = np.array([a.lane for a in arrivals(thirds, seed=1) if a.stream == "main"])
+    assert set(lanes) == {0, 1, 2}
 
 
 def test_lane_shares_must_match_the_lanes_and_add_up() -> None:
@@ -101,14 +119,14 @@ def test_pooled_lanes_add_flows_and_weigh_speeds_by_vehicles() -> None:
     lanes = pd.DataFrame({
         "begin_s": [0.0, 0.0, 0.0, 0.0], "end_s": [300.0] * 4, "dist_m": [500.0, 500.0, 600.0, 600.0],
         "lane": [0, 1, 0, 1], "vehicles": [10, 30, 0, 5], "flow_vph": [120.0, 360.0, 0.0, 60.0],
-        "speed_mps": [10.0, 30.0, np.nan, 20.0], "harmonic_speed_mps": [10.0, 30.0, np.nan, 20.0],
+        "speed_mps": [10.0, 30.0, np.nan, 20.0], "harmonic_speed_mps": [8.0, 24.0, np.nan, 16.0],
         "occupancy_pct": [1.0, 2.0, 0.0, 1.0],
     })  # fmt: skip
     pooled = pool_lanes(lanes)
     assert list(pooled["vehicles"]) == [40, 5]
     assert list(pooled["flow_vph"]) == [480.0, 60.0]
     assert pooled["speed_mps"].iloc[0] == pytest.approx(25.0)
-    assert pooled["harmonic_speed_mps"].iloc[0] == pytest.approx(40 / (10 / 10 + 30 / 30))
+    assert pooled["harmonic_speed_mps"].iloc[0] == pytest.approx(40 / (10 / 8 + 30 / 24))
     assert pooled["speed_mps"].iloc[1] == pytest.approx(20.0)
     one = pool_lanes(lanes[lanes["lane"] == 0])
     assert list(one.columns) == [
@@ -133,6 +151,28 @@ def test_lane_change_sections_and_moves_left() -> None:
     ]
 
 
+def test_lane_changes_are_read_as_mainline_lanes_and_positions(tmp_path: Path) -> None:
+    path = tmp_path / "changes.xml"
+    path.write_text(
+        "<lanechanges>\n"
+        '  <change id="main.3" type="main" time="12.0" from="main_up_0" to="main_up_1" dir="1" speed="30.0" '
+        'pos="1900.0" reason="cooperative"/>\n'
+        '  <change id="ramp.1" type="ramp" time="20.0" from="acc_0" to="acc_1" dir="1" speed="20.0" '
+        'pos="55.5" reason="strategic|urgent"/>\n'
+        '  <change id="main.4" type="main" time="30.0" from="main_down_1" to="main_down_0" dir="-1" '
+        'speed="33.0" pos="10.0" reason="keepRight"/>\n'
+        "</lanechanges>\n"
+    )
+    changes = read_lane_changes(path, CorridorGeometry(main_lanes=2))
+    assert changes[["veh", "stream", "from_lane", "to_lane", "x_m"]].to_dict("records") == [
+        {"veh": "main.3", "stream": "main", "from_lane": 0, "to_lane": 1, "x_m": -100.0},
+        {"veh": "ramp.1", "stream": "ramp", "from_lane": -1, "to_lane": 0, "x_m": 55.5},
+        {"veh": "main.4", "stream": "main", "from_lane": 1, "to_lane": 0, "x_m": 250.0},
+    ]
+    assert list(changes["reason"]) == ["cooperative", "strategic|urgent", "keepRight"]
+    assert read_lane_changes(tmp_path / "absent.xml", CorridorGeometry()).empty
+
+
 @pytest.mark.parametrize("name", ["comc", "comc-oracle"])
 def test_one_lane_controllers_refuse_more_lanes(name: str) -> None:
     refusal = rf"main_lanes = 2: controller '{name}' drives a one-lane freeway only"
@@ -149,13 +189,18 @@ def test_two_lane_base_run_measures_each_lane(tmp_path: Path) -> None:
     assert summary["collisions"] == 0 and summary["teleports"] == 0
     lanes = pd.read_parquet(tmp_path / "lane_cross_sections.parquet")
     assert set(lanes["lane"]) == {0, 1}
-    pooled = pd.read_parquet(tmp_path / "cross_sections.parquet")
-    assert pooled["vehicles"].sum() == lanes["vehicles"].sum() > 0
+    pooled = pd.read_parquet(tmp_path / "cross_sections.parquet").set_index(["begin_s", "dist_m"])
+    per_lane = lanes.groupby(["begin_s", "dist_m"])
+    assert (pooled["vehicles"] == per_lane["vehicles"].sum()).all()
+    assert (pooled["speed_mps"] <= per_lane["speed_mps"].max() + 1e-9).all()
+    assert (pooled["speed_mps"] >= per_lane["speed_mps"].min() - 1e-9).all()
     changes = pd.read_parquet(tmp_path / "lane_changes.parquet")
     assert not (changes["to_lane"] == -1).any()  # nobody changes into the acceleration lane
     ramp = changes[changes["stream"] == "ramp"]
     assert ((ramp["from_lane"] == -1) & (ramp["to_lane"] == 0)).sum() > 0
     assert summary["lane_changes"] == len(changes)
-    assert summary["lane0_flow_entry_vph"] > 0 and summary["lane1_flow_entry_vph"] > 0
+    entry = summary["lane0_flow_entry_vph"] + summary["lane1_flow_entry_vph"]
+    assert entry == pytest.approx(3600.0, rel=0.15)  # the demand, from the first possible arrival on
+    assert summary["merge_lane_share_entry"] == pytest.approx(0.5, abs=0.1)  # equal shares drawn
     vehicles = pd.read_parquet(tmp_path / "vehicles.parquet")
     assert vehicles["completed"].sum() == summary["vehicles_completed"] > 100

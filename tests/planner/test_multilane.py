@@ -49,7 +49,7 @@ AGREEMENT_CASES = [
     ((2000, 2200), 500, CourtesySpec(), "tabulated", "capped by lane 1 at 209 veh/h"),
     ((1800, 1800), 700, CourtesySpec(), "tabulated", "infeasible on one lane, feasible with courtesy"),
     ((1000, 1000), 300, CourtesySpec(), "tabulated", "interior optimum, c = 574 of 999 veh/h"),
-    ((1000, 1000), 500, CourtesySpec(), "tabulated", "capped by the merge lane's own flow"),
+    ((1000, 1000), 500, CourtesySpec(), "tabulated", "capped by one F per cycle: 83 veh/h stay on lane 0"),
     ((1600, 1600), 500, CourtesySpec(cost_s=12.0), "tabulated", "interior optimum, c = 549 of 809"),
     ((1700, 1900, 1500), 650, CourtesySpec(), "tabulated", "three lanes"),
     ((1800, 1800), 500, CourtesySpec(), "printed", "the printed gap constraint"),
@@ -230,3 +230,11 @@ def test_infeasible_result_says_why() -> None:
     assert not plan.feasible and math.isnan(plan.delay_veh_s_per_h)
     assert "c_max = 9 veh/h" in plan.reason and "lane 0 carries 2391 veh/h" in plan.reason
     assert plan.courtesy_vph == 0 and plan.lane_flows_after_vph == (2400, 2400)
+
+
+def test_the_merge_lane_keeps_a_vehicle_for_every_cycle() -> None:
+    plan = plan_lanes(PARAMS, (1000.0, 1000.0), 500.0)
+    assert plan.feasible and plan.bound_by == "merge-lane flow"
+    left_vph = plan.lane_flows_after_vph[0]
+    assert left_vph >= plan.merge.cycles_per_hour  # one F per cycle
+    assert left_vph < 0.1 * plan.courtesy_bound_vph  # the floor, not c_max, stops the courtesy

@@ -35,12 +35,7 @@ from comc_sim.controllers.comc.state import Counters
 from comc_sim.corridor.controller_specs import AlineaSpec
 
 LOOP_ID = "alinea_occupancy"
-
-
-def lane_loop_id(lane: int, main_lanes: int) -> str:
-    """The occupancy loop on mainline lane ``lane``: :data:`LOOP_ID` itself on a one-lane freeway."""
-    return LOOP_ID if main_lanes == 1 else f"{LOOP_ID}_L{lane}"
-"""The controller's occupancy loop."""
+"""The controller's occupancy loop (on a multi-lane freeway, its lanes' loops: :func:`lane_loop_id`)."""
 
 QUEUED_MPS = 2.0
 """A ramp vehicle slower than this upstream of the stop line counts as queued (m/s)."""
@@ -61,6 +56,11 @@ LENGTH_M = 4.37
 
 CC0_M = 1.5
 """W99 standstill distance CC0 for the queue places (m; Table III)."""
+
+
+def lane_loop_id(lane: int, main_lanes: int) -> str:
+    """The occupancy loop on mainline lane ``lane``: :data:`LOOP_ID` itself on a one-lane freeway."""
+    return LOOP_ID if main_lanes == 1 else f"{LOOP_ID}_L{lane}"
 
 
 def clears_in_s(dist_m: float, speed_mps: float, accel_mps2: float, v_max_mps: float) -> float:

@@ -6,13 +6,18 @@ from dataclasses import dataclass, field
 
 from comc_sim.config import ConfigError
 from comc_sim.corridor.demand_profile import Profile, check_profile
+from comc_sim.corridor.network import MAX_MAIN_LANES
+
+MAX_LANE_VPH = 5000.0
+"""Largest mainline demand a lane may be given (veh/h), above any lane's capacity."""
 
 
 @dataclass(frozen=True)
 class DemandSpec:
     """Poisson demand (exponential headways) of the two streams."""
 
-    main_vph: float = field(metadata={"range": (0.0, 10000.0), "unit": "veh/h"})
+    main_vph: float = field(metadata={"range": (0.0, MAX_LANE_VPH * MAX_MAIN_LANES), "unit": "veh/h"})
+    """All lanes together; at most :data:`MAX_LANE_VPH` a lane (checked with ``[network] main_lanes``)."""
     ramp_vph: float = field(metadata={"range": (0.0, 5000.0), "unit": "veh/h"})
     depart_speed: str = "desired"
     """SUMO departSpeed: "desired" inserts at the design speed only when that is safe (else it waits)."""
@@ -32,6 +37,9 @@ class DemandSpec:
         """Known departSpeed keywords only; well-formed profiles and lane shares."""
         check_profile("main_profile", self.main_profile)
         check_profile("ramp_profile", self.ramp_profile)
+        allowed = ("desired", "max", "avg", "speedLimit", "last", "random")
+        if self.depart_speed not in allowed:
+            raise ConfigError(f"depart_speed = {self.depart_speed!r}; allowed {', '.join(allowed)}")
         if any(not 0.0 <= share <= 1.0 for share in self.main_lane_shares):
             raise ConfigError(f"main_lane_shares = {list(self.main_lane_shares)}; each allowed [0, 1]")
         if self.main_lane_shares and abs(sum(self.main_lane_shares) - 1.0) > 1e-6:
@@ -41,8 +49,6 @@ class DemandSpec:
             )
 
     def lane_shares(self, main_lanes: int) -> tuple[float, ...]:
-        """The share of the mainline demand on each of ``main_lanes`` lanes."""
-        return self.main_lane_shares or (1.0 / main_lanes,) * main_lanes
-        allowed = ("desired", "max", "avg", "speedLimit", "last", "random")
-        if self.depart_speed not in allowed:
-            raise ConfigError(f"depart_speed = {self.depart_speed!r}; allowed {', '.join(allowed)}")
+        """The share of the mainline demand on each of ``main_lanes`` lanes (adding up to 1 exactly)."""
+        shares = self.main_lane_shares or (1.0,) * main_lanes
+        return tuple(share / sum(shares) for share in shares)

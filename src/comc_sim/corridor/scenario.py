@@ -18,7 +18,7 @@ from comc_sim.config import ConfigError, from_mapping, path_or_builtin, read_tom
 from comc_sim.corridor.adaptive_spec import AdaptiveSpec
 from comc_sim.corridor.behaviour import DEFAULT_BEHAVIOUR, Behaviour, load_behaviour
 from comc_sim.corridor.controller_specs import AlineaSpec
-from comc_sim.corridor.demand_spec import DemandSpec
+from comc_sim.corridor.demand_spec import MAX_LANE_VPH, DemandSpec
 from comc_sim.corridor.drivers import HdvSpec, LaneChangeSpec, W99Spec
 from comc_sim.corridor.network import CorridorGeometry
 from comc_sim.planner.inputs import PlannerParams, PlannerSpec, VehicleSpec, builtin_scenario_dir, mps_to_kmh
@@ -366,6 +366,11 @@ def load_scenario(
     check_cross_sections(network, run, where)
     check_border(network, run, where)
     demand = from_mapping(DemandSpec, data["demand"], f"{where} [demand]")
+    if demand.main_vph > MAX_LANE_VPH * network.main_lanes:
+        raise ConfigError(
+            f"{where} [demand].main_vph: {demand.main_vph:g} is out of range for [network] main_lanes = "
+            f"{network.main_lanes}; allowed [0, {MAX_LANE_VPH * network.main_lanes:g}] veh/h"
+        )
     if demand.main_lane_shares and len(demand.main_lane_shares) != network.main_lanes:
         raise ConfigError(
             f"{where} [demand] main_lane_shares: {len(demand.main_lane_shares)} shares for "

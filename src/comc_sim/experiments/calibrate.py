@@ -55,7 +55,6 @@ DELAYS = ("mainline_delay_s", "ramp_delay_s")
 """The fitted delays of each calibration scenario (the paper's base rows of Table VI)."""
 
 
-
 # ---- one trial -----------------------------------------------------------------------------------
 def profile_tables(spec: CalibrationSpec, values: Mapping[str, float]) -> dict[str, dict[str, float]]:
     """The base profile's tables with the fitted keys set to ``values``."""

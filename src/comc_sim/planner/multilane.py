@@ -172,9 +172,13 @@ class LaneProblem:
         return self.params.w_m * c * self.cost_s * SECONDS_PER_HOUR
 
     def objective(self, c: float) -> tuple[float, Plan]:
-        """D(c) = D_1(q_0 - c, lambda) + courtesy delay, with the merge-lane plan; inf if infeasible."""
+        """D(c) = D_1(q_0 - c, lambda) + courtesy delay, with the merge-lane plan; inf if infeasible.
+
+        Infeasible too where the merge lane would carry fewer vehicles than the plan has cycles:
+        every cycle needs a merge-lane vehicle to be F, which the single-lane model takes for granted.
+        """
         plan = solve(self.model(c))
-        if not plan.feasible:
+        if not plan.feasible or (self.lane_flows[0] - c) * SECONDS_PER_HOUR < plan.cycles_per_hour:
             return math.inf, plan
         return plan.delay_veh_s_per_h + self.courtesy_delay(c), plan
 

@@ -48,24 +48,29 @@ def lane_change_sections(changes: pd.DataFrame, section_m: float = SECTION_M) ->
     return counts[columns].sort_values(["from_m", "stream", "direction"], ignore_index=True)
 
 
-def lane_flows_vph(rec: RunRecords, x_m: float) -> dict[int, float]:
-    """Mean flow (veh/h) on each mainline lane at the cross-section nearest ``x_m`` over the whole run."""
+def lane_flows_vph(rec: RunRecords, dist_m: float) -> dict[int, float]:
+    """Mean flow (veh/h) on each mainline lane at the cross-section nearest ``dist_m`` along the mainline.
+
+    Over the run from the first time a free-flowing vehicle can reach it (as the throughput is).
+    """
     lanes = rec.lane_cross_sections
     if lanes.empty:
         return {}
-    dist = rec.scenario.network.upstream_m + x_m
-    nearest = lanes["dist_m"].iloc[int(np.argmin(np.abs(lanes["dist_m"].to_numpy() - dist)))]
-    at = lanes[lanes["dist_m"] == nearest]
-    span_s = float(at["end_s"].max() - at["begin_s"].min())
+    nearest = lanes["dist_m"].iloc[int(np.argmin(np.abs(lanes["dist_m"].to_numpy() - dist_m)))]
+    first_s = rec.scenario.network.ideal_time_s("main", 0.0, float(nearest))
+    at = lanes[(lanes["dist_m"] == nearest) & (lanes["end_s"] > first_s)]
+    span_s = float(at["end_s"].max() - max(first_s, float(at["begin_s"].min()))) if len(at) else 0.0
     if span_s <= 0:
         return {}
     counts = at.groupby("lane")["vehicles"].sum()
     return {int(k): float(n) * SECONDS_PER_HOUR / span_s for k, n in counts.items()}
 
 
-FLOW_PLACES_M = {"entry": -1500.0, "merge": -200.0}
-"""Where the summary reads each lane's flow: 500 m after the mainline's entry (the demand's lanes,
-past the first cross-section) and 200 m before MP (after the drivers' own moves, ahead of the merge)."""
+ENTRY_FLOW_M = 500.0
+"""The summary reads each lane's demand flow this far after the mainline's entry (the first
+cross-section of the default recorder)."""
+MERGE_FLOW_M = 200.0
+"""... and the flow that reaches the merge this far before MP (after the drivers' own moves)."""
 
 
 def lane_summary(rec: RunRecords) -> dict[str, Any]:
@@ -84,8 +89,9 @@ def lane_summary(rec: RunRecords) -> dict[str, Any]:
         "main_moved_left_before_merge": len(moved),
         "main_moved_left_share": len(moved) / main_demanded,
     }
-    for place, x_m in FLOW_PLACES_M.items():
-        flows = lane_flows_vph(rec, x_m)
+    places = {"entry": ENTRY_FLOW_M, "merge": geometry.upstream_m - MERGE_FLOW_M}
+    for place, dist_m in places.items():
+        flows = lane_flows_vph(rec, dist_m)
         for lane, flow in flows.items():
             out[f"lane{lane}_flow_{place}_vph"] = flow
         total = sum(flows.values())
