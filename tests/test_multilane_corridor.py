@@ -222,5 +222,6 @@ def test_two_lane_base_run_measures_each_lane(tmp_path: Path) -> None:
     text = load_lane_report().report(tmp_path)
     flows = (summary["lane0_flow_entry_vph"], summary["lane1_flow_entry_vph"])
     assert f"| entry | {flows[0]:.0f} | {flows[1]:.0f} |" in text
-    ramp_out = ((changes["stream"] == "ramp") & (changes["from_lane"] == -1)).sum()
-    assert f"| ramp | -1 | 0 | from MP on | strategic + urgent | {ramp_out} |" in text
+    ramp_out = changes[(changes["stream"] == "ramp") & (changes["from_lane"] == -1)]
+    for reason, count in ramp_out.groupby("reason").size().items():
+        assert f"| ramp | -1 | 0 | from MP on | {reason.replace('|', ' + ')} | {count} |" in text
