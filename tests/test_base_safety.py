@@ -27,10 +27,10 @@ def load_script() -> ModuleType:
 @pytest.mark.integration
 def test_every_emergency_brake_of_a_real_run_is_classed(tmp_path: Path) -> None:
     script = load_script()
-    run_dir = tmp_path / "batch" / "runs" / "2C-base-s7"
-    run_scenario("2C", "base", seed=7, duration_s=900.0, out_dir=run_dir)
+    run_dir = tmp_path / "batch" / "runs" / "2C-base-s1"
+    run_scenario("2C", "base", seed=1, duration_s=900.0, out_dir=run_dir)
     summary = json.loads((run_dir / "summary.json").read_text())
-    assert summary["emergency_brakes"] > 0  # the regression reference's 2C base run brakes 3 times
+    assert summary["emergency_brakes"] > 0  # 2C's base brakes once in its first 900 s of seed 1
     events = script.classify(script.complete_runs(tmp_path / "batch", "base"))
     brakes = events[events["kind"] == "emergency_brake"]
     assert len(brakes) == summary["emergency_brakes"]

@@ -55,12 +55,12 @@ def test_at_1a_demand_comc_stays_off_and_nobody_is_held() -> None:
 
 
 def test_at_2c_demand_comc_switches_on_with_the_estimated_plan() -> None:
-    sim, ctl = FakeFacade(), adaptive(activation_z=0.75)  # the switch-on mechanics, at the earlier z
+    sim, ctl = FakeFacade(), adaptive(activation_z=0.9)  # the switch-on mechanics, at a lower z
     counting(sim, 30, 8)  # 1800 + 480 veh/h
     ctl.start(sim)
-    sim.advance(ctl, 200.0)  # first decision at 180.5 s: 120 s of counts, too uncertain
+    sim.advance(ctl, 200.0)  # first decision at 180.5 s: 120 s of counts, too uncertain (-3.9 s)
     assert ctl.mode is Mode.INACTIVE
-    sim.advance(ctl, 50.0)  # at 240.5 s, 180 s of counts: benefit 13 s at the cautious flows
+    sim.advance(ctl, 50.0)  # at 240.5 s, 180 s of counts: benefit 7.2 s at the cautious flows
     assert ctl.mode is Mode.ACTIVE and ctl.comc is not None
     assert ctl.comc.plan == plan_for(PARAMS, 1800.0, 480.0)
     sim.add("ramp.0", "ramp", -650.0)
@@ -169,18 +169,18 @@ def test_switching_on_after_a_shoulder_plans_for_the_present_demand_not_the_shou
     assert ctl.comc.plan.ramp_vph == pytest.approx(row["ramp_est_vph"]) and row["ramp_est_vph"] > 400.0
 
 
-def test_at_the_default_caution_2c_switches_on_in_6_minutes_and_2a_or_a_high_1a_hour_do_not() -> None:
-    """2C on at 360.5 s by the fast path; 2A and 1A's mainline 1.7 SE high never.
+def test_at_the_default_caution_2c_switches_on_in_5_minutes_and_2a_or_a_high_1a_hour_do_not() -> None:
+    """2C on at 300.5 s by the fast path; 2A and 1A's mainline 1.7 SE high never.
 
     The fast path: a 30 s benefit at 0.75 SE low on 300 s of counts; else the 900 s window at 1.5.
     """
     sim, ctl = FakeFacade(), adaptive()
     counting(sim, 30, 8)  # 1800 + 480 veh/h
     ctl.start(sim)
-    sim.advance(ctl, 320.0)
-    assert ctl.mode is Mode.INACTIVE  # at 300.5 s, 240 s of counts: the cautious benefit is -5.4 s
+    sim.advance(ctl, 260.0)
+    assert ctl.mode is Mode.INACTIVE  # at 240.5 s, 180 s of counts: the cautious benefit is -4.0 s
     sim.advance(ctl, 60.0)
-    assert ctl.mode is Mode.ACTIVE
+    assert ctl.mode is Mode.ACTIVE  # at 300.5 s
     for main_per_min, ramp_per_min in ((29, 5), (30, 5)):  # 1740 + 300 veh/h; 2A, 1800 + 300 veh/h
         sim, ctl = FakeFacade(), adaptive()
         counting(sim, main_per_min, ramp_per_min)
