@@ -2,31 +2,18 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
-from types import ModuleType
 
 import pytest
 
 from comc_sim import run_scenario
-
-SCRIPT = Path(__file__).parents[1] / "scripts" / "base_safety.py"
-
-
-def load_script() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("base_safety", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["base_safety"] = module
-    spec.loader.exec_module(module)
-    return module
+from script_loader import load_script
 
 
 @pytest.mark.integration
 def test_every_emergency_brake_of_a_real_run_is_classed(tmp_path: Path) -> None:
-    script = load_script()
+    script = load_script("base_safety")
     run_dir = tmp_path / "batch" / "runs" / "2C-base-s1"
     run_scenario("2C", "base", seed=1, duration_s=900.0, out_dir=run_dir)
     summary = json.loads((run_dir / "summary.json").read_text())

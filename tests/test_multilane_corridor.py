@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 import pandas as pd
@@ -23,6 +20,7 @@ from comc_sim.sim.records import pool_lanes, read_lane_changes
 from comc_sim.sim.run_folder import detectors_xml
 from comc_sim.sim.runner import simulate
 from comc_sim.sim.sumo_files import lane_detector_id, split_lane_detector
+from script_loader import load_script
 
 
 @pytest.mark.parametrize("lanes", [2, 3, 4])
@@ -183,18 +181,6 @@ def test_one_lane_controllers_refuse_more_lanes(name: str) -> None:
         CONTROLLERS[name](load_scenario("2L-2C"), 1)
 
 
-LANE_REPORT = Path(__file__).parents[1] / "scripts" / "lane_report.py"
-
-
-def load_lane_report() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("lane_report", LANE_REPORT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["lane_report"] = module
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.mark.integration
 def test_two_lane_base_run_measures_each_lane(tmp_path: Path) -> None:
     scenario = load_scenario("2L-2C").with_duration(400.0)
@@ -219,7 +205,7 @@ def test_two_lane_base_run_measures_each_lane(tmp_path: Path) -> None:
     assert summary["merge_lane_share_entry"] == pytest.approx(0.5, abs=0.1)  # equal shares drawn
     vehicles = pd.read_parquet(tmp_path / "vehicles.parquet")
     assert vehicles["completed"].sum() == summary["vehicles_completed"] > 100
-    text = load_lane_report().report(tmp_path)
+    text = load_script("lane_report").report(tmp_path)
     flows = (summary["lane0_flow_entry_vph"], summary["lane1_flow_entry_vph"])
     assert f"| entry | {flows[0]:.0f} | {flows[1]:.0f} |" in text
     ramp_out = changes[(changes["stream"] == "ramp") & (changes["from_lane"] == -1)]
