@@ -13,13 +13,21 @@ import sumolib
 from comc_sim.config import ConfigError
 from comc_sim.controllers import CONTROLLERS
 from comc_sim.corridor.demand import arrivals
-from comc_sim.corridor.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry, build_network
+from comc_sim.corridor.network import (
+    ACC,
+    MAIN_DOWN,
+    MAIN_UP,
+    RAMP,
+    CorridorGeometry,
+    build_network,
+    lane_detector_id,
+    split_lane_detector,
+)
 from comc_sim.corridor.scenario import builtin_scenario_names, load_scenario
 from comc_sim.sim.lanes import lane_change_sections, moved_left_before_merge
 from comc_sim.sim.records import pool_lanes, read_lane_changes
 from comc_sim.sim.run_folder import detectors_xml
 from comc_sim.sim.runner import simulate
-from comc_sim.sim.sumo_files import lane_detector_id, split_lane_detector
 from script_loader import load_script
 
 

@@ -33,9 +33,10 @@ from comc_sim.controllers.base import ControlLoop, Facade, LaneChanges, Signal, 
 from comc_sim.controllers.comc.queue import RampQueue, place_spacing_m
 from comc_sim.controllers.comc.state import Counters
 from comc_sim.corridor.controller_specs import AlineaSpec
+from comc_sim.corridor.network import lane_detector_id
 
 LOOP_ID = "alinea_occupancy"
-"""The controller's occupancy loop (on a multi-lane freeway, its lanes' loops: :func:`lane_loop_id`)."""
+"""The controller's occupancy loop (on a multi-lane freeway, one per lane: ``lane_detector_id``)."""
 
 QUEUED_MPS = 2.0
 """A ramp vehicle slower than this upstream of the stop line counts as queued (m/s)."""
@@ -56,11 +57,6 @@ LENGTH_M = 4.37
 
 CC0_M = 1.5
 """W99 standstill distance CC0 for the queue places (m; Table III)."""
-
-
-def lane_loop_id(lane: int, main_lanes: int) -> str:
-    """The occupancy loop on mainline lane ``lane``: :data:`LOOP_ID` itself on a one-lane freeway."""
-    return LOOP_ID if main_lanes == 1 else f"{LOOP_ID}_L{lane}"
 
 
 def clears_in_s(dist_m: float, speed_mps: float, accel_mps2: float, v_max_mps: float) -> float:
@@ -169,10 +165,11 @@ class AlineaController:
         self._budget = 0
         """How many more vehicles this cycle's green lets go."""
         self.decision_period_s = decision_period_s
+        spec_x = self.spec.detector_x_m
         self.needs = SumoNeeds(
             ramp_meter_m=self.spec.stop_line_m,
             loops=tuple(
-                ControlLoop(lane_loop_id(k, main_lanes), self.spec.detector_x_m, self.spec.cycle_s, lane=k)
+                ControlLoop(lane_detector_id(LOOP_ID, k, main_lanes), spec_x, self.spec.cycle_s, lane=k)
                 for k in range(main_lanes)
             ),
         )

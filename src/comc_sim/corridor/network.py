@@ -62,6 +62,23 @@ def default_network_dir() -> Path:
 MAX_MAIN_LANES = 4
 """Most mainline lanes a corridor may have."""
 
+LANE_SUFFIX = re.compile(r"^(?P<base>.+)_L(?P<lane>\d+)$")
+"""A mainline detector on one lane of a multi-lane freeway: its id is the single-lane id plus ``_L<k>``."""
+
+
+def lane_detector_id(base: str, main_lane: int, main_lanes: int) -> str:
+    """Id of the detector ``base`` on mainline lane ``main_lane``: ``base`` itself on a one-lane freeway."""
+    return base if main_lanes == 1 else f"{base}_L{main_lane}"
+
+
+def split_lane_detector(detector: str) -> tuple[str, int]:
+    """(single-lane id, mainline lane) of a detector id; lane 0 for an id without a lane."""
+    match = LANE_SUFFIX.match(detector)
+    if match is None:
+        return detector, 0
+    return match["base"], int(match["lane"])
+
+
 KEEP_OUT = "authority"
 """Lane ``changeRight`` value that lets no ordinary vehicle change right from the merge lane into the
 acceleration lane (an empty value would not forbid everyone: SUMO #15241)."""

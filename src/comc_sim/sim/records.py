@@ -18,7 +18,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from comc_sim.corridor.demand import stream_of
-from comc_sim.corridor.network import CorridorGeometry
+from comc_sim.corridor.network import CorridorGeometry, split_lane_detector
 from comc_sim.corridor.scenario import RunScenario
 from comc_sim.sim.sumo_files import (  # the names of the files read here, for the readers' imports
     COLLISIONS,
@@ -28,7 +28,6 @@ from comc_sim.sim.sumo_files import (  # the names of the files read here, for t
     ROUTES,
     STATISTICS,
     TRIPINFO,
-    split_lane_detector,
 )
 
 

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, cast
 from xml.sax.saxutils import quoteattr
 
 from comc_sim.controllers.base import Controller, ControlLoop
-from comc_sim.corridor.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry
+from comc_sim.corridor.network import ACC, MAIN_DOWN, MAIN_UP, RAMP, CorridorGeometry, lane_detector_id
 from comc_sim.corridor.scenario import RunScenario
 from comc_sim.sim import sumo_files, sumo_log
 
@@ -61,7 +61,7 @@ def detectors_xml(
     """Instant loops at the measured-section ends, E1 loops at the cross-sections and a controller's."""
     border = scenario.run.border_m
     lanes = range(geometry.main_lanes)
-    lane_id = sumo_files.lane_detector_id
+    lane_id = lane_detector_id
     lines = ["<additional>"]
     instant = [
         *((lane_id(ENTRY_DETECTOR["main"], k, len(lanes)), f"{MAIN_UP}_{k}", border) for k in lanes),

@@ -7,8 +7,6 @@ kept apart, a run can start SUMO before it has imported the table libraries.
 
 from __future__ import annotations
 
-import re
-
 TRIPINFO = "sumo_tripinfo.parquet"
 """SUMO tripinfo output (with unfinished trips)."""
 FCD = "sumo_fcd.parquet"
@@ -32,19 +30,3 @@ ENTRY = {"main": "entry_main", "ramp": "entry_ramp"}
 """Instant induction loop at the start of each stream's measured section."""
 EXIT = "exit"
 """Instant induction loop at the end of the measured section (shared by both streams)."""
-
-LANE_SUFFIX = re.compile(r"^(?P<base>.+)_L(?P<lane>\d+)$")
-"""A mainline detector on one lane of a multi-lane freeway: its id is the single-lane id plus ``_L<k>``."""
-
-
-def lane_detector_id(base: str, main_lane: int, main_lanes: int) -> str:
-    """Id of the detector ``base`` on mainline lane ``main_lane``: ``base`` itself on a one-lane freeway."""
-    return base if main_lanes == 1 else f"{base}_L{main_lane}"
-
-
-def split_lane_detector(detector: str) -> tuple[str, int]:
-    """(single-lane id, mainline lane) of a detector id; lane 0 for an id without a lane."""
-    match = LANE_SUFFIX.match(detector)
-    if match is None:
-        return detector, 0
-    return match["base"], int(match["lane"])
