@@ -22,6 +22,8 @@ class FakeVehicle:
     x_m: float
     speed_mps: float
     lane: int = 0
+    """As SUMO counts on the acceleration-lane edge: 0 the acceleration lane (and the ramp), 1 the
+    merge lane, k + 1 mainline lane k."""
     hold_x_m: float | None = None
     command_mps: float | None = None
     accel_mps2: float = 0.0
@@ -49,6 +51,8 @@ class FakeFacade:
         self.roles: dict[str, Role] = {}
         self.hdvs: set[str] = set()
         """Human-driven vehicles (the test says which)."""
+        self.refuse_changes: set[str] = set()
+        """Vehicles whose requested lane changes do not happen (no room; the test says which)."""
         self.signals: list[tuple[float, Signal]] = []
         """Every change of the ramp meter's signal: (time, what it shows)."""
         self.occupancy_pct: dict[str, float] = {}
@@ -59,11 +63,14 @@ class FakeFacade:
         """Mean speed at each controller loop in its last interval (set by the test)."""
 
     # ---- test set-up -------------------------------------------------------------------------
-    def add(self, veh: str, stream: str, x_m: float, speed_mps: float | None = None) -> None:
+    def add(
+        self, veh: str, stream: str, x_m: float, speed_mps: float | None = None, main_lane: int = 0
+    ) -> None:
+        """A vehicle at ``x_m``; a mainline one on mainline lane ``main_lane`` (0 the merge lane)."""
         free = self.geo.main_speed_mps if stream == "main" else self.geo.ramp_speed_mps
         self.fleet[veh] = FakeVehicle(stream, x_m, free if speed_mps is None else speed_mps, lane=0)
         if stream == "main":
-            self.fleet[veh].lane = 1
+            self.fleet[veh].lane = main_lane + 1
         self._departed.append(veh)
 
     def add_mainline(self, count: int, first_x_m: float = -1000.0, spacing_m: float = 80.0) -> None:
@@ -106,7 +113,17 @@ class FakeFacade:
             del self.fleet[veh]
             self._left.append(veh)
 
+    def drift(self, veh: str, main_lane: int) -> bool:
+        """The vehicle's own lane change to ``main_lane``: only if its lane changes are the model's own."""
+        v = self.fleet[veh]
+        if v.lane_changes is not LaneChanges.DEFAULT:
+            return False
+        v.lane = main_lane + 1
+        return True
+
     def _lane_key(self, v: FakeVehicle) -> str:
+        if v.lane >= 2:
+            return f"lane{v.lane}"
         if v.x_m < 0:
             return v.stream
         return "acc0" if v.lane == 0 else "through"
@@ -120,8 +137,21 @@ class FakeFacade:
 
     def vehicles(self, stream: str) -> list[str]:
         return sorted(
-            (k for k, v in self.fleet.items() if v.stream == stream), key=lambda k: -self.fleet[k].x_m
+            (k for k, v in self.fleet.items() if v.stream == stream and v.lane <= 1),
+            key=lambda k: -self.fleet[k].x_m,
         )
+
+    def lane_vehicles(self, lane: int, from_x_m: float, to_x_m: float) -> list[tuple[str, float]]:
+        found = [
+            (k, v.x_m) for k, v in self.fleet.items() if v.lane == lane + 1 and from_x_m <= v.x_m <= to_x_m
+        ]
+        return sorted(found, key=lambda kx: -kx[1])
+
+    def main_lane(self, veh: str) -> int:
+        v = self.fleet.get(veh)
+        if v is None or v.lane == 0:
+            return -1
+        return v.lane - 1
 
     def approaching(self, stream: str) -> list[str]:
         return [veh for veh in reversed(self.vehicles(stream)) if self.fleet[veh].x_m < 0]
@@ -220,8 +250,12 @@ class FakeFacade:
         self.fleet[veh].lane_changes = changes
 
     def change_lane(self, veh: str, lane: int, duration_s: float) -> None:
-        self.fleet[veh].lane = lane
+        v = self.fleet[veh]
+        on_acc_edge = 0 <= v.x_m < self.geo.acc_lane_m
         self.log.append((self.now_s, "change_lane", veh))
+        if veh in self.refuse_changes:
+            return
+        v.lane = lane if on_acc_edge else lane + 1  # SUMO's index on the vehicle's edge
 
     def geometry(self) -> CorridorGeometry:
         return self.geo

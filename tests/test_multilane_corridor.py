@@ -12,7 +12,7 @@ import sumolib
 
 from comc_sim.config import ConfigError
 from comc_sim.controllers import CONTROLLERS
-from comc_sim.corridor.demand import arrivals
+from comc_sim.corridor.demand import arrivals, vtype_xml
 from comc_sim.corridor.network import (
     ACC,
     MAIN_DOWN,
@@ -24,6 +24,7 @@ from comc_sim.corridor.network import (
     split_lane_detector,
 )
 from comc_sim.corridor.scenario import builtin_scenario_names, load_scenario
+from comc_sim.plots.runs import plot_lane_contours
 from comc_sim.sim.lanes import lane_change_sections, moved_left_before_merge
 from comc_sim.sim.records import pool_lanes, read_lane_changes
 from comc_sim.sim.run_folder import detectors_xml
@@ -182,13 +183,6 @@ def test_lane_changes_are_read_as_mainline_lanes_and_positions(tmp_path: Path) -
     assert read_lane_changes(tmp_path / "absent.xml", CorridorGeometry()).empty
 
 
-@pytest.mark.parametrize("name", ["comc", "comc-oracle"])
-def test_one_lane_controllers_refuse_more_lanes(name: str) -> None:
-    refusal = rf"main_lanes = 2: controller '{name}' drives a one-lane freeway only"
-    with pytest.raises(ConfigError, match=refusal):
-        CONTROLLERS[name](load_scenario("2L-2C"), 1)
-
-
 @pytest.mark.integration
 def test_two_lane_base_run_measures_each_lane(tmp_path: Path) -> None:
     scenario = load_scenario("2L-2C").with_duration(400.0)
@@ -219,3 +213,15 @@ def test_two_lane_base_run_measures_each_lane(tmp_path: Path) -> None:
     ramp_out = changes[(changes["stream"] == "ramp") & (changes["from_lane"] == -1)]
     for reason, count in ramp_out.groupby("reason").size().items():
         assert f"| ramp | -1 | 0 | from MP on | {reason.replace('|', ' + ')} | {count} |" in text
+    plot_lane_contours(lanes, scenario.network.upstream_m, tmp_path / "lanes.png", "2L-2C base")
+    assert (tmp_path / "lanes.png").stat().st_size > 10_000
+
+
+def test_the_mainline_keeps_its_own_merger_side_keys_on_more_lanes() -> None:
+    """multilane.toml gives the mainline SUMO's merger-side keys; the ramp keeps the profile's."""
+    two = load_scenario("2L-2C")
+    main, ramp = vtype_xml(two, "main"), vtype_xml(two, "ramp")
+    assert 'lcAssertive="1.0"' in main and 'lcStrategic="1.0"' in main and 'lcLookaheadLeft="2.0"' in main
+    assert f'lcAssertive="{two.lane_change.lc_assertive}"' in ramp and two.lane_change.lc_assertive != 1.0
+    one = load_scenario("2C")
+    assert vtype_xml(one, "main") == vtype_xml(one, "ramp").replace('id="ramp"', 'id="main"')

@@ -26,15 +26,28 @@ def _base(scenario: RunScenario, seed: int) -> Controller:
 def _comc_oracle(scenario: RunScenario, seed: int) -> Controller:
     """CoMC with one fixed plan: the planner's optimum for the file's nominal demand (base if infeasible).
 
-    The paper's controller, which knows the demand beforehand.
+    The paper's controller, which knows the demand beforehand. On more than one lane the plan is
+    the merge lane's (:func:`comc_sim.planner.multilane.plan_lanes`), with courtesy changes unless
+    ``[comc] courtesy = false``, for the lane flows of ``[comc] plan_lane_shares``.
     """
     from comc_sim.controllers.comc import CoMCController
+    from comc_sim.controllers.comc.lanes import MultiLane
     from comc_sim.planner.model import plan_for
+    from comc_sim.planner.multilane import DEFAULT_COURTESY, plan_lanes
 
     params = scenario.planner_params()
-    variant: Variant = "printed" if scenario.comc.variant == "printed" else "tabulated"
-    plan = plan_for(params, scenario.demand.main_vph, scenario.demand.ramp_vph, variant)
-    return CoMCController(plan, params, seed, scenario.comc, border_m=scenario.run.border_m)
+    spec, demand, lanes = scenario.comc, scenario.demand, scenario.network.main_lanes
+    variant: Variant = "printed" if spec.variant == "printed" else "tabulated"
+    if lanes == 1:
+        plan = plan_for(params, demand.main_vph, demand.ramp_vph, variant)
+        return CoMCController(plan, params, seed, spec, border_m=scenario.run.border_m)
+    shares = spec.plan_lane_shares or demand.lane_shares(lanes)
+    flows = [demand.main_vph * share for share in shares]
+    lane_plan = plan_lanes(
+        params, flows, demand.ramp_vph, variant, DEFAULT_COURTESY if spec.courtesy else None
+    )
+    multi = MultiLane(lanes, lane_plan.courtesy_vph if lane_plan.feasible else 0.0)
+    return CoMCController(lane_plan.merge, params, seed, spec, border_m=scenario.run.border_m, lanes=multi)
 
 
 def _comc(scenario: RunScenario, seed: int) -> Controller:
@@ -67,23 +80,35 @@ def _alinea(scenario: RunScenario, seed: int) -> Controller:
 
 
 ONE_LANE_ONLY = {
-    "comc": "it appoints F and releases platoons for one lane's flow; on more lanes nobody keeps the "
-    "left lanes' vehicles out of F's gap",
-    "comc-oracle": "its plan is for one lane's flow; on more lanes nobody keeps the left lanes' vehicles "
-    "out of F's gap",
+    "comc": "its detector estimates and re-planning are for one lane's flow; the merge lane's flow on "
+    "more lanes is not measured by them yet",
 }
 """Controllers that drive a one-lane freeway only, and why."""
 
+ALL_CAV_ON_LANES = {
+    "comc-oracle": "on more lanes its protected gap and courtesy changes suspend other vehicles' own "
+    "lane changes, which only a CAV takes as a command",
+}
+"""Controllers that drive more than one lane only in a corridor of CAVs, and why."""
+
 
 def _one_lane(name: str, factory: ControllerFactory) -> ControllerFactory:
-    """``factory``, refusing a scenario with more than one mainline lane with the reason why."""
+    """``factory``, refusing more than one mainline lane (or, for some, mixed traffic on them)."""
 
     def build(scenario: RunScenario, seed: int) -> Controller:
         lanes = scenario.network.main_lanes
-        if lanes > 1:
+        if lanes > 1 and name in ONE_LANE_ONLY:
             raise ConfigError(
                 f"{scenario.source}: [network] main_lanes = {lanes}: controller {name!r} drives a "
-                f"one-lane freeway only ({ONE_LANE_ONLY[name]}); allowed main_lanes = 1, or controller 'base'"
+                f"one-lane freeway only ({ONE_LANE_ONLY[name]}); allowed main_lanes = 1, or controller "
+                "'comc-oracle', 'alinea' or 'base'"
+            )
+        share = scenario.demand.cav_share
+        if lanes > 1 and name in ALL_CAV_ON_LANES and share < 1.0:
+            raise ConfigError(
+                f"{scenario.source}: [demand] cav_share = {share:g} with [network] main_lanes = {lanes}: "
+                f"controller {name!r} needs every vehicle to be a CAV there ({ALL_CAV_ON_LANES[name]}); "
+                "allowed cav_share = 1"
             )
         return factory(scenario, seed)
 

@@ -24,6 +24,10 @@ class LaneChanges(Enum):
     COMMANDED = "commanded"
     """Only the changes the controller requests, each checked against immediate collisions; none of
     the vehicle's own (strategic, cooperative, speed-gain, keep-right)."""
+    COURTEOUS = "courteous"
+    """Only the changes the controller requests, each made only into a gap that respects the
+    other drivers' speeds and braking (no cut-in); none of the vehicle's own. On more than one
+    lane: courtesy moves, and vehicles that keep their lane for the controller."""
     DEFAULT = "default"
     """The lane-change model's own behaviour (SUMO's default mode)."""
 
@@ -97,7 +101,19 @@ class Facade(Protocol):
         ...
 
     def vehicles(self, stream: str) -> list[str]:
-        """Vehicles of ``stream`` ("main" or "ramp") now in the network, downstream-first."""
+        """Vehicles of ``stream`` ("main" or "ramp") now on the merge lane's path, downstream-first.
+
+        The path is the ramp, the acceleration lane and mainline lane 0 (the merge lane): on a
+        one-lane freeway the whole network.
+        """
+        ...
+
+    def lane_vehicles(self, lane: int, from_x_m: float, to_x_m: float) -> list[tuple[str, float]]:
+        """(id, x m) of the vehicles on mainline lane ``lane`` (0: merge lane) in range, downstream first."""
+        ...
+
+    def main_lane(self, veh: str) -> int:
+        """Mainline lane of the vehicle (0 the merge lane); -1 on ramp or acceleration lane, or once gone."""
         ...
 
     def approaching(self, stream: str) -> list[str]:
@@ -202,7 +218,11 @@ class Facade(Protocol):
         ...
 
     def change_lane(self, veh: str, lane: int, duration_s: float) -> None:
-        """Request a change to ``lane`` and stay there for ``duration_s``."""
+        """Request a change to ``lane`` and stay there for ``duration_s``.
+
+        ``lane`` is SUMO's index on the vehicle's edge, from the right: on the acceleration-lane
+        edge 0 is the acceleration lane and 1 the merge lane; elsewhere it is the mainline lane.
+        """
         ...
 
     def geometry(self) -> CorridorGeometry:

@@ -99,9 +99,9 @@ def arrivals(scenario: RunScenario, seed: int) -> list[Arrival]:
     return out
 
 
-def _vtype(vtype_id: str, cc0_m: float, cc1_s: float, scenario: RunScenario, w: W99Spec) -> str:
-    """A W99 vType with LC2013 lane changing: ``w``'s car following, the scenario's lane changing."""
-    lc = scenario.lane_change
+def _vtype(vtype_id: str, cc0_m: float, cc1_s: float, scenario: RunScenario, w: W99Spec, stream: str) -> str:
+    """A W99 vType of ``stream`` with LC2013: ``w``'s car following, the scenario's lane changing for it."""
+    lc = scenario.lane_change.for_stream(stream)
     attrs: dict[str, object] = {
         "id": vtype_id,
         "vClass": "passenger",
@@ -143,15 +143,15 @@ def _vtype(vtype_id: str, cc0_m: float, cc1_s: float, scenario: RunScenario, w: 
 
 
 def vtype_xml(scenario: RunScenario, stream: str) -> str:
-    """The CAVs' W99 vType of ``stream`` (both streams share every parameter; the id tells them apart)."""
+    """The CAVs' W99 vType of ``stream`` (the streams share all but the mainline's own ``main_lc_*`` keys)."""
     v = scenario.vehicle
-    return _vtype(stream, v.cc0_m, v.cc1_s, scenario, scenario.w99)
+    return _vtype(stream, v.cc0_m, v.cc1_s, scenario, scenario.w99, stream)
 
 
 def hdv_vtype_xml(scenario: RunScenario, stream: str) -> str:
     """The human-driven vType of ``stream``: W99 with ``[hdv]``'s parameters, the scenario's lane changing."""
     h = scenario.hdv
-    return _vtype(stream + HDV_SUFFIX, h.cc0_m, h.cc1_s, scenario, h)
+    return _vtype(stream + HDV_SUFFIX, h.cc0_m, h.cc1_s, scenario, h, stream)
 
 
 def routes_xml(scenario: RunScenario, geometry: CorridorGeometry, demand: list[Arrival]) -> str:

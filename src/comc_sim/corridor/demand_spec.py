@@ -40,15 +40,17 @@ class DemandSpec:
         allowed = ("desired", "max", "avg", "speedLimit", "last", "random")
         if self.depart_speed not in allowed:
             raise ConfigError(f"depart_speed = {self.depart_speed!r}; allowed {', '.join(allowed)}")
-        if any(not 0.0 <= share <= 1.0 for share in self.main_lane_shares):
-            raise ConfigError(f"main_lane_shares = {list(self.main_lane_shares)}; each allowed [0, 1]")
-        if self.main_lane_shares and abs(sum(self.main_lane_shares) - 1.0) > 1e-6:
-            raise ConfigError(
-                f"main_lane_shares = {list(self.main_lane_shares)} add up to {sum(self.main_lane_shares):g}; "
-                "allowed: shares adding up to 1"
-            )
+        check_lane_shares("main_lane_shares", self.main_lane_shares)
 
     def lane_shares(self, main_lanes: int) -> tuple[float, ...]:
         """The share of the mainline demand on each of ``main_lanes`` lanes (adding up to 1 exactly)."""
         shares = self.main_lane_shares or (1.0,) * main_lanes
         return tuple(share / sum(shares) for share in shares)
+
+
+def check_lane_shares(key: str, shares: tuple[float, ...]) -> None:
+    """Lane shares (empty, or each in [0, 1] adding up to 1), else an error naming ``key``."""
+    if any(not 0.0 <= share <= 1.0 for share in shares):
+        raise ConfigError(f"{key} = {list(shares)}; each allowed [0, 1]")
+    if shares and abs(sum(shares) - 1.0) > 1e-6:
+        raise ConfigError(f"{key} = {list(shares)} add up to {sum(shares):g}; allowed: shares adding up to 1")

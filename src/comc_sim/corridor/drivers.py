@@ -6,6 +6,7 @@ profile (:mod:`comc_sim.corridor.behaviour`) may override.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 from comc_sim.config import ConfigError
@@ -78,3 +79,23 @@ class LaneChangeSpec:
     )
     """lcCooperativeHelpThreshold: a driver this much faster than the merger's planned speed does not help,
     until the merger has waited lcCooperativeHelpTime (SUMO: -1, always helps)."""
+    # The mainline stream's own merger-side keys (None: the value above, both streams). On one lane a
+    # mainline vehicle never changes lanes, so these act on the ramp stream only; on more lanes they
+    # would also drive every mainline driver's overtaking (a merged ramp vehicle keeps its vType).
+    main_lc_assertive: float | None = field(default=None, metadata={"range": (0.0, 100.0), "open": "lo"})
+    """lcAssertive of the mainline stream only (None: ``lc_assertive``)."""
+    main_lc_strategic: float | None = field(default=None, metadata={"range": (0.0, 100.0)})
+    """lcStrategic of the mainline stream only (None: ``lc_strategic``)."""
+    main_lc_lookahead_left: float | None = field(default=None, metadata={"range": (0.0, 100.0), "open": "lo"})
+    """lcLookaheadLeft of the mainline stream only (None: ``lc_lookahead_left``)."""
+
+    def for_stream(self, stream: str) -> LaneChangeSpec:
+        """The keys a vType of ``stream`` gets: the mainline's own merger-side keys where set."""
+        if stream != "main":
+            return self
+        own = {
+            "lc_assertive": self.main_lc_assertive,
+            "lc_strategic": self.main_lc_strategic,
+            "lc_lookahead_left": self.main_lc_lookahead_left,
+        }
+        return dataclasses.replace(self, **{k: v for k, v in own.items() if v is not None})

@@ -18,7 +18,7 @@ from comc_sim.config import ConfigError, from_mapping, path_or_builtin, read_tom
 from comc_sim.corridor.adaptive_spec import AdaptiveSpec
 from comc_sim.corridor.behaviour import DEFAULT_BEHAVIOUR, Behaviour, load_behaviour
 from comc_sim.corridor.controller_specs import AlineaSpec
-from comc_sim.corridor.demand_spec import MAX_LANE_VPH, DemandSpec
+from comc_sim.corridor.demand_spec import MAX_LANE_VPH, DemandSpec, check_lane_shares
 from comc_sim.corridor.drivers import HdvSpec, LaneChangeSpec, W99Spec
 from comc_sim.corridor.network import CorridorGeometry
 from comc_sim.planner.inputs import PlannerParams, PlannerSpec, VehicleSpec, builtin_scenario_dir, mps_to_kmh
@@ -86,15 +86,27 @@ class CoMCSpec:
     """Members beyond the plan's n a created gap may take when more vehicles wait and the gap at MP
     has room for them (0: always exactly n, as in the paper). With constraint b binding, n per
     cycle serves the queue at most at its arrival rate (docs/controller.md)."""
+    courtesy: bool = True
+    """More than one lane: the plan may ask merge-lane CAVs to move one lane left upstream of SC
+    (courtesy changes, docs/multilane.md); false plans for the merge lane's flow as it comes."""
+    courtesy_zone_m: float = field(default=400.0, metadata={"range": (50.0, 2000.0), "unit": "m"})
+    """More than one lane: length of the zone in which courtesy changes are asked for."""
+    courtesy_zone_lead_m: float = field(default=200.0, metadata={"range": (0.0, 2000.0), "unit": "m"})
+    """More than one lane: the zone ends this far upstream of the point where F must begin to brake."""
+    plan_lane_shares: tuple[float, ...] = ()
+    """More than one lane: each lane's share of the mainline flow the plan is made for, merge lane
+    first; empty: the demand's ``main_lane_shares`` (the lanes' flows where they enter)."""
 
     def validate(self) -> None:
-        """Known variants and constraint-b policies only."""
+        """Known variants and constraint-b policies only; lane shares in [0, 1] adding up to 1."""
+        check_lane_shares("plan_lane_shares", self.plan_lane_shares)
         if self.variant not in ("tabulated", "printed"):
             raise ConfigError(f"variant = {self.variant!r}; allowed tabulated, printed")
         if self.shockwave_gap not in SHOCKWAVE_GAP_POLICIES:
             raise ConfigError(
                 f"shockwave_gap = {self.shockwave_gap!r}; allowed {', '.join(SHOCKWAVE_GAP_POLICIES)}"
             )
+
     @property
     def shockwave_policy(self) -> str:
         """The constraint-b policy in force (the old boolean key, if given, mapped onto it)."""
@@ -293,7 +305,7 @@ def resolve_path(name_or_path: str) -> Path:
 def check_override_key(key: object, where: str) -> str:
     """A ``section.key`` of a scenario file (its table must exist; the key is checked on load)."""
     if not isinstance(key, str):
-        raise ConfigError(f"{where}: {key!r}: expected a \"section.key\" string")
+        raise ConfigError(f'{where}: {key!r}: expected a "section.key" string')
     table, dot, name = key.partition(".")
     if not dot or not name or "." in name:
         raise ConfigError(f"{where}: {key!r}: expected section.key, e.g. demand.cav_share")
@@ -376,6 +388,12 @@ def load_scenario(
             f"{where} [demand] main_lane_shares: {len(demand.main_lane_shares)} shares for "
             f"[network] main_lanes = {network.main_lanes}; allowed: one share per lane"
         )
+    comc = from_mapping(CoMCSpec, data.get("comc", {}), f"{where} [comc]")
+    if comc.plan_lane_shares and len(comc.plan_lane_shares) != network.main_lanes:
+        raise ConfigError(
+            f"{where} [comc] plan_lane_shares: {len(comc.plan_lane_shares)} shares for "
+            f"[network] main_lanes = {network.main_lanes}; allowed: one share per lane"
+        )
     scenario = RunScenario(
         name=name,
         source=str(path),
@@ -387,7 +405,7 @@ def load_scenario(
         lane_change=from_mapping(LaneChangeSpec, data.get("lane_change", {}), f"{where} [lane_change]"),
         network=network,
         control=control,
-        comc=from_mapping(CoMCSpec, data.get("comc", {}), f"{where} [comc]"),
+        comc=comc,
         alinea=from_mapping(AlineaSpec, data.get("alinea", {}), f"{where} [alinea]"),
         demand=demand,
         run=run,

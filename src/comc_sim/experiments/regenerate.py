@@ -190,6 +190,27 @@ STEPS: tuple[Step, ...] = (
         ),
         after=("calibration",),
     ),
+    Step(
+        "multilane",
+        "CoMC on two and three lanes: base, CoMC with and without courtesy lane changes, and ALINEA "
+        "(experiments/multilane.toml, multilane-no-courtesy.toml), beside the one-lane paper batch.",
+        (
+            *_batch("multilane"),
+            ("comc", "batch", "multilane-no-courtesy", "--out", "{work}/multilane-no-courtesy",
+             "--jobs", "{jobs}", "--no-progress"),
+            ("python", "scripts/multilane_results.py", "--runs", "{work}", "--out", "results/multilane"),
+        ),
+        after=("paper",),
+        notes=(
+            "- `multilane.md`, `comparison.csv`: per scenario and variant the delays (means with their 95 %",
+            "  CIs), throughput, the merge lane's flow 200 m before MP, the courtesy moves made, and the",
+            "  safety counts and gap intrusions summed over the seeds; docs/multilane.md discusses them.",
+            "- `changes.csv`, `fig_changes.png`: each variant's delay change against base, beside CoMC's",
+            "  change on one lane at the same per-lane demand (results/paper).",
+            "- `lane_contours_<scenario>_<variant>.png`: loop speeds per lane, seed 1.",
+            "- The batch's report (Tables V and VI, Figs. 7-9, safety): base, CoMC with courtesy, ALINEA.",
+        ),
+    ),
 )  # fmt: skip
 """Every results folder, in dependency order (the quicker ones first where the order is free)."""
 

@@ -231,3 +231,26 @@ def plot_contour(
         ax.set_title(title, loc="left")
         fig.savefig(output)
         plt.close(fig)
+
+
+def plot_lane_contours(lane_cs: pd.DataFrame, main_up_m: float, output: Path, title: str) -> None:
+    """One speed contour per mainline lane, from a multi-lane run's ``lane_cross_sections`` (loops).
+
+    Lane 0, the merge lane, at the bottom; positions relative to MP (the entry ``main_up_m`` upstream).
+    """
+    lanes = sorted(int(k) for k in lane_cs["lane"].unique())
+    with plt.rc_context(PAPER_RC):
+        fig, axes = plt.subplots(
+            len(lanes), 1, figsize=(7.2, 2.2 * len(lanes) + 0.6), sharex=True, squeeze=False
+        )
+        mesh = None
+        for ax, lane in zip(axes[::-1, 0], lanes, strict=True):
+            t_edges, x_edges, speed = loop_grid(lane_cs[lane_cs["lane"] == lane])
+            mesh = draw_speed_contour(ax, t_edges, x_edges - main_up_m, speed)
+            ax.grid(False)
+            ax.set_ylabel(f"lane {lane}: x (m)")
+        axes[-1, 0].set_xlabel("time (min)")
+        axes[0, 0].set_title(title, loc="left")
+        fig.colorbar(mesh, ax=axes[:, 0].tolist(), label="speed (km/h)")  # type: ignore[arg-type]
+        fig.savefig(output)
+        plt.close(fig)

@@ -12,7 +12,7 @@ from types import ModuleType
 
 from comc_sim.controllers.base import LaneChanges, Role, Signal
 from comc_sim.corridor.demand import stream_of
-from comc_sim.corridor.network import ACC, MAIN_DOWN, METER_NODE, CorridorGeometry
+from comc_sim.corridor.network import ACC, MAIN_DOWN, MAIN_ROUTE, METER_NODE, CorridorGeometry
 from comc_sim.sim.loops import LANE_CHANGE_MODES, SPEED_MODE_SAFE, SPEED_MODE_UNCAPPED, LoopReadings
 
 HOLD_DURATION_S = 1e5
@@ -56,6 +56,16 @@ class SumoFacade(LoopReadings):
         }
         self._shared_edges = frozenset(self._geometry.route("main")) & frozenset(self._geometry.route("ramp"))
         """Edges both streams drive on; every other edge carries one stream only (its route's)."""
+        geo = self._geometry
+        self._merge_path: dict[str, tuple[str, ...]] = {}
+        """On more than one lane, the SUMO lanes of each edge on the merge lane's path: the ramp, the
+        acceleration lane and the merge lane (mainline lane 0); on one lane every edge is read whole."""
+        if geo.multilane:
+            for edge in self._edge_start:
+                if edge in MAIN_ROUTE:
+                    indices = (0, geo.acc_lane_index(0)) if edge == ACC else (0,)
+                    self._merge_path[edge] = tuple(f"{edge}_{k}" for k in indices)
+        self._main_edges_down_first = tuple(reversed(MAIN_ROUTE))
         self._x: dict[str, float] = {}
         self._speed: dict[str, float] = {}
         self._stopped: dict[str, bool] = {}
@@ -80,7 +90,11 @@ class SumoFacade(LoopReadings):
         return self._dt_s
 
     def vehicles(self, stream: str) -> list[str]:
-        """Vehicles of ``stream`` now in the network, downstream-first."""
+        """Vehicles of ``stream`` now on the merge lane's path, downstream-first.
+
+        On one lane that is the whole network; on more, the ramp, the acceleration lane and the
+        merge lane (mainline lane 0) only.
+        """
         return self._on_edges(stream, self._edges_down_first[stream])
 
     def approaching(self, stream: str) -> list[str]:
@@ -95,7 +109,11 @@ class SumoFacade(LoopReadings):
         out: list[str] = []
         lane_position = self._sumo.vehicle.getLanePosition
         for edge in edges:
-            on_edge = self._sumo.edge.getLastStepVehicleIDs(edge)
+            lanes = self._merge_path.get(edge)
+            if lanes is None:
+                on_edge = self._sumo.edge.getLastStepVehicleIDs(edge)
+            else:
+                on_edge = [v for lane in lanes for v in self._sumo.lane.getLastStepVehicleIDs(lane)]
             if edge in self._shared_edges:
                 on_edge = [v for v in on_edge if stream_of(v) == stream]
             position = dict(zip(on_edge, map(lane_position, on_edge), strict=True))
@@ -104,6 +122,35 @@ class SumoFacade(LoopReadings):
             self._x.update((v, start + pos) for v, pos in position.items())
             out.extend(sorted(on_edge, key=position.__getitem__, reverse=True))
         return out
+
+    def lane_vehicles(self, lane: int, from_x_m: float, to_x_m: float) -> list[tuple[str, float]]:
+        """(id, x m) of the vehicles on mainline lane ``lane`` in the range, downstream first.
+
+        Only the edges that overlap the range are read; the positions are kept as :meth:`x_m` reads.
+        """
+        geo, out = self._geometry, []
+        lengths = geo.edge_lengths_m()
+        lane_position = self._sumo.vehicle.getLanePosition
+        for edge in self._main_edges_down_first:
+            start = self._edge_start[edge]
+            if start > to_x_m or start + lengths[edge] < from_x_m:
+                continue
+            index = geo.acc_lane_index(lane) if edge == ACC else lane
+            on_lane = self._sumo.lane.getLastStepVehicleIDs(f"{edge}_{index}")
+            xs = [(v, start + lane_position(v)) for v in on_lane]
+            self._x.update(xs)
+            out.extend(sorted(((v, x) for v, x in xs if from_x_m <= x <= to_x_m), key=lambda vx: -vx[1]))
+        return out
+
+    def main_lane(self, veh: str) -> int:
+        """Mainline lane of the vehicle (0 the merge lane); -1 on ramp or acceleration lane, or once gone."""
+        try:
+            road = self._sumo.vehicle.getRoadID(veh)
+        except self._sumo.TraCIException:
+            return -1
+        if road not in MAIN_ROUTE:
+            return -1
+        return self._geometry.main_lane_of(road, int(self._sumo.vehicle.getLaneIndex(veh)))
 
     def stream(self, veh: str) -> str:
         """Stream of the vehicle, main or ramp (from its id)."""
@@ -266,7 +313,7 @@ class SumoFacade(LoopReadings):
         self._sumo.vehicle.setLaneChangeMode(veh, LANE_CHANGE_MODES[changes])
 
     def change_lane(self, veh: str, lane: int, duration_s: float) -> None:
-        """Request a change to ``lane`` for ``duration_s``."""
+        """Request a change to SUMO lane index ``lane`` of the vehicle's edge for ``duration_s``."""
         self._fresh()
         self._sumo.vehicle.changeLane(veh, lane, duration_s)
 

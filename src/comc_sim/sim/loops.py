@@ -17,9 +17,17 @@ SPEED_MODE_SAFE = 31
 SPEED_MODE_UNCAPPED = 30
 """SUMO speed mode without the safe speed (bit 0): acceleration and deceleration limits and right of
 way only. A controlled vehicle then holds its commanded speed or acceleration exactly."""
-LANE_CHANGE_MODES = {LaneChanges.NONE: 0, LaneChanges.COMMANDED: 256, LaneChanges.DEFAULT: 1621}
+LANE_CHANGE_MODES = {
+    LaneChanges.NONE: 0,
+    LaneChanges.COMMANDED: 256,
+    LaneChanges.COURTEOUS: 768,
+    LaneChanges.DEFAULT: 1621,
+}
 """SUMO lane-change modes: 0 none; 256 follow TraCI requests avoiding immediate collisions (bits 8-9
-= 1) with no strategic, cooperative, speed-gain or keep-right changes; 1621 SUMO's default."""
+= 1) with no strategic, cooperative, speed-gain or keep-right changes; 768 the same, made only into a
+gap that respects the other drivers' speeds and brake gaps, without adapting the own speed to find
+one (bits 8-9 = 3: with 2, 512, a vehicle asked to move slows down on its lane until a gap comes,
+and a courtesy zone's movers jammed the merge lane); 1621 SUMO's default."""
 
 
 class LoopReadings:

@@ -148,6 +148,20 @@ class RunSummary(TypedDict, total=False):
     mean_rate_vph: float
     override_cycles: int
     longest_queue_m: float
+    comc_main_lanes: int
+    courtesy_planned_vph: float
+    courtesy_off_reason: str
+    courtesy_zone_from_m: float
+    courtesy_zone_to_m: float
+    courtesy_asked: int
+    courtesy_moved: int
+    courtesy_failed: int
+    courtesy_moved_vph: float
+    gap_held_vehicles: int
+    discipline_from_m: float
+    discipline_held: int
+    gap_intrusions: int
+    gap_intruders: str
 
 
 def section_ideal_s(geometry: CorridorGeometry, stream: str, border_m: float) -> float:

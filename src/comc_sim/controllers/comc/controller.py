@@ -40,6 +40,7 @@ from comc_sim.controllers.comc import results
 from comc_sim.controllers.comc.anticipation import STOP_APPROACH_DECEL_MPS2
 from comc_sim.controllers.comc.delays import model_parts
 from comc_sim.controllers.comc.facilitator import Facilitation, through_lane_in_jam_area
+from comc_sim.controllers.comc.lanes import MultiLane, courtesy_zone_m
 from comc_sim.controllers.comc.merge import Merging
 from comc_sim.controllers.comc.platoon import PlatoonDriver
 from comc_sim.controllers.comc.queue import RampQueue, place_spacing_m
@@ -77,10 +78,13 @@ class CoMCController:
         settings: CoMCSpec | None = None,
         decision_period_s: float = 0.1,
         border_m: float = 100.0,
+        lanes: MultiLane | None = None,
     ) -> None:
         """``plan`` from :func:`comc_sim.planner.model.plan_for`; an infeasible plan makes this the base case.
 
         ``border_m``: trip length left out of the measured section at each end (for ``ramp_delays``).
+        ``lanes``: the multi-lane rules (:mod:`.lanes`) on a freeway of more than one lane; ``plan`` is
+        then the merge lane's.
         """
         self.plan = plan
         self.params = params
@@ -105,6 +109,8 @@ class CoMCController:
         """The decision step: the longer of SUMO's step and the decision period (set at start)."""
         self.merging = Merging(plan, params, spacing_m, self._dt_s, self.counters)
         self.platoons = PlatoonDriver(plan, params, self.merging, self.counters)
+        self.lanes = lanes
+        self.merging.hold_lane = lanes is not None
         self._slow_every = max(1, round(self.settings.queue_period_s / decision_period_s))
         self._calls = 0
         self._open: list[Cycle] = []
@@ -135,6 +141,22 @@ class CoMCController:
             )
         if self.params.d_prime > geo.acc_lane_m + geo.downstream_m:
             raise ConfigError(f"EM at d' = {self.params.d_prime:.1f} m lies beyond the end of the corridor")
+        if self.lanes is not None:
+            s = self.settings
+            zone = courtesy_zone_m(
+                self.facilitation.decel_x_m, geo.upstream_m, s.courtesy_zone_m, s.courtesy_zone_lead_m
+            )
+            self.lanes.start(
+                zone,
+                geo.upstream_m,
+                self.params.d_prime,
+                self._is_facilitator,
+                self.facilitation.reserve,
+            )
+
+    def _is_facilitator(self, veh: str) -> bool:
+        """Whether ``veh`` is F of a cycle still open."""
+        return any(c.facilitator == veh for c in self._open)
 
     @property
     def idle(self) -> bool:
@@ -178,6 +200,8 @@ class CoMCController:
             self.trips.watch(sim, now)
         for cycle in self._open:
             self._drive(sim, now, cycle, slow)
+        if self.lanes is not None:
+            self.lanes.step(sim, now, self._open, slow, self._dt_s * self._slow_every)
         self._open = [c for c in self._open if c.phase in OPEN_PHASES]
 
     def _forget(self, veh: str) -> None:
@@ -187,6 +211,8 @@ class CoMCController:
         yet handed back, an F before EM (its cycle is called off if it was not yet released).
         """
         lost = self.queue.drop(veh)
+        if self.lanes is not None:
+            self.lanes.forget(veh)
         for cycle in self._open:
             for m in cycle.members:
                 if m.veh == veh and m.phase is not MemberPhase.DONE:
@@ -241,6 +267,8 @@ class CoMCController:
             self.cycles.append(cycle)
             self._open.append(cycle)
             sim.mark(cycle.facilitator, Role.FACILITATOR)
+            if self.lanes is not None:
+                self.lanes.appointed(sim, cycle)
 
     def _drive(self, sim: Facade, now: float, cycle: Cycle, slow: bool) -> None:
         """Steps 3-5 for one cycle, by its phase."""
@@ -314,8 +342,9 @@ class CoMCController:
         return {"cycles": results.cycles_table(self.plan, self.cycles, delays), "ramp_delays": delays}
 
     def summary(self) -> dict[str, object]:
-        """CoMC figures for ``summary.json``."""
-        return results.summary(
+        """CoMC figures for ``summary.json`` (and the multi-lane rules' on more than one lane)."""
+        lanes = self.lanes.summary() if self.lanes is not None else {}
+        return lanes | results.summary(
             self.plan,
             self.cycles,
             self.counters,

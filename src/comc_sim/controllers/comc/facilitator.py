@@ -52,6 +52,8 @@ class Facilitation:
         self.settings = settings
         self._rng = np.random.default_rng(np.random.SeedSequence([seed, 0xC03C]))
         self._appointed_ever: set[str] = set()
+        self._reserved: set[str] = set()
+        """Vehicles not to be asked now (:meth:`reserve`)."""
         self.spacing = ShockwaveSpacing(settings.shockwave_policy, plan.t_sw_s if plan.feasible else 0.0)
         """Constraint b at run time (:mod:`.spacing`)."""
         self.sc_x_m = -plan.d_m if plan.feasible else math.nan
@@ -84,7 +86,7 @@ class Facilitation:
             sc_eta_s = now + (self.sc_x_m - x) / max(sim.speed_mps(veh), MIN_SPEED_MPS)
             if x >= self.decel_x_m or sc_eta_s < earliest_sc_s:
                 break
-            if veh not in self._appointed_ever and sim.is_cav(veh):  # only a CAV can facilitate
+            if veh not in self._appointed_ever and veh not in self._reserved and sim.is_cav(veh):  # CAVs only
                 candidates.append(veh)
         declined: list[str] = []
         needed_s = needed_headway_s(self.plan, self.params)
@@ -104,6 +106,13 @@ class Facilitation:
                 )
             declined.append(veh)
         return None
+
+    def reserve(self, veh: str, reserved: bool = True) -> None:
+        """``veh`` is not asked to facilitate while reserved (a vehicle asked for a courtesy change)."""
+        if reserved:
+            self._reserved.add(veh)
+        else:
+            self._reserved.discard(veh)
 
     def _accepts(self, veh: str) -> bool:
         """Ask ``veh`` (once in a run): it accepts with ``acceptance_probability``."""
@@ -167,7 +176,7 @@ class Facilitation:
         p, a_f, sc_x_m = self.plan, self.settings.facilitator_decel_mps2, self.sc_x_m
         horizon_s = ready_s + CHOICE_WINDOW_S + 60.0
         out: list[tuple[str, float, float, float]] = []
-        x_m, speed_mps, appointed = sim.x_m, sim.speed_mps, self._appointed_ever
+        x_m, speed_mps, appointed, reserved = sim.x_m, sim.speed_mps, self._appointed_ever, self._reserved
         for veh in sim.approaching("main"):  # upstream first: passages of SC ever sooner
             x, v = x_m(veh), speed_mps(veh)
             to_braking_s = self._to_braking_s(sim, veh, x, v)
@@ -176,7 +185,7 @@ class Facilitation:
             sc_s = sc_passage_s(now, x, v, sc_x_m, p.v_c_mps, a_f)
             if sc_s < ready_s:
                 break
-            if sc_s > horizon_s or veh in appointed or not sim.is_cav(veh):  # a CAV facilitates
+            if sc_s > horizon_s or veh in appointed or veh in reserved or not sim.is_cav(veh):  # CAVs only
                 continue
             out.append((veh, sc_s, v, to_braking_s))
         return out

@@ -58,6 +58,8 @@ class Merging:
         self.spacing_m = spacing_m
         self.dt_s = dt_s
         self._counters = counters
+        self.hold_lane = False
+        """More than one lane: a merged member keeps the merge lane until EM (no change of its own)."""
         self.mixed = False
         """Whether a human-driven vehicle has entered the corridor (set by the controller)."""
         self._last_request = (-math.inf, math.nan)
@@ -98,16 +100,14 @@ class Merging:
             if m.merge_requested:  # the change has happened
                 m.merge_x_m, m.merge_s = m.x_est_m, sim.time_s()
                 m.phase = MemberPhase.MERGED
-                sim.set_lane_changes(m.veh, LaneChanges.DEFAULT)
+                sim.set_lane_changes(m.veh, LaneChanges.COURTEOUS if self.hold_lane else LaneChanges.DEFAULT)
             return  # still on the ramp
         v = sim.speed_mps(m.veh)
         to_end = sim.geometry().acc_lane_m - m.x_est_m
         neighbours = sim.through_lane_neighbours(m.veh)
         ahead = neighbours[0]
         congested = (
-            ahead is not None
-            and ahead[1] < to_end
-            and sim.speed_mps(ahead[0]) < self.plan.v_c_mps - SLOW_MPS
+            ahead is not None and ahead[1] < to_end and sim.speed_mps(ahead[0]) < self.plan.v_c_mps - SLOW_MPS
         )
         # the stop it would get (behind those already waiting there), not the lane's end: a member
         # giving up against the lane's end could no longer brake for a stop behind another one at

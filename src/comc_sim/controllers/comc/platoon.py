@@ -110,6 +110,8 @@ class PlatoonDriver:
             elif phase is MemberPhase.MERGED and now >= m.mp_target_s + em_after_s:
                 sim.set_speed(m.veh, None)  # at EM: back to normal driving
                 to_safe_speed(sim, m)
+                if self.merging.hold_lane:
+                    sim.set_lane_changes(m.veh, LaneChanges.DEFAULT)
                 m.phase = MemberPhase.DONE
             elif phase is MemberPhase.LATE_MERGE:
                 self.merging.merge_late(sim, m)
