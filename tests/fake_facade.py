@@ -141,11 +141,11 @@ class FakeFacade:
             key=lambda k: -self.fleet[k].x_m,
         )
 
-    def lane_vehicles(self, lane: int, from_x_m: float, to_x_m: float) -> list[tuple[str, float]]:
+    def lane_vehicles(self, lane: int, from_x_m: float, to_x_m: float) -> list[str]:
         found = [
             (k, v.x_m) for k, v in self.fleet.items() if v.lane == lane + 1 and from_x_m <= v.x_m <= to_x_m
         ]
-        return sorted(found, key=lambda kx: -kx[1])
+        return [k for k, _ in sorted(found, key=lambda kx: -kx[1])]
 
     def main_lane(self, veh: str) -> int:
         v = self.fleet.get(veh)

@@ -108,8 +108,8 @@ class Facade(Protocol):
         """
         ...
 
-    def lane_vehicles(self, lane: int, from_x_m: float, to_x_m: float) -> list[tuple[str, float]]:
-        """(id, x m) of the vehicles on mainline lane ``lane`` (0: merge lane) in range, downstream first."""
+    def lane_vehicles(self, lane: int, from_x_m: float, to_x_m: float) -> list[str]:
+        """Vehicles on mainline lane ``lane`` (0: merge lane) in the range, downstream first."""
         ...
 
     def main_lane(self, veh: str) -> int:

@@ -66,6 +66,7 @@ class SumoFacade(LoopReadings):
                     indices = (0, geo.acc_lane_index(0)) if edge == ACC else (0,)
                     self._merge_path[edge] = tuple(f"{edge}_{k}" for k in indices)
         self._main_edges_down_first = tuple(reversed(MAIN_ROUTE))
+        self._edge_length = geo.edge_lengths_m()
         self._x: dict[str, float] = {}
         self._speed: dict[str, float] = {}
         self._stopped: dict[str, bool] = {}
@@ -123,23 +124,26 @@ class SumoFacade(LoopReadings):
             out.extend(sorted(on_edge, key=position.__getitem__, reverse=True))
         return out
 
-    def lane_vehicles(self, lane: int, from_x_m: float, to_x_m: float) -> list[tuple[str, float]]:
-        """(id, x m) of the vehicles on mainline lane ``lane`` in the range, downstream first.
+    def lane_vehicles(self, lane: int, from_x_m: float, to_x_m: float) -> list[str]:
+        """Vehicles on mainline lane ``lane`` in the range, downstream first.
 
         Only the edges that overlap the range are read; the positions are kept as :meth:`x_m` reads.
         """
         geo, out = self._geometry, []
-        lengths = geo.edge_lengths_m()
         lane_position = self._sumo.vehicle.getLanePosition
         for edge in self._main_edges_down_first:
             start = self._edge_start[edge]
-            if start > to_x_m or start + lengths[edge] < from_x_m:
+            if start > to_x_m or start + self._edge_length[edge] < from_x_m:
                 continue
             index = geo.acc_lane_index(lane) if edge == ACC else lane
             on_lane = self._sumo.lane.getLastStepVehicleIDs(f"{edge}_{index}")
-            xs = [(v, start + lane_position(v)) for v in on_lane]
+            xs = {v: start + lane_position(v) for v in on_lane}
             self._x.update(xs)
-            out.extend(sorted(((v, x) for v, x in xs if from_x_m <= x <= to_x_m), key=lambda vx: -vx[1]))
+            out.extend(
+                sorted(
+                    (v for v, x in xs.items() if from_x_m <= x <= to_x_m), key=xs.__getitem__, reverse=True
+                )
+            )
         return out
 
     def main_lane(self, veh: str) -> int:

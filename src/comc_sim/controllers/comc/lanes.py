@@ -95,6 +95,13 @@ class LaneLocks:
         """The vehicle has left: nothing to give back."""
         self._why.pop(veh, None)
 
+    def release(self, sim: Facade, veh: str, why: str) -> None:
+        """:meth:`unlock`, or :meth:`forget` a vehicle gone from the network (SUMO refuses commands to it)."""
+        if math.isnan(sim.x_m(veh)):
+            self.forget(veh)
+        else:
+            self.unlock(sim, veh, why)
+
     def locked(self, veh: str, why: str) -> bool:
         """Whether ``veh`` is locked for reason ``why``."""
         return why in self._why.get(veh, ())
@@ -104,7 +111,6 @@ class LaneLocks:
 class _Watch:
     """One protected gap: its cycle and who may be in it."""
 
-    cycle: Cycle
     allowed: set[str]
     """Merge-lane vehicles ahead of F at SC (within ``PROTECT_MAX_M``), and the members."""
     beside: set[str] = field(default_factory=set)
@@ -130,17 +136,17 @@ class GapProtection:
             top = self._top_m(sim, c, x_f)
             watch = self._watches.get(c.index)
             if watch is None:  # F has just passed SC
-                ahead = {veh for veh, _ in sim.lane_vehicles(0, x_f + 0.01, x_f + PROTECT_MAX_M)}
-                watch = self._watches[c.index] = _Watch(c, ahead | {m.veh for m in c.members})
+                ahead = set(sim.lane_vehicles(0, x_f + 0.01, x_f + PROTECT_MAX_M))
+                watch = self._watches[c.index] = _Watch(ahead | {m.veh for m in c.members})
             live.add(c.index)
-            beside = {veh for veh, _ in sim.lane_vehicles(1, x_f - PROTECT_BEHIND_M, top)}
+            beside = set(sim.lane_vehicles(1, x_f - PROTECT_BEHIND_M, top))
             for veh in beside - watch.beside:
                 if not self._locks.locked(veh, "gap"):
                     self._counters.gap_held_vehicles += 1
                 self._locks.lock(sim, veh, "gap")
             self._let_go(sim, watch.beside - beside, except_in=watch)
             watch.beside = beside
-            for veh, _ in sim.lane_vehicles(0, x_f + 0.01, top):
+            for veh in sim.lane_vehicles(0, x_f + 0.01, top):
                 if veh not in watch.allowed and veh != c.facilitator:
                     watch.allowed.add(veh)  # counted once
                     self._counters.gap_intrusions += 1
@@ -158,12 +164,8 @@ class GapProtection:
     def _let_go(self, sim: Facade, vehicles: set[str], except_in: _Watch | None = None) -> None:
         """Give ``vehicles`` their lane changes back, unless another protected gap still holds them."""
         for veh in vehicles:
-            if any(veh in w.beside for w in self._watches.values() if w is not except_in):
-                continue
-            if not math.isnan(sim.x_m(veh)):
-                self._locks.unlock(sim, veh, "gap")
-            else:
-                self._locks.forget(veh)
+            if not any(veh in w.beside for w in self._watches.values() if w is not except_in):
+                self._locks.release(sim, veh, "gap")
 
 
 class LaneDiscipline:
@@ -185,15 +187,12 @@ class LaneDiscipline:
 
     def step(self, sim: Facade) -> None:
         """Hold the lane-1 vehicles now in the stretch; give the others their lane changes back."""
-        now = {veh for veh, _ in sim.lane_vehicles(1, self.from_m, self.to_m)}
+        now = set(sim.lane_vehicles(1, self.from_m, self.to_m))
         for veh in now - self.held:
             self._locks.lock(sim, veh, "discipline")
             self._counters.discipline_held += 1
         for veh in self.held - now:
-            if math.isnan(sim.x_m(veh)):
-                self._locks.forget(veh)
-            else:
-                self._locks.unlock(sim, veh, "discipline")
+            self._locks.release(sim, veh, "discipline")
         self.held = now
 
     def forget(self, veh: str) -> None:
@@ -287,20 +286,14 @@ class Courtesy:
                 self._reserve(veh, False)
                 self._counters.courtesy_failed += 1
                 self._credit = min(COURTESY_CREDIT_CAP, self._credit + 1.0)  # the rate counts moves made
-                if math.isnan(x):
-                    self._locks.forget(veh)
-                else:
-                    self._locks.unlock(sim, veh, "courtesy")
+                self._locks.release(sim, veh, "courtesy")
                 continue
             sim.change_lane(veh, 1, request_s)
         for veh in list(self.moved):
             x = sim.x_m(veh)
-            if math.isnan(x):
+            if math.isnan(x) or x >= self._em_x_m:
                 self.moved.discard(veh)
-                self._locks.forget(veh)
-            elif x >= self._em_x_m:
-                self.moved.discard(veh)
-                self._locks.unlock(sim, veh, "courtesy")
+                self._locks.release(sim, veh, "courtesy")
 
     def forget(self, veh: str) -> None:
         """The vehicle has left."""
