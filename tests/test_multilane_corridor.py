@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import libsumo
 import numpy as np
 import pandas as pd
 import pytest
@@ -12,10 +13,12 @@ import sumolib
 
 from comc_sim.config import ConfigError
 from comc_sim.controllers import CONTROLLERS
+from comc_sim.controllers.base import NO_NEEDS, BaseController, Facade
 from comc_sim.corridor.demand import arrivals, vtype_xml
 from comc_sim.corridor.network import (
     ACC,
     MAIN_DOWN,
+    MAIN_ROUTE,
     MAIN_UP,
     RAMP,
     CorridorGeometry,
@@ -225,3 +228,36 @@ def test_the_mainline_keeps_its_own_merger_side_keys_on_more_lanes() -> None:
     assert f'lcAssertive="{two.lane_change.lc_assertive}"' in ramp and two.lane_change.lc_assertive != 1.0
     one = load_scenario("2C")
     assert vtype_xml(one, "main") == vtype_xml(one, "ramp").replace('id="ramp"', 'id="main"')
+
+
+class _LaneProbe(BaseController):
+    """Compares the facade's lane reads with every vehicle's position read from libsumo, each second."""
+
+    decision_period_s = 1.0
+    needs = NO_NEEDS
+
+    def __init__(self) -> None:
+        self.compared = 0
+        self.found = 0
+
+    def step(self, sim: Facade) -> None:
+        geo = sim.geometry()
+        for lane in range(geo.main_lanes):
+            everyone = []
+            for edge in MAIN_ROUTE:
+                index = geo.acc_lane_index(lane) if edge == ACC else lane
+                for veh in libsumo.lane.getLastStepVehicleIDs(f"{edge}_{index}"):
+                    everyone.append((geo.edge_start_x_m(edge) + libsumo.vehicle.getLanePosition(veh), veh))
+            for low, high in ((-2000.0, 740.0), (-1900.0, 240.0), (-1234.5, -634.5), (-10.0, 30.0)):
+                brute = [veh for x, veh in sorted(everyone, reverse=True) if low <= x <= high]
+                assert sim.lane_vehicles(lane, low, high) == brute
+                self.compared += 1
+                self.found += len(brute)
+
+
+def test_lane_reads_agree_with_every_position_on_a_real_three_lane_run(tmp_path: Path) -> None:
+    scenario = load_scenario("3L-2C").with_duration(300.0)
+    probe = _LaneProbe()
+    simulate(scenario, probe, seed=2, out_dir=tmp_path)
+    assert probe.compared == 300 * 3 * 4
+    assert probe.found > 10_000

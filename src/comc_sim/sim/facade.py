@@ -7,6 +7,7 @@ chooses which drives the run. Reads are kept until SUMO steps or a command may c
 
 from __future__ import annotations
 
+import bisect
 import math
 from types import ModuleType
 
@@ -127,7 +128,10 @@ class SumoFacade(LoopReadings):
     def lane_vehicles(self, lane: int, from_x_m: float, to_x_m: float) -> list[str]:
         """Vehicles on mainline lane ``lane`` in the range, downstream first.
 
-        Only the edges that overlap the range are read; the positions are kept as :meth:`x_m` reads.
+        SUMO keeps a lane's vehicles in the order of their positions, upstream first (the order
+        ``lane.getLastStepVehicleIDs`` returns; ``tests/test_multilane_corridor.py`` checks it on a
+        real run), so the range's ends are found by bisection: a few positions read per edge, not
+        every vehicle's. Only the edges that overlap the range are read.
         """
         geo, out = self._geometry, []
         lane_position = self._sumo.vehicle.getLanePosition
@@ -137,13 +141,13 @@ class SumoFacade(LoopReadings):
                 continue
             index = geo.acc_lane_index(lane) if edge == ACC else lane
             on_lane = self._sumo.lane.getLastStepVehicleIDs(f"{edge}_{index}")
-            xs = {v: start + lane_position(v) for v in on_lane}
-            self._x.update(xs)
-            out.extend(
-                sorted(
-                    (v for v, x in xs.items() if from_x_m <= x <= to_x_m), key=xs.__getitem__, reverse=True
-                )
-            )
+
+            def x_of(veh: str, start: float = start) -> float:
+                return start + float(lane_position(veh))  # what _read_x_m reads
+
+            first = bisect.bisect_left(on_lane, from_x_m, key=x_of)
+            after = bisect.bisect_right(on_lane, to_x_m, lo=first, key=x_of)
+            out.extend(reversed(on_lane[first:after]))
         return out
 
     def main_lane(self, veh: str) -> int:
