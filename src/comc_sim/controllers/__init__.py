@@ -8,11 +8,15 @@ and :mod:`comc_sim.corridor`.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from comc_sim.config import ConfigError
 from comc_sim.controllers.base import BaseController, Controller, Facade, LaneChanges, Role
 from comc_sim.corridor.scenario import RunScenario
 from comc_sim.planner.plan import Variant
+
+if TYPE_CHECKING:
+    from comc_sim.planner.multilane import LanePlan
 
 ControllerFactory = Callable[[RunScenario, int], Controller]
 """Builds a controller for a scenario and a run's seed."""
@@ -23,17 +27,32 @@ def _base(scenario: RunScenario, seed: int) -> Controller:
     return BaseController()
 
 
+def lane_plan(scenario: RunScenario, courtesy: bool | None = None) -> LanePlan:
+    """The merge lane's plan of a multi-lane scenario for its nominal demand (:func:`plan_lanes`).
+
+    The lane flows are the mainline's times ``[comc] plan_lane_shares`` (the demand's entry shares by
+    default); courtesy changes as ``[comc] courtesy`` says, unless ``courtesy`` is given.
+    """
+    from comc_sim.planner.multilane import DEFAULT_COURTESY, plan_lanes
+
+    spec, demand, lanes = scenario.comc, scenario.demand, scenario.network.main_lanes
+    variant: Variant = "printed" if spec.variant == "printed" else "tabulated"
+    shares = spec.plan_lane_shares or demand.lane_shares(lanes)
+    flows = [demand.main_vph * share for share in shares]
+    allowed = spec.courtesy if courtesy is None else courtesy
+    courtesy_spec = DEFAULT_COURTESY if allowed else None
+    return plan_lanes(scenario.planner_params(), flows, demand.ramp_vph, variant, courtesy_spec)
+
+
 def _comc_oracle(scenario: RunScenario, seed: int) -> Controller:
     """CoMC with one fixed plan: the planner's optimum for the file's nominal demand (base if infeasible).
 
     The paper's controller, which knows the demand beforehand. On more than one lane the plan is
-    the merge lane's (:func:`comc_sim.planner.multilane.plan_lanes`), with courtesy changes unless
-    ``[comc] courtesy = false``, for the lane flows of ``[comc] plan_lane_shares``.
+    the merge lane's (:func:`lane_plan`), with courtesy changes unless ``[comc] courtesy = false``.
     """
     from comc_sim.controllers.comc import CoMCController
     from comc_sim.controllers.comc.lanes import MultiLane
     from comc_sim.planner.model import plan_for
-    from comc_sim.planner.multilane import DEFAULT_COURTESY, plan_lanes
 
     params = scenario.planner_params()
     spec, demand, lanes = scenario.comc, scenario.demand, scenario.network.main_lanes
@@ -41,13 +60,9 @@ def _comc_oracle(scenario: RunScenario, seed: int) -> Controller:
     if lanes == 1:
         plan = plan_for(params, demand.main_vph, demand.ramp_vph, variant)
         return CoMCController(plan, params, seed, spec, border_m=scenario.run.border_m)
-    shares = spec.plan_lane_shares or demand.lane_shares(lanes)
-    flows = [demand.main_vph * share for share in shares]
-    lane_plan = plan_lanes(
-        params, flows, demand.ramp_vph, variant, DEFAULT_COURTESY if spec.courtesy else None
-    )
-    multi = MultiLane(lanes, lane_plan.courtesy_vph if lane_plan.feasible else 0.0)
-    return CoMCController(lane_plan.merge, params, seed, spec, border_m=scenario.run.border_m, lanes=multi)
+    planned = lane_plan(scenario)
+    multi = MultiLane(lanes, planned.courtesy_vph if planned.feasible else 0.0)
+    return CoMCController(planned.merge, params, seed, spec, border_m=scenario.run.border_m, lanes=multi)
 
 
 def _comc(scenario: RunScenario, seed: int) -> Controller:
@@ -132,4 +147,5 @@ __all__ = [
     "Facade",
     "LaneChanges",
     "Role",
+    "lane_plan",
 ]

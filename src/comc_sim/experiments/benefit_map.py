@@ -30,6 +30,7 @@ import pandas as pd
 
 from comc_sim.config import ConfigError, from_mapping, read_toml
 from comc_sim.controllers.names import PAPER_COMC
+from comc_sim.corridor.scenario import Override
 from comc_sim.experiments.batch import run_batch
 from comc_sim.experiments.spec import BatchSpec
 from comc_sim.planner.inputs import builtin_scenario_dir
@@ -39,6 +40,9 @@ MAP_CSV = "map.csv"
 
 MAP_FIGURE = "map.png"
 """The heatmaps, one panel per profile."""
+
+COURTESY_KEY = "comc.courtesy"
+"""The scenario key of CoMC's courtesy lane changes (:attr:`MapSpec.courtesy`)."""
 
 STALL_SERVED_SHARE = 0.5
 """CoMC "stalls" in a cell when fewer than this share of the demanded ramp vehicles complete the
@@ -59,6 +63,9 @@ class MapSpec:
     behaviours: tuple[str, ...] = ("sumo-default",)
     base_scenario: str = "defaults.toml"
     """Scenario file (built-in name or path) every cell extends; its [demand] is replaced."""
+    courtesy: tuple[bool, ...] = (True,)
+    """``[comc] courtesy`` values CoMC runs with in every cell, each a map of its own against the
+    same base runs (on more than one mainline lane only: on one there is no lane to move to)."""
 
     def validate(self) -> None:
         """Ranges are [first, last, step] with step > 0 and last >= first."""
@@ -103,7 +110,25 @@ def load_map_spec(path: Path) -> MapSpec:
             raise ConfigError(f"{where}: behaviours: {err}") from err
     if not spec.seeds or len(set(spec.seeds)) != len(spec.seeds):
         raise ConfigError(f"{where}: seeds = {list(spec.seeds)}; allowed a non-empty list without repeats")
+    if not spec.courtesy or len(set(spec.courtesy)) != len(spec.courtesy):
+        raise ConfigError(
+            f"{where}: courtesy = {list(spec.courtesy)}; allowed [true], [false] or [true, false]"
+        )
+    if spec.courtesy != (True,) and _base_lanes(spec) == 1:
+        raise ConfigError(
+            f"{where}: courtesy = {[str(c).lower() for c in spec.courtesy]} with the one-lane base scenario "
+            f"{spec.base_scenario!r}: courtesy changes need more than one mainline lane; "
+            "allowed courtesy = [true]"
+        )
     return spec
+
+
+def _base_lanes(spec: MapSpec) -> int:
+    """Mainline lanes of the map's base scenario."""
+    from comc_sim.corridor.scenario import load_scenario
+
+    base = Path(spec.base_scenario)
+    return load_scenario(base if base.is_absolute() else builtin_scenario_dir() / base).network.main_lanes
 
 
 def cell_name(main_vph: float, ramp_vph: float) -> str:
@@ -133,8 +158,13 @@ def write_cell_scenarios(spec: MapSpec, out: Path) -> list[Path]:
     return paths
 
 
-def split_cells(cells: list[Path]) -> tuple[list[Path], list[Path]]:
-    """Cells with a feasible CoMC plan, and cells without one (where CoMC runs as the base case)."""
+def split_cells(cells: list[Path], courtesy: tuple[bool, ...] = (True,)) -> tuple[list[Path], list[Path]]:
+    """Cells with a feasible CoMC plan, and cells without one (where CoMC runs as the base case).
+
+    On more than one lane a cell is feasible when the merge lane's plan is, for any of the
+    ``courtesy`` values the map runs (a variant without a plan then runs as the base case).
+    """
+    from comc_sim.controllers import lane_plan
     from comc_sim.corridor.scenario import load_scenario
     from comc_sim.planner.model import plan_for
 
@@ -142,24 +172,39 @@ def split_cells(cells: list[Path]) -> tuple[list[Path], list[Path]]:
     infeasible: list[Path] = []
     for cell in cells:
         sc = load_scenario(cell)
-        plan = plan_for(sc.planner_params(), sc.demand.main_vph, sc.demand.ramp_vph, sc.comc.variant)  # type: ignore[arg-type]
-        (feasible if plan.feasible else infeasible).append(cell)
+        if sc.network.main_lanes > 1:
+            ok = any(lane_plan(sc, allowed).feasible for allowed in courtesy)
+        else:
+            d = sc.demand
+            ok = plan_for(sc.planner_params(), d.main_vph, d.ramp_vph, sc.comc.variant).feasible  # type: ignore[arg-type]
+        (feasible if ok else infeasible).append(cell)
     return feasible, infeasible
 
 
 def map_batches(spec: MapSpec, cells: list[Path]) -> list[BatchSpec]:
     """The map's runs: feasible cells x profiles x {base, comc} x seeds; infeasible cells base only.
 
-    Where the plan is infeasible the CoMC controller does nothing, so its run is the base run of the
-    same seed (SUMO is deterministic and chunked stepping equals one-shot stepping); one such CoMC
-    run is made anyway, as a check (:func:`fallback_check`).
+    With more than one ``courtesy`` value, CoMC runs along that axis (``courtesy=true``,
+    ``courtesy=false`` in its runs' names) against one set of base runs. Where the plan is infeasible
+    the CoMC controller does nothing, so its run is the base run of the same seed (SUMO is
+    deterministic and chunked stepping equals one-shot stepping); one such CoMC run is made anyway,
+    as a check (:func:`fallback_check`).
     """
-    feasible, infeasible = split_cells(cells)
+    feasible, infeasible = split_cells(cells, spec.courtesy)
     batches = []
-    if feasible:
+    if feasible and len(spec.courtesy) == 1:
         batches.append(
             BatchSpec(tuple(str(p) for p in feasible), ("base", PAPER_COMC), spec.seeds, spec.duration_s,
+                      behaviours=spec.behaviours, overrides=_courtesy_set(spec))
+        )  # fmt: skip
+    elif feasible:
+        batches.append(
+            BatchSpec(tuple(str(p) for p in feasible), ("base",), spec.seeds, spec.duration_s,
                       behaviours=spec.behaviours)
+        )  # fmt: skip
+        batches.append(
+            BatchSpec(tuple(str(p) for p in feasible), (PAPER_COMC,), spec.seeds, spec.duration_s,
+                      behaviours=spec.behaviours, axes=((COURTESY_KEY, spec.courtesy),))
         )  # fmt: skip
     if infeasible:
         batches.append(
@@ -171,6 +216,25 @@ def map_batches(spec: MapSpec, cells: list[Path]) -> list[BatchSpec]:
                       behaviours=spec.behaviours[:1])
         )  # fmt: skip
     return batches
+
+
+def _courtesy_set(spec: MapSpec) -> tuple[Override, ...]:
+    """``[comc] courtesy = false`` for a map that runs CoMC without courtesy changes only."""
+    return ((COURTESY_KEY, False),) if spec.courtesy == (False,) else ()
+
+
+def variant_runs(runs: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
+    """The map's runs per CoMC variant, each with every base run: ``("", runs)`` for a map of one.
+
+    A variant is the label of its runs' axes (``courtesy=false``); the check run of an infeasible
+    cell has none and belongs to no variant.
+    """
+    axes = runs["axes"] if "axes" in runs else pd.Series("", index=runs.index)
+    is_comc = runs["controller"] == PAPER_COMC
+    labels = sorted(set(axes[is_comc]) - {""})
+    if not labels:
+        return [("", runs)]
+    return [(label, runs[~is_comc | (axes == label)]) for label in labels]
 
 
 def with_fallback_runs(runs: pd.DataFrame) -> pd.DataFrame:
@@ -315,10 +379,18 @@ def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True, run:
     runs = load_runs(out)
     runs = runs[runs["scenario"].isin([c.stem for c in cells]) & runs["behaviour"].isin(spec.behaviours)]
     check = fallback_check(runs)
-    planner = load_scenario(cells[0]).planner
-    table = aggregate_map(with_fallback_runs(runs), planner.v_o_kmh, planner.v_crit_kmh)
+    first = load_scenario(cells[0])
+    planner = first.planner
+    parts = []
+    for label, part in variant_runs(runs):
+        table = aggregate_map(with_fallback_runs(part), planner.v_o_kmh, planner.v_crit_kmh)
+        table.insert(1, "variant", label)
+        table.insert(2, "panel", [f"{b}, {label}" if label else b for b in table["behaviour"]])
+        parts.append(table)
+    table = pd.concat(parts, ignore_index=True)
     table.to_csv(out / MAP_CSV, index=False)
-    curve = feasibility_curve(spec.mains)
+    # the planner's largest ramp flow (Fig. 6) is the one-lane model's; on more lanes it is not drawn
+    curve = feasibility_curve(spec.mains) if first.network.main_lanes == 1 else None
     figure = plot_benefit_map(table, curve, out / MAP_FIGURE, v_crit_kmh=planner.v_crit_kmh)
     note = (
         f"{len(unfit)} CoMC runs could not start because the plan does not fit the corridor "
@@ -331,7 +403,10 @@ def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True, run:
 
 
 def map_markdown(spec: MapSpec, table: pd.DataFrame) -> str:
-    """Per profile, the change in overall delay (%) as a grid; b = base breaks down, i = plan infeasible."""
+    """Per profile and CoMC variant, the change in overall delay (%) as a grid.
+
+    Marks: b = base breaks down, i = plan infeasible, s = CoMC stalls.
+    """
     parts = [
         "# Benefit map: change in overall delay with CoMC against base (%)",
         "",
@@ -340,12 +415,12 @@ def map_markdown(spec: MapSpec, table: pd.DataFrame) -> str:
         "`i` no feasible plan, or one the corridor cannot hold (CoMC runs as base), `s` CoMC stalls "
         f"(under {STALL_SERVED_SHARE:.0%} of the ramp demand completes the section: no benefit).",
     ]
-    for behaviour, frame in table.groupby("behaviour", sort=True):
+    for panel, frame in table.groupby("panel", sort=True):
         ramps = sorted(frame["ramp_vph"].unique(), reverse=True)
         mains = sorted(frame["main_vph"].unique())
         parts += [
             "",
-            f"## {behaviour}",
+            f"## {panel}",
             "",
             "| ramp \\ main | " + " | ".join(f"{m:.0f}" for m in mains) + " |",
         ]

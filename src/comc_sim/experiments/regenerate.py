@@ -191,6 +191,18 @@ STEPS: tuple[Step, ...] = (
         after=("calibration",),
     ),
     Step(
+        "multilane-map",
+        "Where CoMC pays on two lanes: base against CoMC with and without courtesy lane changes over a "
+        "demand grid (experiments/benefit-map-2l.toml).",
+        (
+            ("comc", "map", "experiments/benefit-map-2l.toml", "--out", "{work}/multilane-map",
+             "--jobs", "{jobs}", "--no-progress"),
+            Publish("multilane-map", "multilane-map", ("map.csv", "map.md", "map.png")),
+            Copy("experiments/benefit-map-2l.toml", "multilane-map"),
+        ),
+        after=("calibration",),
+    ),
+    Step(
         "multilane",
         "CoMC on two and three lanes: base, CoMC with and without courtesy lane changes, and ALINEA "
         "(experiments/multilane.toml, multilane-no-courtesy.toml), beside the one-lane paper batch.",

@@ -18,6 +18,7 @@ import pandas as pd
 from comc_sim.config import read_toml
 from comc_sim.controllers.names import ADAPTIVE_COMC, PAPER_COMC, paper_key
 from comc_sim.experiments.batch import FAILED_DIR, RUNS_DIR
+from comc_sim.experiments.spec import axis_label
 from comc_sim.experiments.stats import ci_halfwidth
 from comc_sim.planner.inputs import builtin_scenario_dir
 from comc_sim.sim.metrics import COMC_METRICS, SAFETY_METRICS, STREAMS, TRAVEL_METRICS
@@ -45,6 +46,7 @@ def load_runs(batch_dir: Path) -> pd.DataFrame:
                 "controller": task.get("controller", summary.get("controller", "?")),
                 "seed": task.get("seed", summary.get("seed")),
                 "behaviour": summary.get("behaviour", "sumo-default"),
+                "axes": axis_label(task.get("axes", [])),
                 **{k: v for k, v in summary.items() if not isinstance(v, dict | list)},
             }
         )

@@ -19,12 +19,17 @@ from comc_sim.plots.planner import PAPER_RC
 
 def plot_benefit_map(
     table: pd.DataFrame,
-    curve: tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]],
+    curve: tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]] | None,
     out: Path,
     v_crit_kmh: float = 75.0,
 ) -> Path:
-    """One heatmap per profile: CoMC - base overall delay (%), breakdowns hatched, infeasible cells marked."""
-    behaviours = sorted(table["behaviour"].unique())
+    """One heatmap per profile and CoMC variant: CoMC - base overall delay (%), breakdowns hatched.
+
+    Panels by the table's ``panel`` column (else by profile); infeasible cells marked; ``curve``: the
+    planner's largest ramp flow (None: not drawn).
+    """
+    panels = sorted(table["panel"].unique()) if "panel" in table else sorted(table["behaviour"].unique())
+    column = "panel" if "panel" in table else "behaviour"
     mains = np.array(sorted(table["main_vph"].unique()))
     ramps = np.array(sorted(table["ramp_vph"].unique()))
     step_m = float(np.diff(mains).min()) if len(mains) > 1 else 200.0
@@ -35,10 +40,10 @@ def plot_benefit_map(
     vmax = max(100.0, float(np.nanmax(values)) if np.isfinite(values).any() else 100.0)
     norm = TwoSlopeNorm(vmin=-100.0, vcenter=0.0, vmax=vmax)
     with plt.rc_context(PAPER_RC):
-        fig, axes = plt.subplots(1, len(behaviours), figsize=(3.6 * len(behaviours), 3.2), squeeze=False)
+        fig, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.2), squeeze=False)
         mesh = None
-        for ax, behaviour in zip(axes[0], behaviours, strict=True):
-            frame = table[table["behaviour"] == behaviour]
+        for ax, panel in zip(axes[0], panels, strict=True):
+            frame = table[table[column] == panel]
             grid = np.full((len(ramps), len(mains)), np.nan)
             for _, r in frame.iterrows():
                 i, j = int(np.searchsorted(ramps, r["ramp_vph"])), int(np.searchsorted(mains, r["main_vph"]))
@@ -72,14 +77,16 @@ def plot_benefit_map(
                     zorder=4,
                 )
             mesh = ax.pcolormesh(edges_m, edges_r, grid, cmap="RdBu_r", norm=norm, zorder=1)
-            ax.plot(curve[0], curve[1], "k-", lw=1.2, label="max ramp flow (Fig. 6)", zorder=5)
+            if curve is not None:
+                ax.plot(curve[0], curve[1], "k-", lw=1.2, label="max ramp flow (Fig. 6)", zorder=5)
             ax.set_xlim(edges_m[0], edges_m[-1])
             ax.set_ylim(edges_r[0], edges_r[-1])
-            ax.set_title(f"{behaviour}")
+            ax.set_title(f"{panel}")
             ax.set_xlabel("mainline flow (veh/h)")
             ax.set_ylabel("ramp flow (veh/h)")
             ax.grid(False)
-        axes[0][0].legend(loc="upper right", fontsize=6)
+        if curve is not None:
+            axes[0][0].legend(loc="upper right", fontsize=6)
         fig.subplots_adjust(wspace=0.35)
         if mesh is not None:
             bar = fig.colorbar(mesh, ax=axes[0].tolist(), shrink=0.9)
