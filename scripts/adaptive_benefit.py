@@ -1,11 +1,17 @@
-"""The adaptive controller's benefit table from the paper experiment: scenarios/adaptive/benefit.csv.
+"""The adaptive controller's benefit tables: scenarios/adaptive/benefit.csv and benefit-<N>L.csv.
 
-For each Table IV scenario (1A ... 2C) the overall delay of base and of CoMC (``comc-oracle``, the
-fixed plan) from ``results/paper/table6_delay.csv`` (calibrated driver behaviour, 10 seeds x 7200 s),
-at the scenario file's demand, and their difference (benefit = base - CoMC). Rerun after
-results/paper is regenerated:
+One lane: for each Table IV scenario (1A ... 2C) the overall delay of base and of CoMC
+(``comc-oracle``, the fixed plan) from ``results/paper/table6_delay.csv`` (calibrated driver
+behaviour, 10 seeds x 7200 s), at the scenario file's demand, and their difference (benefit = base -
+CoMC). More lanes (``--map``): every cell of a benefit map measured on them (``map.csv`` of
+``comc map``, e.g. results/multilane-map), for one profile and CoMC variant; a cell where CoMC
+stalls (it does not serve the ramp: its delays are no benefit) or has no plan the corridor holds
+(CoMC runs as the base case) is written with CoMC's delay equal to the base's, a benefit of 0, so
+the activation rule does not switch CoMC on there. Rerun after those results are regenerated:
 
     .venv/bin/python scripts/adaptive_benefit.py [--paper results/paper/table6_delay.csv] [--out ...]
+    .venv/bin/python scripts/adaptive_benefit.py --map results/multilane-map/map.csv --lanes 2 \
+        [--behaviour calibrated] [--variant courtesy=true]
 
 The output is read (and validated) by :func:`comc_sim.controllers.adaptive.activation.load_benefit`.
 """
@@ -17,7 +23,12 @@ from pathlib import Path
 
 import pandas as pd
 
-from comc_sim.controllers.adaptive.activation import BENEFIT_COLUMNS, BENEFIT_FILE, load_benefit
+from comc_sim.controllers.adaptive.activation import (
+    BENEFIT_COLUMNS,
+    BENEFIT_FILE,
+    benefit_file,
+    load_benefit,
+)
 from comc_sim.corridor.scenario import load_scenario
 from comc_sim.planner.inputs import builtin_scenario_dir
 
@@ -44,12 +55,40 @@ def benefit_table(delays: pd.DataFrame, scenarios: tuple[str, ...] = SCENARIOS) 
     return out
 
 
+def map_benefit_table(cells: pd.DataFrame, behaviour: str, variant: str) -> pd.DataFrame:
+    """Rows of :data:`BENEFIT_COLUMNS` from a benefit map's ``map.csv`` (one profile and CoMC variant)."""
+    pick = cells[(cells["behaviour"] == behaviour) & (cells["variant"].fillna("") == variant)]
+    if pick.empty:
+        found = sorted(set(zip(cells["behaviour"], cells["variant"].fillna(""), strict=True)))
+        wanted = f"behaviour {behaviour!r} and variant {variant!r}"
+        raise SystemExit(f"no map cells of {wanted}; the map has: {found}")
+    rows = []
+    for _, r in pick.sort_values(["main_vph", "ramp_vph"]).iterrows():
+        base = round(float(r["base_overall_delay_s"]), 3)
+        runs = bool(r["plan_feasible"]) and not bool(r["comc_stalls"])
+        comc = round(float(r["comc_overall_delay_s"]), 3) if runs else base
+        name = f"m{r['main_vph']:.0f}-r{r['ramp_vph']:.0f}"
+        rows.append((name, float(r["main_vph"]), float(r["ramp_vph"]), base, comc, round(base - comc, 3)))
+    return pd.DataFrame(rows, columns=list(BENEFIT_COLUMNS))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--paper", type=Path, default=Path("results/paper/table6_delay.csv"))
-    parser.add_argument("--out", type=Path, default=builtin_scenario_dir() / BENEFIT_FILE)
+    parser.add_argument("--map", type=Path, default=None, help="A benefit map's map.csv (N > 1 lanes).")
+    parser.add_argument("--lanes", type=int, default=1, help="Mainline lanes of the map (its table's name).")
+    parser.add_argument("--behaviour", default="calibrated")
+    parser.add_argument("--variant", default="courtesy=true", help="The map's CoMC variant ('' for none).")
+    parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
-    table = benefit_table(pd.read_csv(args.paper))
+    if args.map is None:
+        table = benefit_table(pd.read_csv(args.paper))
+        args.out = args.out or builtin_scenario_dir() / BENEFIT_FILE
+    else:
+        if args.lanes < 2:
+            raise SystemExit("--map is for a map measured on more than one lane: give --lanes 2..4")
+        table = map_benefit_table(pd.read_csv(args.map), args.behaviour, args.variant)
+        args.out = args.out or benefit_file(args.lanes)
     table.to_csv(args.out, index=False)
     load_benefit(args.out)  # what is written must load
     print(f"{args.out}: {len(table)} points")

@@ -15,6 +15,7 @@ from comc_sim.experiments.benefit_map import (
     load_map_spec,
     map_batches,
     split_cells,
+    variant_runs,
     with_fallback_runs,
     write_cell_scenarios,
 )
@@ -111,3 +112,53 @@ def test_infeasible_cells_take_the_base_run_as_comc() -> None:
     oracle = [_run("comc-oracle", 1, 20.0, 80.0), _run("comc-oracle", 2, 40.0, 80.0)]
     real = pd.concat([runs, pd.DataFrame(oracle)])
     assert len(with_fallback_runs(real)) == 4  # a cell with real CoMC runs is left alone
+
+
+TWO_LANE_GRID = (
+    "main_vph = [3600.0, 4400.0, 800.0]\nramp_vph = [500.0, 700.0, 200.0]\nseeds = [1]\n"
+    'base_scenario = "2L-2C.toml"\nbehaviours = ["calibrated"]\n'
+)
+
+
+def test_a_two_lane_map_runs_comc_with_and_without_courtesy_against_one_base(tmp_path: Path) -> None:
+    spec = load_map_spec(write(tmp_path / "m.toml", TWO_LANE_GRID + "courtesy = [true, false]\n"))
+    cells = write_cell_scenarios(spec, tmp_path / "map")
+    sc = load_scenario(cells[0])
+    assert sc.network.main_lanes == 2 and sc.demand.depart_speed == "desired"  # 2L-2C's keys
+    # 4400 + 700: no merge-lane plan with or without courtesy; 3600 + 700 only with courtesy
+    feasible, infeasible = split_cells(cells, spec.courtesy)
+    assert [c.stem for c in infeasible] == ["m4400-r700"] and "m3600-r700" in [c.stem for c in feasible]
+    keys = [t.key for b in map_batches(spec, cells) for t in b.tasks()]
+    assert "m3600-r500-calibrated-base-s1" in keys
+    for courtesy in ("true", "false"):
+        assert f"m3600-r500-courtesy={courtesy}-calibrated-comc-oracle-s1" in keys
+    assert len(keys) == 4 + 3 * 2 + 1  # base everywhere, CoMC twice in the feasible cells, one check run
+
+
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        (GRID + "courtesy = [true, false]\n", r"one-lane base scenario 'defaults\.toml'.*= \[true\]"),
+        (TWO_LANE_GRID + "courtesy = [true, true]\n", r"allowed \[true\], \[false\] or \[true, false\]"),
+    ],
+)  # fmt: skip
+def test_courtesy_variants_need_more_lanes_and_no_repeats(tmp_path: Path, body: str, message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        load_map_spec(write(tmp_path / "m.toml", body))
+
+
+def test_each_courtesy_variant_is_its_own_map_against_the_same_base_runs() -> None:
+    runs = pd.DataFrame(
+        [
+            _run("base", 1, 10.0, 80.0) | {"axes": ""},
+            _run("comc-oracle", 1, 20.0, 80.0) | {"axes": "courtesy=true"},
+            _run("comc-oracle", 1, 30.0, 80.0) | {"axes": "courtesy=false"},
+            _run("comc-oracle", 1, 10.0, 80.0, active=False) | {"axes": "", "main_vph": 4400.0},  # check run
+        ]
+    )
+    parts = dict(variant_runs(runs))
+    assert sorted(parts) == ["courtesy=false", "courtesy=true"]
+    on = aggregate_map(parts["courtesy=true"], v_o_kmh=120.0, v_crit_kmh=75.0)
+    off = aggregate_map(parts["courtesy=false"], v_o_kmh=120.0, v_crit_kmh=75.0)
+    assert on.iloc[0]["change_overall_delay_s"] == 10.0 and off.iloc[0]["change_overall_delay_s"] == 20.0
+    assert dict(variant_runs(runs.iloc[:2].assign(axes="")))[""].shape[0] == 2  # a one-variant map

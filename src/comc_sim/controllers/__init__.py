@@ -79,8 +79,9 @@ def _comc(scenario: RunScenario, seed: int) -> Controller:
     variant: Variant = "printed" if scenario.comc.variant == "printed" else "tabulated"
     params = scenario.planner_params()
     return AdaptiveCoMCController(
-        params, seed, scenario.comc, scenario.adaptive, variant, scenario.run.border_m, demanded
-    )
+        params, seed, scenario.comc, scenario.adaptive, variant, scenario.run.border_m, demanded,
+        main_lanes=scenario.network.main_lanes, upstream_m=scenario.network.upstream_m,
+    )  # fmt: skip
 
 
 def _alinea(scenario: RunScenario, seed: int) -> Controller:
@@ -94,16 +95,14 @@ def _alinea(scenario: RunScenario, seed: int) -> Controller:
     return AlineaController(scenario.alinea, accel_mps2=accel, main_lanes=scenario.network.main_lanes)
 
 
-ONE_LANE_ONLY = {
-    "comc": "its detector estimates and re-planning are for one lane's flow; the merge lane's flow on "
-    "more lanes is not measured by them yet",
-}
+ONE_LANE_ONLY: dict[str, str] = {}
 """Controllers that drive a one-lane freeway only, and why."""
 
-ALL_CAV_ON_LANES = {
-    "comc-oracle": "on more lanes its protected gap and courtesy changes suspend other vehicles' own "
-    "lane changes, which only a CAV takes as a command",
-}
+_LOCKS = (
+    "on more lanes its protected gap and courtesy changes suspend other vehicles' own lane changes, "
+    "which only a CAV takes as a command"
+)
+ALL_CAV_ON_LANES = {"comc-oracle": _LOCKS, "comc": _LOCKS}
 """Controllers that drive more than one lane only in a corridor of CAVs, and why."""
 
 

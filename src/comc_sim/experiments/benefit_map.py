@@ -128,7 +128,9 @@ def _base_lanes(spec: MapSpec) -> int:
     from comc_sim.corridor.scenario import load_scenario
 
     base = Path(spec.base_scenario)
-    return load_scenario(base if base.is_absolute() else builtin_scenario_dir() / base).network.main_lanes
+    path = base if base.is_absolute() else builtin_scenario_dir() / base
+    demand = [("demand.main_vph", spec.mains[0]), ("demand.ramp_vph", spec.ramps[0])]  # as a cell's
+    return load_scenario(path, overrides=demand).network.main_lanes
 
 
 def cell_name(main_vph: float, ramp_vph: float) -> str:

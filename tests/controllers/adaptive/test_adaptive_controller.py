@@ -5,7 +5,9 @@ from __future__ import annotations
 import pytest
 
 from comc_sim.controllers.adaptive import AdaptiveCoMCController
+from comc_sim.controllers.adaptive.activation import BenefitMap
 from comc_sim.controllers.adaptive.controller import MAIN_LOOP, RAMP_LOOP, Mode
+from comc_sim.controllers.adaptive.estimator import Interval
 from comc_sim.controllers.adaptive.room import ramp_places
 from comc_sim.controllers.base import LaneChanges
 from comc_sim.controllers.comc import CoMCController
@@ -14,6 +16,7 @@ from comc_sim.corridor.adaptive_spec import AdaptiveSpec
 from comc_sim.corridor.scenario import CoMCSpec
 from comc_sim.planner.inputs import default_params
 from comc_sim.planner.model import plan_for
+from comc_sim.planner.multilane import plan_lanes
 from fake_facade import FakeFacade
 
 PARAMS = default_params()
@@ -223,3 +226,21 @@ def test_vehicles_that_cannot_enter_a_full_ramp_count_as_arrived_when_due() -> N
     row = ctl.tables()["plan_trace"].iloc[-1]
     assert row["t_s"] == 360.5
     assert row["ramp_est_vph"] == pytest.approx(480.0)  # 10 entered + 30 more waiting in 5 minutes
+
+
+def test_on_two_lanes_the_plan_is_the_merge_lanes_at_the_lanes_measured_shares() -> None:
+    pays = BenefitMap((1000.0, 6000.0), (100.0, 900.0), ((50.0, 50.0), (50.0, 50.0)))
+    ctrl = AdaptiveCoMCController(PARAMS, 3, CoMCSpec(), AdaptiveSpec(), benefit=pays, main_lanes=2)
+    loops = [(loop.loop_id, loop.lane, loop.x_m) for loop in ctrl.needs.loops if loop.stream == "main"]
+    assert loops == [(f"{MAIN_LOOP}_L0", 0, -1900.0), (f"{MAIN_LOOP}_L1", 1, -1900.0)]
+    ctrl.lanes[0].add(Interval(300.0, 300.0, 150, 30.0))  # 1800 veh/h on the merge lane
+    ctrl.lanes[1].add(Interval(300.0, 300.0, 100, 30.0))  # 1200 on lane 1
+    plan = ctrl._solve(PARAMS, 3000.0, 500.0)
+    expected = plan_lanes(PARAMS, [1800.0, 1200.0], 500.0, "tabulated")
+    assert plan == expected.merge and ctrl._courtesy(plan) == expected.courtesy_vph > 0
+    no_courtesy = CoMCSpec(courtesy=False)
+    off = AdaptiveCoMCController(PARAMS, 3, no_courtesy, AdaptiveSpec(), benefit=pays, main_lanes=2)
+    off.lanes[0].add(Interval(300.0, 300.0, 150, 30.0))
+    off.lanes[1].add(Interval(300.0, 300.0, 100, 30.0))
+    plan = off._solve(PARAMS, 3000.0, 500.0)
+    assert plan == plan_for(PARAMS, 1800.0, 500.0) and off._courtesy(plan) == 0.0

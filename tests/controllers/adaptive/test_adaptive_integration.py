@@ -8,7 +8,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from comc_sim.config import ConfigError
 from comc_sim.controllers import CONTROLLERS
+from comc_sim.controllers.adaptive import AdaptiveCoMCController
+from comc_sim.controllers.adaptive.activation import BenefitMap
 from comc_sim.corridor.demand import arrivals
 from comc_sim.corridor.scenario import load_scenario
 from comc_sim.sim.runner import simulate
@@ -85,3 +88,28 @@ def test_into_the_peak_it_plans_for_the_peak_demand(tmp_path: Path) -> None:
     assert "adaptive_gated" not in summary
     assert summary["queue_overflow"] == 0  # the queue passed the room once (33 of 32), never the ramp
     assert summary["collisions"] == 0 and summary["teleports"] == 0
+
+
+def test_on_two_lanes_it_reads_a_loop_a_lane_and_runs_the_merge_lane_plan(tmp_path: Path) -> None:
+    """2L-2C, 900 s, with a benefit table that says CoMC pays everywhere (the rule is not under test)."""
+    sc = load_scenario("2L-2C").with_duration(900.0)
+    pays = BenefitMap((1000.0, 6000.0), (100.0, 900.0), ((50.0, 50.0), (50.0, 50.0)))
+    ctrl = AdaptiveCoMCController(
+        sc.planner_params(), 2, sc.comc, sc.adaptive, "tabulated", sc.run.border_m, None, pays,
+        main_lanes=2, upstream_m=sc.network.upstream_m,
+    )  # fmt: skip
+    summary = simulate(sc, ctrl, 2, tmp_path)
+    xml = (tmp_path / "detectors.add.xml").read_text()
+    for lane in (0, 1):  # where the lane discipline begins, 100 m after the entry
+        assert f'<inductionLoop id="adaptive_main_L{lane}" lane="main_up_{lane}" pos="100.000"' in xml
+    trace = pd.read_parquet(tmp_path / "plan_trace.parquet")
+    row = trace[trace["t_s"] == 600.5].iloc[0]
+    assert row["main_est_vph"] == pytest.approx(3600.0, rel=0.15)  # both lanes' total
+    assert summary["comc_active"] and summary["cycles"] > 0 and summary["comc_main_lanes"] == 2
+    assert summary["courtesy_planned_vph"] > 0 and summary["courtesy_moved"] > 0
+    assert summary["collisions"] == 0 and summary["teleports"] == 0 and summary["emergency_brakes"] == 0
+
+
+def test_on_three_lanes_it_says_no_benefit_table_was_measured() -> None:
+    with pytest.raises(ConfigError, match=r"benefit-3L\.csv: no benefit table measured on 3 mainline lanes"):
+        CONTROLLERS["comc"](load_scenario("3L-2C"), 1)

@@ -13,7 +13,7 @@ from comc_sim.controllers.adaptive.activation import BENEFIT_COLUMNS, BenefitMap
 
 REPO = Path(__file__).resolve().parents[3]
 sys.path.insert(0, str(REPO / "scripts"))
-from adaptive_benefit import benefit_table  # noqa: E402
+from adaptive_benefit import benefit_table, map_benefit_table  # noqa: E402
 
 HEADER = ",".join(BENEFIT_COLUMNS)
 GRID = [  # name, main, ramp, base, comc
@@ -87,3 +87,27 @@ def test_a_missing_file_or_wrong_columns_is_named(tmp_path: Path) -> None:
     path.write_text("scenario,main_vph,ramp_vph,benefit_s\n1A,1600,300,-5\n")
     with pytest.raises(ConfigError, match=r"columns \['scenario', 'main_vph', 'ramp_vph', 'benefit_s'\]"):
         load_benefit(path)
+
+
+def test_a_multilane_table_is_made_from_a_map_with_no_benefit_where_comc_stalls_or_has_no_plan(
+    tmp_path: Path,
+) -> None:
+    cells = pd.DataFrame(
+        [  # behaviour, variant, main, ramp, base, comc, feasible, stalls
+            ("calibrated", "courtesy=true", 3200.0, 300.0, 2.0, 5.0, True, False),
+            ("calibrated", "courtesy=true", 3200.0, 700.0, 9.0, 3.0, True, True),
+            ("calibrated", "courtesy=true", 4400.0, 300.0, 10.0, 4.0, True, False),
+            ("calibrated", "courtesy=true", 4400.0, 700.0, 60.0, 60.5, False, False),
+            ("calibrated", "courtesy=false", 3200.0, 300.0, 2.0, 7.0, True, False),
+        ],
+        columns=["behaviour", "variant", "main_vph", "ramp_vph", "base_overall_delay_s",
+                 "comc_overall_delay_s", "plan_feasible", "comc_stalls"],
+    )  # fmt: skip
+    table = map_benefit_table(cells, "calibrated", "courtesy=true")
+    assert list(table["scenario"]) == ["m3200-r300", "m3200-r700", "m4400-r300", "m4400-r700"]
+    assert list(table["benefit_s"]) == [-3.0, 0.0, 6.0, 0.0]
+    path = tmp_path / "benefit-2L.csv"
+    table.to_csv(path, index=False)
+    assert load_benefit(path).at(3800.0, 300.0) == pytest.approx(1.5)
+    with pytest.raises(SystemExit, match="no map cells of behaviour 'calibrated' and variant 'x'"):
+        map_benefit_table(cells, "calibrated", "x")

@@ -187,6 +187,48 @@ def test_courtesy_never_asks_f_or_a_human_driver() -> None:
     assert counters.courtesy_asked == 0
 
 
+def test_switched_off_every_held_vehicle_gets_its_lane_changes_back_and_the_rules_resume() -> None:
+    sim = FakeFacade(TWO_LANES)
+    sim.add("main.left", "main", -900.0, main_lane=1)
+    sim.add("main.0", "main", -1650.0)
+    sim.refuse_changes.add("main.0")  # no gap on lane 1: its request stays pending
+    lanes = MultiLane(2, 3600.0)
+    RESERVED.clear()
+    lanes.start((-1700.0, -1300.0), 2000.0, 300.0, lambda v: False, reserve)
+    for now in (0.0, 2.0):
+        lanes.step(sim, now, [], slow=True, request_s=0.6)
+    assert sim.fleet["main.left"].lane_changes is LaneChanges.COURTEOUS  # the discipline holds it
+    assert lanes.counters.courtesy_asked == 1 and {"main.0"} == RESERVED
+    lanes.pause(sim)
+    assert sim.fleet["main.left"].lane_changes is LaneChanges.DEFAULT
+    assert sim.fleet["main.0"].lane_changes is LaneChanges.DEFAULT
+    assert not RESERVED and lanes.courtesy is not None and not lanes.courtesy.pending
+    assert lanes.counters.courtesy_failed == 0  # given up by the switch, not for want of a gap
+    sim.add("main.1", "main", -1600.0)
+    lanes.step(sim, 500.0, [], slow=True, request_s=0.6)  # on again, long after: no credit piled up
+    assert sim.fleet["main.left"].lane_changes is LaneChanges.COURTEOUS
+    assert lanes.counters.courtesy_asked == 1
+    lanes.step(sim, 501.0, [], slow=True, request_s=0.6)  # earned again at the rate
+    assert lanes.counters.courtesy_asked == 2 and "main.1" in RESERVED
+
+
+def test_a_new_plan_moves_the_courtesy_zone_and_rate_and_keeps_pending_requests_reserved() -> None:
+    lanes = MultiLane(2, 0.0)
+    RESERVED.clear()
+    lanes.start((-1700.0, -1300.0), 2000.0, 300.0, lambda v: False, reserve)
+    assert lanes.courtesy is None  # the first plan moved nobody
+    lanes.replan((-1500.0, -1100.0), 400.0)
+    assert lanes.courtesy is not None and lanes.courtesy.zone_m == (-1500.0, -1100.0)
+    assert lanes.courtesy.rate_vph == 400.0 and lanes.summary()["courtesy_off_reason"] == ""
+    lanes.courtesy.pending["main.7"] = 10.0
+    later: set[str] = set()
+    lanes.courtesy.reserve = lambda v, on: (later.add if on else later.discard)(v)  # the next plan's F draws
+    lanes.replan((-1600.0, -1200.0), 300.0)
+    assert later == {"main.7"} and lanes.courtesy.rate_vph == 300.0
+    lanes.replan(None, 300.0)
+    assert lanes.courtesy.rate_vph == 0.0 and "no room" in str(lanes.summary()["courtesy_off_reason"])
+
+
 def test_courtesy_zone_fits_upstream_of_f_braking_or_is_left_out() -> None:
     assert courtesy_zone_m(-1100.0, 2000.0, 400.0, 200.0) == (-1700.0, -1300.0)
     assert courtesy_zone_m(-1500.0, 2000.0, 400.0, 200.0) == (-2000.0 + ENTRY_CLEAR_M, -1700.0)
@@ -226,7 +268,7 @@ def test_one_lane_comc_has_no_lane_rules() -> None:
 @pytest.mark.parametrize(
     ("controller", "overrides", "words"),
     [
-        ("comc", [], "one-lane freeway only"),
+        ("comc", [("demand.cav_share", 0.5)], "needs every vehicle to be a CAV"),
         ("comc-oracle", [("demand.cav_share", 0.5)], "needs every vehicle to be a CAV"),
     ],
 )

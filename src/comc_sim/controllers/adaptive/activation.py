@@ -24,6 +24,16 @@ from comc_sim.planner.inputs import builtin_scenario_dir
 BENEFIT_FILE = Path("adaptive") / "benefit.csv"
 """The measured benefit table, relative to the built-in scenario folder."""
 
+
+def benefit_file(lanes: int = 1) -> Path:
+    """The built-in benefit table of a freeway of ``lanes`` mainline lanes.
+
+    One lane: :data:`BENEFIT_FILE`, from the paper experiment; more: ``adaptive/benefit-<N>L.csv``,
+    from the benefit map measured on that many lanes (``scripts/adaptive_benefit.py --map``).
+    """
+    name = BENEFIT_FILE if lanes == 1 else BENEFIT_FILE.with_name(f"benefit-{lanes}L.csv")
+    return builtin_scenario_dir() / name
+
 BENEFIT_COLUMNS = ("scenario", "main_vph", "ramp_vph", "base_delay_s", "comc_delay_s", "benefit_s")
 """Columns of the benefit table (flows in veh/h, overall delays in s; benefit = base - comc)."""
 
@@ -75,13 +85,19 @@ def _number(path: Path, row: int, key: str, text: str, lo: float, hi: float, uni
     return value
 
 
-def load_benefit(path: Path | None = None) -> BenefitMap:
-    """Read and validate a benefit table (:data:`BENEFIT_COLUMNS`); the built-in one by default.
+def load_benefit(path: Path | None = None, lanes: int = 1) -> BenefitMap:
+    """Read and validate a benefit table (:data:`BENEFIT_COLUMNS`); the built-in one of ``lanes`` by default.
 
     Every value in range, benefit_s = base_delay_s - comc_delay_s, and every (main, ramp) pair of
     at least a 2 x 2 grid present exactly once; a :class:`ConfigError` naming the file, row and key.
     """
-    path = path or builtin_scenario_dir() / BENEFIT_FILE
+    if path is None:
+        path = benefit_file(lanes)
+        if not path.is_file():
+            raise ConfigError(
+                f"{path}: no benefit table measured on {lanes} mainline lanes, so the activation rule "
+                f"has nothing to read; allowed main_lanes: those with a table ({_lanes_with_tables()})"
+            )
     try:
         with path.open(newline="") as fh:
             rows = list(csv.DictReader(fh))
@@ -116,6 +132,11 @@ def load_benefit(path: Path | None = None) -> BenefitMap:
         )
     table = tuple(tuple(cells[(m, r)] for r in ramps) for m in mains)
     return BenefitMap(mains, ramps, table)
+
+
+def _lanes_with_tables() -> str:
+    """The mainline lane counts that have a built-in benefit table, e.g. "1, 2"."""
+    return ", ".join(str(k) for k in range(1, 5) if benefit_file(k).is_file())
 
 
 def decide(active: bool, benefit_low_s: float, benefit_high_s: float, on_s: float, off_s: float) -> bool:

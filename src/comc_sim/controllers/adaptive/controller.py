@@ -16,6 +16,14 @@ CoMC itself is :class:`~comc_sim.controllers.comc.CoMCController`, created at th
 new plan is swapped in only between cycles (no new cycle is begun while one is pending); switching
 off, the running cycles finish, then the ramp queue is handed back (:mod:`.replan`). It reads only
 the loops and what the CoMC controller itself reads.
+
+On a freeway of N > 1 lanes (docs/multilane.md) the mainline loop is one loop a lane, where the lane
+discipline begins (:data:`~comc_sim.controllers.comc.lanes.ENTRY_CLEAR_M` after the entry): there the
+lanes carry the flows the merge lane's plan is for, before any courtesy move. The estimated mainline
+flow is the lanes' total, split by the lanes' measured shares; the plan is the merge lane's with its
+courtesy flow (:func:`comc_sim.planner.multilane.plan_lanes`), and CoMC runs with the multi-lane
+rules (:class:`~comc_sim.controllers.comc.lanes.MultiLane`), given up while it is off. The activation
+rule reads the benefit table measured on N lanes (:func:`.activation.benefit_file`).
 """
 
 from __future__ import annotations
@@ -35,6 +43,7 @@ from comc_sim.controllers.adaptive.swap_rule import worth_swapping
 from comc_sim.controllers.adaptive.trace import TraceRow, trace_table
 from comc_sim.controllers.base import ControlLoop, Facade, SumoNeeds
 from comc_sim.controllers.comc import CoMCController
+from comc_sim.controllers.comc.lanes import ENTRY_CLEAR_M, MultiLane
 from comc_sim.controllers.comc.queue import place_spacing_m
 from comc_sim.controllers.comc.replan import (
     fits_corridor,
@@ -44,9 +53,11 @@ from comc_sim.controllers.comc.replan import (
     swap_plan,
 )
 from comc_sim.corridor.adaptive_spec import AdaptiveSpec
+from comc_sim.corridor.network import lane_detector_id
 from comc_sim.corridor.scenario import CoMCSpec
 from comc_sim.planner.inputs import PlannerParams
 from comc_sim.planner.model import plan_for
+from comc_sim.planner.multilane import DEFAULT_COURTESY, plan_lanes
 from comc_sim.planner.plan import Plan, Variant
 
 MAIN_LOOP = "adaptive_main"
@@ -91,26 +102,36 @@ class AdaptiveCoMCController:
         border_m: float = 100.0,
         demand_vph: Callable[[float, float], tuple[float, float]] | None = None,
         benefit: BenefitMap | None = None,
+        main_lanes: int = 1,
+        upstream_m: float = 2000.0,
     ) -> None:
         """``demand_vph(t0, t1)``: the demanded (main, ramp) flows over [t0, t1), for the trace only.
 
         They are written to the plan trace beside the estimates and never read by a decision.
-        ``benefit``: the activation rule's measured map (the built-in table by default).
+        ``benefit``: the activation rule's measured map (the built-in table of ``main_lanes`` lanes by
+        default). ``main_lanes`` > 1: one mainline loop a lane, ``ENTRY_CLEAR_M`` after the entry
+        ``upstream_m`` upstream of MP (the one-lane loop's ``main_loop_x_m`` is not used).
         """
         self.params, self.seed, self.settings, self.spec = params, seed, settings, spec
         self.variant: Variant = variant
-        self.benefit = benefit or load_benefit()
+        self.benefit = benefit or load_benefit(lanes=main_lanes)
         self.border_m = border_m
         self.decision_period_s = 0.1
+        self.main_lanes = main_lanes
         period = spec.loop_period_s
+        main_x = spec.main_loop_x_m if main_lanes == 1 else -upstream_m + ENTRY_CLEAR_M
+        self._main_loops = tuple(lane_detector_id(MAIN_LOOP, k, main_lanes) for k in range(main_lanes))
         self.needs = SumoNeeds(
             loops=(
-                ControlLoop(MAIN_LOOP, spec.main_loop_x_m, period),
+                *(ControlLoop(loop, main_x, period, lane=k) for k, loop in enumerate(self._main_loops)),
                 ControlLoop(RAMP_LOOP, spec.ramp_loop_x_m, period, stream="ramp"),
             )
         )
         history = max(spec.plan_window_s, spec.activation_window_s, spec.regime_window_s)
         self.main = LoopEstimator(history)
+        """The mainline's loop (on N lanes, the lanes' totals)."""
+        self.lanes = [LoopEstimator(history) for _ in range(main_lanes)] if main_lanes > 1 else []
+        """On N lanes, each lane's loop (the shares the mainline flow is split by)."""
         self.ramp = LoopEstimator(history)
         self.regimes = (Regime(spec), Regime(spec))
         """The plan's input flows, mainline and ramp (:mod:`.regime`)."""
@@ -122,6 +143,8 @@ class AdaptiveCoMCController:
         self.plan: Plan | None = None
         self.pending: Plan | None = None
         """A new plan waiting for the running cycles to end."""
+        self._courtesy_vph: dict[Plan, float] = {}
+        """On N lanes, each plan's courtesy flow (the plans are the merge lane's)."""
         self.trace: list[TraceRow] = []
         self.swaps = self.switches = self.handed_back = self.swaps_cancelled = 0
         self._next_read_s = math.inf
@@ -169,13 +192,17 @@ class AdaptiveCoMCController:
         self._entries_s = [t for t in self._entries_s if t >= end]
         waiting, self._ramp_waiting = self._ramp_waiting, sim.waiting_to_enter("ramp")
         arrived = entered + self._ramp_waiting - waiting  # a queue back to the entry delays entries only
-        for loop_id, est in ((MAIN_LOOP, self.main), (RAMP_LOOP, self.ramp)):
-            if end <= self.spec.warmup_s + 1e-9:
-                continue
-            count = sim.loop_vehicles(loop_id)
-            if loop_id == RAMP_LOOP and self.spec.ramp_entry_count:
-                count = arrived  # a queue standing over the loop, or back to the entry, cannot blind it
-            est.add(Interval(end, period, count, sim.loop_speed_mps(loop_id)))
+        if end <= self.spec.warmup_s + 1e-9:
+            return
+        read = sim.loop_vehicles, sim.loop_speed_mps
+        lanes = [Interval(end, period, read[0](loop), read[1](loop)) for loop in self._main_loops]
+        for est, interval in zip(self.lanes, lanes, strict=False):
+            est.add(interval)
+        self.main.add(lanes[0] if len(lanes) == 1 else _total(lanes))
+        count = sim.loop_vehicles(RAMP_LOOP)
+        if self.spec.ramp_entry_count:
+            count = arrived  # a queue standing over the loop, or back to the entry, cannot blind it
+        self.ramp.add(Interval(end, period, count, sim.loop_speed_mps(RAMP_LOOP)))
 
     def _decide(self, sim: Facade, now: float) -> None:
         spec = self.spec
@@ -249,19 +276,37 @@ class AdaptiveCoMCController:
         first: Plan | None = None
         for factor in RAMP_BACKOFF:
             params = self.params
-            plan = plan_for(params, main_vph, ramp_vph * factor, self.variant)
+            plan = self._solve(params, main_vph, ramp_vph * factor)
             first = first or plan
             for _ in range(MAX_N_CAPS):
                 if not plan.feasible or room_for(plan, spacing_m, geo.ramp_m) or plan.n <= 1:
                     break
                 params = dataclasses.replace(params, max_platoon_size=plan.n - 1)
-                plan = plan_for(params, main_vph, ramp_vph * factor, self.variant)
+                plan = self._solve(params, main_vph, ramp_vph * factor)
             reason = fits_corridor(plan, geo, self.settings.facilitator_decel_mps2) if plan.feasible else "-"
             if not reason and room_for(plan, spacing_m, geo.ramp_m):
                 return plan
         assert first is not None
         why = first.reason or f"no plan's queue of n and {ROOM_BEYOND_N} more fits behind WP"
         return Plan(False, why, first.variant, first.main_vph, first.ramp_vph)
+
+    def _solve(self, params: PlannerParams, main_vph: float, ramp_vph: float) -> Plan:
+        """The planner's optimum: one lane's, or on N lanes the merge lane's (its courtesy flow kept).
+
+        On N lanes the mainline flow is split by the lanes' shares over the plan window, and courtesy
+        changes are planned unless ``[comc] courtesy = false``.
+        """
+        if self.main_lanes == 1:
+            return plan_for(params, main_vph, ramp_vph, self.variant)
+        estimates = [lane.estimate(self.spec.plan_window_s) for lane in self.lanes]
+        flows = [e.flow_vph if e is not None else 0.0 for e in estimates]
+        total = sum(flows)
+        shares = [f / total for f in flows] if total > 0 else [1.0 / self.main_lanes] * self.main_lanes
+        courtesy = DEFAULT_COURTESY if self.settings.courtesy else None
+        lane_flows = [main_vph * share for share in shares]
+        lane_plan = plan_lanes(params, lane_flows, ramp_vph, self.variant, courtesy)
+        self._courtesy_vph[lane_plan.merge] = lane_plan.courtesy_vph if lane_plan.feasible else 0.0
+        return lane_plan.merge
 
     def _queue_near_full(self, sim: Facade) -> bool:
         """Whether CoMC's queue is within :data:`NEAR_FULL_PLACES` of the places the ramp has."""
@@ -284,12 +329,19 @@ class AdaptiveCoMCController:
         self.switches += 1
         self.pending = None
         if self.comc is None:
-            self.comc = CoMCController(plan, self.params, self.seed, self.settings, border_m=self.border_m)
+            lanes = MultiLane(self.main_lanes, self._courtesy(plan)) if self.main_lanes > 1 else None
+            self.comc = CoMCController(
+                plan, self.params, self.seed, self.settings, border_m=self.border_m, lanes=lanes
+            )
             self.comc.start(sim)
         elif plan != self.comc.plan:
             self.swaps += 1
-            swap_plan(self.comc, sim, plan, self.swaps)
+            swap_plan(self.comc, sim, plan, self.swaps, self._courtesy(plan))
         self.comc.appointing = True
+
+    def _courtesy(self, plan: Plan) -> float:
+        """The courtesy flow planned with ``plan`` (veh/h; 0 on one lane)."""
+        return self._courtesy_vph.get(plan, 0.0)
 
     def _switch_off(self, now: float) -> None:
         self.mode = Mode.HANDING_BACK
@@ -304,6 +356,8 @@ class AdaptiveCoMCController:
         assert self.comc is not None
         if self.mode is Mode.HANDING_BACK:
             self.handed_back += hand_back_queue(self.comc, sim)
+            if self.comc.lanes is not None:
+                self.comc.lanes.pause(sim)  # the mainline's own lane changes are back while CoMC is off
             self.mode = Mode.INACTIVE
             return
         if self.pending is None:
@@ -311,7 +365,7 @@ class AdaptiveCoMCController:
         if not queue_fits(self.comc, sim, self.pending):
             self.handed_back += hand_back_queue(self.comc, sim)
         self.swaps += 1
-        swap_plan(self.comc, sim, self.pending, self.swaps)
+        swap_plan(self.comc, sim, self.pending, self.swaps, self._courtesy(self.pending))
         self.pending = None
         self.comc.appointing = True
 
@@ -362,3 +416,12 @@ class AdaptiveCoMCController:
             adaptive_handed_back=self.handed_back,
         )
         return out
+
+
+def _total(lanes: list[Interval]) -> Interval:
+    """One interval of all lanes' loops: the vehicles added up, their speeds weighted by the counts."""
+    count = sum(i.count for i in lanes)
+    timed = [(i.count, i.speed_mps) for i in lanes if i.count > 0 and math.isfinite(i.speed_mps)]
+    weight = sum(c for c, _ in timed)
+    speed = sum(c * v for c, v in timed) / weight if weight else math.nan
+    return Interval(lanes[0].end_s, lanes[0].length_s, count, speed)

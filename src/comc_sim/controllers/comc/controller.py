@@ -62,6 +62,7 @@ from comc_sim.controllers.comc.state import (
     MemberPhase,
 )
 from comc_sim.controllers.comc.trips import TripLog
+from comc_sim.corridor.network import CorridorGeometry
 from comc_sim.corridor.scenario import CoMCSpec
 from comc_sim.planner.inputs import PlannerParams
 from comc_sim.planner.model import Plan
@@ -142,17 +143,23 @@ class CoMCController:
         if self.params.d_prime > geo.acc_lane_m + geo.downstream_m:
             raise ConfigError(f"EM at d' = {self.params.d_prime:.1f} m lies beyond the end of the corridor")
         if self.lanes is not None:
-            s = self.settings
-            zone = courtesy_zone_m(
-                self.facilitation.decel_x_m, geo.upstream_m, s.courtesy_zone_m, s.courtesy_zone_lead_m
-            )
             self.lanes.start(
-                zone,
+                self.courtesy_zone(geo),
                 geo.upstream_m,
                 self.params.d_prime,
                 self._is_facilitator,
-                self.facilitation.reserve,
+                self._reserve,
             )
+
+    def courtesy_zone(self, geo: CorridorGeometry) -> tuple[float, float] | None:
+        """Where courtesy changes are asked for under the plan in force (:func:`.lanes.courtesy_zone_m`)."""
+        s = self.settings
+        decel_x_m = self.facilitation.decel_x_m
+        return courtesy_zone_m(decel_x_m, geo.upstream_m, s.courtesy_zone_m, s.courtesy_zone_lead_m)
+
+    def _reserve(self, veh: str, on: bool) -> None:
+        """A courtesy request pending: ``veh`` is not asked to facilitate (the facilitation in force)."""
+        self.facilitation.reserve(veh, on)
 
     def _is_facilitator(self, veh: str) -> bool:
         """Whether ``veh`` is F of a cycle still open."""

@@ -102,6 +102,15 @@ class LaneLocks:
         else:
             self.unlock(sim, veh, why)
 
+    def held(self) -> list[str]:
+        """Every vehicle locked now, for any reason."""
+        return list(self._why)
+
+    def release_all(self, sim: Facade, veh: str) -> None:
+        """Drop every reason of ``veh``'s (:meth:`release` each)."""
+        for why in list(self._why.get(veh, ())):
+            self.release(sim, veh, why)
+
     def locked(self, veh: str, why: str) -> bool:
         """Whether ``veh`` is locked for reason ``why``."""
         return why in self._why.get(veh, ())
@@ -225,7 +234,7 @@ class Courtesy:
         self._locks = locks
         self._counters = counters
         self._busy = busy
-        self._reserve = reserve
+        self.reserve = reserve
         self._credit = 0.0
         self._last_s = math.nan
         self.pending: dict[str, float] = {}
@@ -262,7 +271,7 @@ class Courtesy:
     def _ask(self, sim: Facade, now: float, veh: str, request_s: float) -> None:
         self._credit -= 1.0
         self.asked_ever.add(veh)
-        self._reserve(veh, True)
+        self.reserve(veh, True)
         self.pending[veh] = now
         self._counters.courtesy_asked += 1
         self._locks.lock(sim, veh, "courtesy")
@@ -273,7 +282,7 @@ class Courtesy:
         for veh in list(self.pending):
             if sim.main_lane(veh) >= 1:
                 del self.pending[veh]
-                self._reserve(veh, False)
+                self.reserve(veh, False)
                 self.moved.add(veh)
                 self._counters.courtesy_moved += 1
                 if math.isnan(self._counters.courtesy_first_s):
@@ -283,7 +292,7 @@ class Courtesy:
             x = sim.x_m(veh)
             if math.isnan(x) or x >= self.zone_m[1]:
                 del self.pending[veh]
-                self._reserve(veh, False)
+                self.reserve(veh, False)
                 self._counters.courtesy_failed += 1
                 self._credit = min(COURTESY_CREDIT_CAP, self._credit + 1.0)  # the rate counts moves made
                 self._locks.release(sim, veh, "courtesy")
@@ -299,6 +308,18 @@ class Courtesy:
         """The vehicle has left."""
         self.pending.pop(veh, None)
         self.moved.discard(veh)
+
+    def pause(self) -> None:
+        """CoMC is off: the requests are dropped (their locks released by the caller), the credit too."""
+        for veh in self.pending:
+            self.reserve(veh, False)
+        self.pending.clear()
+        self.moved.clear()
+        self._credit = 0.0
+        self._last_s = math.nan
+
+
+_NO_ZONE = "no room for the courtesy zone upstream of F's braking point"
 
 
 def courtesy_zone_m(
@@ -326,6 +347,7 @@ class MultiLane:
         self.courtesy: Courtesy | None = None
         self.discipline: LaneDiscipline | None = None
         self.courtesy_off_reason = "" if courtesy_vph > 0 else "the plan moves nobody"
+        self._start_args: tuple[float, Callable[[str], bool], Callable[[str, bool], None]] | None = None
 
     def start(
         self,
@@ -341,12 +363,48 @@ class MultiLane:
         to EM, with or without courtesy changes (:class:`LaneDiscipline`, :class:`Courtesy`).
         """
         self.discipline = LaneDiscipline(-upstream_m + ENTRY_CLEAR_M, em_x_m, self.locks, self.counters)
+        self._start_args = (em_x_m, busy, reserve)
         if self.courtesy_vph <= 0:
             return
         if zone_m is None:
-            self.courtesy_off_reason = "no room for the courtesy zone upstream of F's braking point"
+            self.courtesy_off_reason = _NO_ZONE
             return
         self.courtesy = Courtesy(self.courtesy_vph, zone_m, em_x_m, self.locks, self.counters, busy, reserve)
+
+    def replan(self, zone_m: tuple[float, float] | None, courtesy_vph: float) -> None:
+        """A new plan (the adaptive controller's, between cycles): its courtesy flow, in its zone.
+
+        Pending requests stay pending (and reserved under the new plan's facilitation); the movers
+        keep lane 1 to EM.
+        """
+        self.courtesy_vph = courtesy_vph
+        old = self.courtesy
+        if courtesy_vph <= 0 or zone_m is None:
+            self.courtesy_off_reason = "the plan moves nobody" if courtesy_vph <= 0 else _NO_ZONE
+            if old is not None:
+                old.rate_vph = 0.0  # no new requests; the pending ones are followed to their end
+            return
+        self.courtesy_off_reason = ""
+        if old is None:
+            assert self._start_args is not None
+            em_x_m, busy, reserve = self._start_args
+            self.courtesy = Courtesy(courtesy_vph, zone_m, em_x_m, self.locks, self.counters, busy, reserve)
+            return
+        old.rate_vph, old.zone_m = courtesy_vph, zone_m
+        for veh in old.pending:
+            old.reserve(veh, True)
+
+    def pause(self, sim: Facade) -> None:
+        """CoMC is off (the adaptive controller's hand-back): the vehicles held get their lane changes back.
+
+        Courtesy requests are given up (not counted as failed); the rules resume with the next step.
+        """
+        for veh in self.locks.held():
+            self.locks.release_all(sim, veh)
+        if self.discipline is not None:
+            self.discipline.held.clear()
+        if self.courtesy is not None:
+            self.courtesy.pause()
 
     def appointed(self, sim: Facade, cycle: Cycle) -> None:
         """F keeps the merge lane from now to EM."""

@@ -73,8 +73,12 @@ def settle_wait_position(ctrl: CoMCController) -> None:
         ctrl.queue._wait_x_m = -ctrl.plan.wait_position_m
 
 
-def swap_plan(ctrl: CoMCController, sim: Facade, plan: Plan, swaps: int) -> None:
-    """Run ``ctrl`` on ``plan`` from now on (only while idle); ``swaps`` numbers the change (F's draws)."""
+def swap_plan(ctrl: CoMCController, sim: Facade, plan: Plan, swaps: int, courtesy_vph: float = 0.0) -> None:
+    """Run ``ctrl`` on ``plan`` from now on (only while idle); ``swaps`` numbers the change (F's draws).
+
+    On more than one lane the courtesy changes go on at ``courtesy_vph``, in the zone of the new
+    plan's braking point.
+    """
     if not ctrl.idle:
         raise RuntimeError("a plan is swapped only between cycles")
     params, settings = ctrl.params, ctrl.settings
@@ -92,3 +96,5 @@ def swap_plan(ctrl: CoMCController, sim: Facade, plan: Plan, swaps: int) -> None
         wait_m = min(wait_m, -ctrl.queue.place_x_m(0))
     ctrl.queue._wait_x_m = -wait_m
     ctrl.queue.reach_x_m = -reach_m(plan, params) if settings.hold_formed_queue else -plan.wait_position_m
+    if ctrl.lanes is not None:
+        ctrl.lanes.replan(ctrl.courtesy_zone(geo), courtesy_vph)
