@@ -48,7 +48,26 @@ TARGETS = {
 """Target ratio by controller and whether the run is long (CoMC: the fixed plan)."""
 
 
-def timed(cmd: list[str], cwd: Path | None = None) -> tuple[float, float, float]:
+WARM_UP = "import comc_sim.cli, comc_sim.sim.runner, comc_sim.controllers.comc, comc_sim.sim.metrics, libsumo"
+"""Imported once, untimed, so that the timed runs read their modules' cached bytecode."""
+
+
+def python_env(cache: Path) -> dict[str, str]:
+    """The Python children's environment: bytecode cached in ``cache`` (:data:`WARM_UP` fills it).
+
+    A user's install caches the bytecode of what it imports after its first run. A machine that
+    sets PYTHONDONTWRITEBYTECODE (this testbed's development machine does) would have every timed
+    run compile its imports from source instead, about 2.5 s a run that are Python's, not the
+    runner's; the bare ``sumo`` replay has no such cost.
+    """
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPYCACHEPREFIX"] = str(cache)
+    return env
+
+
+def timed(
+    cmd: list[str], cwd: Path | None = None, env: dict[str, str] | None = None
+) -> tuple[float, float, float]:
     """Wall time (s), CPU time (s, user + system) and peak resident memory (MiB) of a subprocess.
 
     The subprocess must succeed. CPU time is what a loaded machine disturbs least. Its children
@@ -59,7 +78,7 @@ def timed(cmd: list[str], cwd: Path | None = None) -> tuple[float, float, float]
     a 1800 s run measured 183 MiB instead of its 78).
     """
     start = time.perf_counter()
-    proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     _, status, usage = os.wait4(proc.pid, 0)
     wall_s = time.perf_counter() - start
     proc.returncode = os.waitstatus_to_exitcode(status)
@@ -91,6 +110,8 @@ def main() -> None:
     runner_cpu: list[float] = []
     sumo_cpu: list[float] = []
     with tempfile.TemporaryDirectory(prefix="comc-bench-") as tmp:
+        env = python_env(Path(tmp) / "pycache")
+        warm_up_s = timed([sys.executable, "-c", WARM_UP], env=env)[0]
         for i in range(args.repeat):
             run_dir = Path(tmp) / f"run{i}"
             wall_s, cpu_s, mib = timed(
@@ -107,7 +128,8 @@ def main() -> None:
                     "--out",
                     str(run_dir),
                     "--no-progress",
-                ]
+                ],
+                env=env,
             )
             runner_s.append(wall_s)
             runner_cpu.append(cpu_s)
@@ -121,11 +143,8 @@ def main() -> None:
             floor = Path(tmp) / f"floor{i}"
             shutil.copytree(run_dir, floor)
             for code, times in ((LIBSUMO_ONLY, floor_s), (LIBSUMO_AND_TABLES, tables_s)):
-                times.append(
-                    timed([sys.executable, "-c", code.format(cfg=floor / "sumo.sumocfg", end=args.duration)])[
-                        0
-                    ]
-                )
+                script = code.format(cfg=floor / "sumo.sumocfg", end=args.duration)
+                times.append(timed([sys.executable, "-c", script], env=env)[0])
         summary = json.loads((Path(tmp) / "run0" / "summary.json").read_text())
     target = TARGETS[(args.controller, args.duration >= LONG_RUN_S)]
     runner, bare, floor_wall = (
@@ -156,6 +175,7 @@ def main() -> None:
                 "memory_ratio": round(max(runner_mib) / max(sumo_mib), 2),
                 "memory_target": 2.0,
                 "bench_peak_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0),
+                "warm_up_import_s": round(warm_up_s, 3),
                 "runner_inner_wall_s": summary["wall_s"],
                 "vehicles_completed": summary["vehicles_completed"],
             },

@@ -1,7 +1,9 @@
-"""CoMC on more than one lane: results/multilane/ (tables, figures) from the two multi-lane batches.
+"""CoMC on more than one lane: results/multilane/ (tables, figures) from the multi-lane batches.
 
 .venv/bin/comc batch multilane --jobs 2 --out runs/multilane
 .venv/bin/comc batch multilane-no-courtesy --jobs 2 --out runs/multilane-no-courtesy
+.venv/bin/comc batch multilane-adaptive --jobs 2 --out runs/multilane-adaptive
+.venv/bin/comc batch multilane-adaptive-on --jobs 2 --out runs/multilane-adaptive-on
 .venv/bin/python scripts/multilane_results.py [--runs runs] [--out results/multilane]
 
 Writes comparison.csv (per scenario and variant: delays with their 95 % CI, throughput, lane figures,
@@ -20,8 +22,8 @@ import pandas as pd
 
 from comc_sim.corridor.scenario import load_scenario
 from comc_sim.experiments.multilane_results import (
+    BATCHES,
     LABELS,
-    NO_COURTESY,
     VARIANTS,
     change_table,
     comparison_table,
@@ -42,7 +44,7 @@ def fmt(value: float, ci: float = math.nan, digits: int = 1) -> str:
 
 def markdown(table: pd.DataFrame, changes: pd.DataFrame) -> str:
     lines = [
-        "# CoMC on more than one lane: base, CoMC without and with courtesy changes, ALINEA",
+        "# CoMC on more than one lane: base, CoMC without and with courtesy changes, adaptive CoMC, ALINEA",
         "",
         "Means over the seeds with 95 % CIs; counts summed over the seeds (docs/multilane.md).",
         "",
@@ -85,6 +87,18 @@ def markdown(table: pd.DataFrame, changes: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _seed_one(batches: list[tuple[Path, dict[str, str]]], scenario: str, variant: str) -> Path | None:
+    """The lane table of ``variant``'s seed-1 run of ``scenario``, from the batch that ran it (or None)."""
+    for batch, rename in batches:
+        controller = next((k for k, v in rename.items() if v == variant), variant)
+        if controller == variant and variant in rename:
+            continue  # renamed in this batch: its runs are another variant
+        lanes = batch / "runs" / f"{scenario}-{controller}-s1" / "lane_cross_sections.parquet"
+        if lanes.exists():
+            return lanes
+    return None
+
+
 def _count(value: float) -> str:
     return str(int(value)) if math.isfinite(value) else ""
 
@@ -97,8 +111,8 @@ def main() -> None:
     args = parser.parse_args()
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
-    with_dir, without_dir = args.runs / "multilane", args.runs / "multilane-no-courtesy"
-    runs = load_variants(with_dir, without_dir, load_scenario("2L-2C").planner_params().d_prime)
+    batches = [(args.runs / name, rename) for name, rename in BATCHES]
+    runs = load_variants(batches, load_scenario("2L-2C").planner_params().d_prime)
     table = comparison_table(runs)
     table.to_csv(out / "comparison.csv", index=False)
     one_lane = pd.read_csv(args.one_lane) if args.one_lane.exists() else None
@@ -112,10 +126,8 @@ def main() -> None:
     for scenario in CONTOUR_SCENARIOS:
         upstream_m = load_scenario(scenario).network.upstream_m
         for variant in VARIANTS:
-            batch = without_dir if variant == NO_COURTESY else with_dir
-            controller = "comc-oracle" if variant == NO_COURTESY else variant
-            lanes = batch / "runs" / f"{scenario}-{controller}-s1" / "lane_cross_sections.parquet"
-            if lanes.exists():
+            lanes = _seed_one(batches, scenario, variant)
+            if lanes is not None:
                 plot_lane_contours(
                     pd.read_parquet(lanes), upstream_m, out / f"lane_contours_{scenario}_{variant}.png",
                     f"{scenario}, {LABELS[variant]}, seed 1: loop speeds per lane",

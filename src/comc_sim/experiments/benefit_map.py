@@ -379,7 +379,10 @@ def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True, run:
             if json.loads(record.read_text())["error"].startswith("ConfigError"):
                 unfit.append(record.stem)
     runs = load_runs(out)
-    runs = runs[runs["scenario"].isin([c.stem for c in cells]) & runs["behaviour"].isin(spec.behaviours)]
+    # a run along the courtesy axis is named after its cell and its axis value (m3600-r500-courtesy=true)
+    names = zip(runs["scenario"], runs["axes"], strict=True)
+    cell = pd.Series([name.removesuffix(f"-{axes}") if axes else name for name, axes in names], index=runs.index)
+    runs = runs[cell.isin([c.stem for c in cells]) & runs["behaviour"].isin(spec.behaviours)]
     check = fallback_check(runs)
     first = load_scenario(cells[0])
     planner = first.planner

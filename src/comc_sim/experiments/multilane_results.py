@@ -1,7 +1,9 @@
 """CoMC on more than one lane against base and ALINEA: the tables of results/multilane.
 
-Reads two batch folders: ``multilane`` (base, CoMC with courtesy changes, ALINEA) and
-``multilane-no-courtesy`` (CoMC with ``[comc] courtesy = false``), on the same scenarios and seeds.
+Reads the batch folders of :data:`BATCHES`: ``multilane`` (base, CoMC with courtesy changes, ALINEA),
+``multilane-no-courtesy`` (CoMC with ``[comc] courtesy = false``), ``multilane-adaptive`` (the adaptive
+``comc``) and ``multilane-adaptive-on`` (the same with its activation rule set to run CoMC
+throughout), on the same scenarios and seeds.
 The single-lane result of the same per-lane demand (``2L-2C`` beside ``2C``) comes from the
 paper batch's Table VI (results/paper/table6_delay.csv).
 """
@@ -9,6 +11,7 @@ paper batch's Table VI (results/paper/table6_delay.csv).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import pandas as pd
@@ -20,15 +23,28 @@ from comc_sim.sim.lanes import changes_into_gaps, cycle_windows, followers_moved
 NO_COURTESY = "comc-oracle-no-courtesy"
 """The controller's name in the tables for CoMC without courtesy changes."""
 
-VARIANTS = ("base", NO_COURTESY, "comc-oracle", "alinea")
-"""The four compared, in table order."""
+ADAPTIVE_ON = "comc-always-on"
+"""The controller's name in the tables for the adaptive ``comc`` with CoMC on throughout."""
+
+VARIANTS = ("base", NO_COURTESY, "comc-oracle", "comc", ADAPTIVE_ON, "alinea")
+"""The variants compared, in table order."""
 
 LABELS = {
     "base": "base",
     NO_COURTESY: "CoMC, no courtesy",
     "comc-oracle": "CoMC, courtesy",
+    "comc": "adaptive CoMC",
+    ADAPTIVE_ON: "adaptive CoMC, always on",
     "alinea": "ALINEA",
 }
+
+BATCHES = (
+    ("multilane", {}),
+    ("multilane-no-courtesy", {"comc-oracle": NO_COURTESY}),
+    ("multilane-adaptive", {}),
+    ("multilane-adaptive-on", {"comc": ADAPTIVE_ON}),
+)
+"""The batch folders read, each with the renaming of its controllers in the tables."""
 
 DELAYS = ("mainline_delay_s", "ramp_delay_s", "overall_delay_s")
 MEANS = (
@@ -40,6 +56,7 @@ MEANS = (
     "lane_changes_per_vehicle",
     "courtesy_moved_vph",
     "insertion_backlog",
+    "adaptive_active_s",
 )
 """Figures averaged over the seeds (with a 95 % CI)."""
 
@@ -50,13 +67,16 @@ SUMS = (
 """Counts added up over the seeds."""
 
 
-def load_variants(with_courtesy: Path, without_courtesy: Path, em_after_mp_m: float) -> pd.DataFrame:
-    """Every run of the two batches with its :func:`lane_checks`; CoMC without courtesy: :data:`NO_COURTESY`.
+def load_variants(batches: Sequence[tuple[Path, dict[str, str]]], em_after_mp_m: float) -> pd.DataFrame:
+    """Every run of ``batches`` (folder, renaming of its controllers) with its :func:`lane_checks`.
 
-    ``em_after_mp_m``: d', where F's and the members' control ends.
+    ``em_after_mp_m``: d', where F's and the members' control ends. A folder that is not there
+    adds nothing.
     """
     parts = []
-    for batch, rename in ((with_courtesy, {}), (without_courtesy, {"comc-oracle": NO_COURTESY})):
+    for batch, rename in batches:
+        if not (batch / RUNS_DIR).is_dir():
+            continue
         runs = load_runs(batch)
         if runs.empty:
             continue

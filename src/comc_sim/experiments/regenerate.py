@@ -192,27 +192,45 @@ STEPS: tuple[Step, ...] = (
     ),
     Step(
         "multilane-map",
-        "Where CoMC pays on two lanes: base against CoMC with and without courtesy lane changes over a "
-        "demand grid (experiments/benefit-map-2l.toml).",
+        "Where CoMC pays on two lanes (with and without courtesy lane changes) and three, over demand "
+        "grids (experiments/benefit-map-2l.toml, benefit-map-3l.toml); from them the adaptive "
+        "controller's benefit tables on two and three lanes (scenarios/adaptive/benefit-2L.csv, -3L.csv).",
         (
             ("comc", "map", "experiments/benefit-map-2l.toml", "--out", "{work}/multilane-map",
              "--jobs", "{jobs}", "--no-progress"),
             Publish("multilane-map", "multilane-map", ("map.csv", "map.md", "map.png")),
             Copy("experiments/benefit-map-2l.toml", "multilane-map"),
+            ("comc", "map", "experiments/benefit-map-3l.toml", "--out", "{work}/multilane-map-3l",
+             "--jobs", "{jobs}", "--no-progress"),
+            Publish("multilane-map-3l", "multilane-map/three-lanes", ("map.csv", "map.md", "map.png")),
+            Copy("experiments/benefit-map-3l.toml", "multilane-map/three-lanes"),
+            ("python", "scripts/adaptive_benefit.py", "--map", "results/multilane-map/map.csv",
+             "--lanes", "2"),
+            ("python", "scripts/adaptive_benefit.py", "--map", "results/multilane-map/three-lanes/map.csv",
+             "--lanes", "3", "--variant", ""),
         ),
         after=("calibration",),
+        notes=(
+            "- `map.md`, `map.csv`, `map.png`: two lanes, CoMC with courtesy changes and without, each",
+            "  against the same base runs; `three-lanes/`: the same on three lanes, CoMC with courtesy",
+            "  changes. docs/multilane.md discusses them.",
+        ),
     ),
     Step(
         "multilane",
-        "CoMC on two and three lanes: base, CoMC with and without courtesy lane changes, and ALINEA "
-        "(experiments/multilane.toml, multilane-no-courtesy.toml), beside the one-lane paper batch.",
+        "CoMC on two and three lanes: base, CoMC with and without courtesy lane changes, the adaptive "
+        "CoMC (as its benefit tables decide, and on throughout) and ALINEA (experiments/multilane.toml, "
+        "multilane-no-courtesy.toml, multilane-adaptive.toml, multilane-adaptive-on.toml), beside the "
+        "one-lane paper batch.",
         (
             *_batch("multilane"),
-            ("comc", "batch", "multilane-no-courtesy", "--out", "{work}/multilane-no-courtesy",
-             "--jobs", "{jobs}", "--no-progress"),
+            *(
+                ("comc", "batch", name, "--out", f"{{work}}/{name}", "--jobs", "{jobs}", "--no-progress")
+                for name in ("multilane-no-courtesy", "multilane-adaptive", "multilane-adaptive-on")
+            ),
             ("python", "scripts/multilane_results.py", "--runs", "{work}", "--out", "results/multilane"),
         ),
-        after=("paper",),
+        after=("paper", "multilane-map"),
         notes=(
             "- `multilane.md`, `comparison.csv`: per scenario and variant the delays (means with their 95 %",
             "  CIs), throughput, the merge lane's flow 200 m before MP, the courtesy moves made, and the",
