@@ -381,7 +381,8 @@ def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True, run:
     runs = load_runs(out)
     # a run along the courtesy axis is named after its cell and its axis value (m3600-r500-courtesy=true)
     names = zip(runs["scenario"], runs["axes"], strict=True)
-    cell = pd.Series([name.removesuffix(f"-{axes}") if axes else name for name, axes in names], index=runs.index)
+    stems = [name.removesuffix(f"-{axes}") if axes else name for name, axes in names]
+    cell = pd.Series(stems, index=runs.index)
     runs = runs[cell.isin([c.stem for c in cells]) & runs["behaviour"].isin(spec.behaviours)]
     check = fallback_check(runs)
     first = load_scenario(cells[0])

@@ -38,7 +38,7 @@ LABELS = {
     "alinea": "ALINEA",
 }
 
-BATCHES = (
+BATCHES: tuple[tuple[str, dict[str, str]], ...] = (
     ("multilane", {}),
     ("multilane-no-courtesy", {"comc-oracle": NO_COURTESY}),
     ("multilane-adaptive", {}),
