@@ -11,7 +11,7 @@ the activation rule does not switch CoMC on there. Rerun after those results are
 
     .venv/bin/python scripts/adaptive_benefit.py [--paper results/paper/table6_delay.csv] [--out ...]
     .venv/bin/python scripts/adaptive_benefit.py --map results/multilane-map/map.csv --lanes 2 \
-        [--behaviour calibrated] [--variant courtesy=true]
+        [--behaviour calibrated] [--variant courtesy=true]  (default: the map's only variant, else that)
 
 The output is read (and validated) by :func:`comc_sim.controllers.adaptive.activation.load_benefit`.
 """
@@ -35,6 +35,9 @@ from comc_sim.planner.inputs import builtin_scenario_dir
 SCENARIOS = ("1A", "1B", "1C", "2A", "2B", "2C")
 """Table IV's scenarios: the grid of the benefit map."""
 
+ADAPTIVE_VARIANT = "courtesy=true"
+"""The map variant the adaptive controller runs (courtesy changes as the planner picks them)."""
+
 COMC = "comc-oracle"
 """The CoMC controller of the paper experiment (the fixed plan from the scenario's demand)."""
 
@@ -55,11 +58,18 @@ def benefit_table(delays: pd.DataFrame, scenarios: tuple[str, ...] = SCENARIOS) 
     return out
 
 
-def map_benefit_table(cells: pd.DataFrame, behaviour: str, variant: str) -> pd.DataFrame:
-    """Rows of :data:`BENEFIT_COLUMNS` from a benefit map's ``map.csv`` (one profile and CoMC variant)."""
-    pick = cells[(cells["behaviour"] == behaviour) & (cells["variant"].fillna("") == variant)]
+def map_benefit_table(cells: pd.DataFrame, behaviour: str, variant: str | None = None) -> pd.DataFrame:
+    """Rows of :data:`BENEFIT_COLUMNS` from a benefit map's ``map.csv`` (one profile and CoMC variant).
+
+    ``variant`` None: the map's only one, else :data:`ADAPTIVE_VARIANT` (the adaptive controller's).
+    """
+    variants = cells["variant"].astype(object).fillna("")  # a map of one variant has none: NaN
+    if variant is None:
+        found_variants = set(variants)
+        variant = found_variants.pop() if len(found_variants) == 1 else ADAPTIVE_VARIANT
+    pick = cells[(cells["behaviour"] == behaviour) & (variants == variant)]
     if pick.empty:
-        found = sorted(set(zip(cells["behaviour"], cells["variant"].fillna(""), strict=True)))
+        found = sorted(set(zip(cells["behaviour"], variants, strict=True)))
         wanted = f"behaviour {behaviour!r} and variant {variant!r}"
         raise SystemExit(f"no map cells of {wanted}; the map has: {found}")
     rows = []
@@ -78,7 +88,7 @@ def main() -> None:
     parser.add_argument("--map", type=Path, default=None, help="A benefit map's map.csv (N > 1 lanes).")
     parser.add_argument("--lanes", type=int, default=1, help="Mainline lanes of the map (its table's name).")
     parser.add_argument("--behaviour", default="calibrated")
-    parser.add_argument("--variant", default="courtesy=true", help="The map's CoMC variant ('' for none).")
+    parser.add_argument("--variant", default=None, help="The map's CoMC variant (default: docstring).")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
     if args.map is None:

@@ -207,7 +207,7 @@ STEPS: tuple[Step, ...] = (
             ("python", "scripts/adaptive_benefit.py", "--map", "results/multilane-map/map.csv",
              "--lanes", "2"),
             ("python", "scripts/adaptive_benefit.py", "--map", "results/multilane-map/three-lanes/map.csv",
-             "--lanes", "3", "--variant", ""),
+             "--lanes", "3"),
         ),
         after=("calibration",),
         notes=(

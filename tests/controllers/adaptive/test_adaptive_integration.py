@@ -110,6 +110,8 @@ def test_on_two_lanes_it_reads_a_loop_a_lane_and_runs_the_merge_lane_plan(tmp_pa
     assert summary["collisions"] == 0 and summary["teleports"] == 0 and summary["emergency_brakes"] == 0
 
 
-def test_on_three_lanes_it_says_no_benefit_table_was_measured() -> None:
-    with pytest.raises(ConfigError, match=r"benefit-3L\.csv: no benefit table measured on 3 mainline lanes"):
-        CONTROLLERS["comc"](load_scenario("3L-2C"), 1)
+def test_on_four_lanes_it_says_no_benefit_table_was_measured() -> None:
+    four = load_scenario("3L-2C", overrides=[("network.main_lanes", 4), ("demand.main_vph", 7200.0)])
+    with pytest.raises(ConfigError, match=r"benefit-4L\.csv: no benefit table measured on 4 .* \(1, 2, 3\)"):
+        CONTROLLERS["comc"](four, 1)
+    assert CONTROLLERS["comc"](load_scenario("3L-2C"), 1).benefit.at(5400.0, 500.0) > 0  # type: ignore[attr-defined]
