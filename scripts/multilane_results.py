@@ -46,7 +46,9 @@ def markdown(table: pd.DataFrame, changes: pd.DataFrame) -> str:
     lines = [
         "# CoMC on more than one lane: base, CoMC without and with courtesy changes, adaptive CoMC, ALINEA",
         "",
-        "Means over the seeds with 95 % CIs; counts summed over the seeds (docs/multilane.md).",
+        "Means over the seeds with 95 % CIs; counts summed over the seeds (docs/multilane.md). For the",
+        "adaptive CoMC, the collisions and emergency brakes while CoMC ran are in brackets (the others",
+        "came while merging was SUMO's own, CoMC off).",
         "",
         "| scenario | variant | seeds | mainline delay (s) | ramp delay (s) | overall delay (s) | "
         "throughput (veh/h) | merge-lane flow at -200 m (veh/h) | courtesy moves (veh/h) | "
@@ -62,7 +64,7 @@ def markdown(table: pd.DataFrame, changes: pd.DataFrame) -> str:
             f"| {fmt(r.overall_delay_s, r.overall_delay_s_ci95)} | {fmt(r.throughput_vph, digits=0)} "
             f"| {fmt(r.lane0_flow_merge_vph, digits=0)} "
             f"| {fmt(getattr(r, 'courtesy_moved_vph', math.nan), digits=0)} "
-            f"| {int(r.collisions)} / {int(r.teleports)} / {int(r.emergency_brakes)} "
+            f"| {int(r.collisions)} / {int(r.teleports)} / {int(r.emergency_brakes)}{_while_on(r)} "
             f"| {_count(getattr(r, 'gap_intrusions', math.nan))} "
             f"/ {_count(getattr(r, 'sumo_gap_intrusions', math.nan))} "
             f"| {_count(getattr(r, 'followers_moved_left', math.nan))} |"
@@ -97,6 +99,15 @@ def _seed_one(batches: list[tuple[Path, dict[str, str]]], scenario: str, variant
         if lanes.exists():
             return lanes
     return None
+
+
+def _while_on(r: object) -> str:
+    """`` (CoMC on: c / e)`` for an adaptive variant: its collisions and emergency brakes while CoMC ran."""
+    collisions = float(getattr(r, "collisions_comc_on", math.nan))
+    brakes = float(getattr(r, "emergency_brakes_comc_on", math.nan))
+    if not (math.isfinite(collisions) and math.isfinite(brakes)):
+        return ""
+    return f" (CoMC on: {int(collisions)} / {int(brakes)})"
 
 
 def _count(value: float) -> str:

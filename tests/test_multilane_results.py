@@ -2,16 +2,22 @@
 
 from __future__ import annotations
 
+import json
+import math
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
 from comc_sim.experiments.multilane_results import (
+    ADAPTIVE_ON,
+    BATCHES,
     NO_COURTESY,
     change_table,
     comparison_table,
+    load_variants,
     one_lane_scenario,
+    while_on,
 )
 from comc_sim.plots.multilane import plot_multilane_changes
 
@@ -64,3 +70,29 @@ def test_one_lane_scenario_of_the_same_per_lane_demand() -> None:
 def test_change_figure_is_drawn(tmp_path: Path) -> None:
     out = plot_multilane_changes(change_table(comparison_table(runs())), tmp_path / "changes.png")
     assert out.stat().st_size > 10_000
+
+
+def test_batches_are_read_with_their_controllers_renamed_and_a_missing_one_skipped(tmp_path: Path) -> None:
+    for batch, controller in (("multilane", "base"), ("multilane-adaptive-on", "comc")):
+        run = tmp_path / batch / "runs" / f"2L-2C-{controller}-s1"
+        run.mkdir(parents=True)
+        (run / "summary.json").write_text(json.dumps({"scenario": "2L-2C", "overall_delay_s": 5.0, **SAFE}))
+        task = {"scenario": "2L-2C", "controller": controller, "seed": 1}
+        (run / "task.json").write_text(json.dumps(task))
+    found = load_variants([(tmp_path / name, rename) for name, rename in BATCHES], em_after_mp_m=300.0)
+    assert sorted(found["controller"]) == sorted([ADAPTIVE_ON, "base"])
+    assert found["sumo_gap_intrusions"].isna().all()  # no cycles table: nothing to check
+
+
+def test_an_adaptive_run_s_unsafe_events_are_split_by_whether_comc_was_on(tmp_path: Path) -> None:
+    trace = pd.DataFrame({"t_s": [180.5, 240.5, 300.5], "mode": ["inactive", "active", "handing_back"]})
+    trace.to_parquet(tmp_path / "plan_trace.parquet")
+    brake = "Warning: Vehicle 'main.{}' performs emergency braking on lane 'acc_1', time={}.\n"
+    log = [brake.format(k, t) for k, t in ((1, "100.0"), (2, "200.0"), (3, "320.0"))]  # off, off, handing back
+    (tmp_path / "sumo.log").write_text("".join(log))
+    pd.DataFrame({"collider": ["a", "b"], "victim": ["c", "d"], "time_s": [170.0, 250.0]}).to_csv(
+        tmp_path / "collisions.csv", index=False
+    )
+    assert while_on(tmp_path) == {"collisions_comc_on": 1.0, "emergency_brakes_comc_on": 1.0}
+    (tmp_path / "plan_trace.parquet").unlink()
+    assert math.isnan(while_on(tmp_path)["emergency_brakes_comc_on"])  # not an adaptive run

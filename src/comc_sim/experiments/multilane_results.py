@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from comc_sim.experiments.adaptive_results import brakes_by_mode
 from comc_sim.experiments.batch import RUNS_DIR
 from comc_sim.experiments.report import aggregate, load_runs
 from comc_sim.sim.lanes import changes_into_gaps, cycle_windows, followers_moved_left
@@ -61,7 +62,8 @@ MEANS = (
 """Figures averaged over the seeds (with a 95 % CI)."""
 
 SUMS = (
-    "collisions", "teleports", "emergency_brakes", "gap_intrusions", "sumo_gap_intrusions",
+    "collisions", "teleports", "emergency_brakes", "collisions_comc_on", "emergency_brakes_comc_on",
+    "gap_intrusions", "sumo_gap_intrusions",
     "followers_moved_left", "courtesy_asked", "courtesy_moved", "courtesy_failed", "cycles", "merge_failures",
 )  # fmt: skip
 """Counts added up over the seeds."""
@@ -81,7 +83,7 @@ def load_variants(batches: Sequence[tuple[Path, dict[str, str]]], em_after_mp_m:
         if runs.empty:
             continue
         checks = pd.DataFrame(
-            [lane_checks(batch / RUNS_DIR / str(run), em_after_mp_m) for run in runs["run"]]
+            [_checks(batch / RUNS_DIR / str(run), em_after_mp_m) for run in runs["run"]]
         )
         parts.append(pd.concat([runs.assign(controller=runs["controller"].replace(rename)), checks], axis=1))
     return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
@@ -103,6 +105,34 @@ def lane_checks(run_dir: Path, em_after_mp_m: float) -> dict[str, float]:
     return {
         "sumo_gap_intrusions": float(len(changes_into_gaps(changes, windows, em_after_mp_m))),
         "followers_moved_left": float(len(followers_moved_left(changes, windows))),
+    }
+
+
+def _checks(run_dir: Path, em_after_mp_m: float) -> dict[str, float]:
+    """:func:`lane_checks` and :func:`while_on` of one run."""
+    return lane_checks(run_dir, em_after_mp_m) | while_on(run_dir)
+
+
+def while_on(run_dir: Path) -> dict[str, float]:
+    """An adaptive run's collisions and emergency brakes while CoMC ran (active or handing back).
+
+    The others happened while merging was SUMO's own (CoMC off, before its first switch-on too).
+    NaN for a run without a plan trace (no adaptive controller).
+    """
+    trace_path = run_dir / "plan_trace.parquet"
+    if not trace_path.exists():
+        return {"collisions_comc_on": math.nan, "emergency_brakes_comc_on": math.nan}
+    trace = pd.read_parquet(trace_path)
+    brakes = brakes_by_mode(run_dir)
+    collisions = pd.read_csv(run_dir / "collisions.csv") if (run_dir / "collisions.csv").exists() else None
+    on = 0
+    if collisions is not None:
+        for t in collisions["time_s"]:
+            before = trace[trace["t_s"] <= float(t)]
+            on += not before.empty and str(before["mode"].iloc[-1]) != "inactive"
+    return {
+        "collisions_comc_on": float(on),
+        "emergency_brakes_comc_on": float(sum(n for mode, n in brakes.items() if mode != "inactive")),
     }
 
 

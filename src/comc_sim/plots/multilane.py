@@ -17,6 +17,8 @@ from comc_sim.plots.planner import PAPER_RC
 VARIANT_STYLE = {
     "comc-oracle-no-courtesy": ("CoMC, no courtesy", "#9ecae1", None),
     "comc-oracle": ("CoMC, courtesy", "#3182bd", None),
+    "comc": ("adaptive CoMC", "#31a354", None),
+    "comc-always-on": ("adaptive CoMC, always on", "#a1d99b", "...."),
     "alinea": ("ALINEA", "#bdbdbd", "////"),
 }
 """Label, colour and hatch of each variant's bars."""
