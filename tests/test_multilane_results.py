@@ -88,7 +88,7 @@ def test_an_adaptive_run_s_unsafe_events_are_split_by_whether_comc_was_on(tmp_pa
     trace = pd.DataFrame({"t_s": [180.5, 240.5, 300.5], "mode": ["inactive", "active", "handing_back"]})
     trace.to_parquet(tmp_path / "plan_trace.parquet")
     brake = "Warning: Vehicle 'main.{}' performs emergency braking on lane 'acc_1', time={}.\n"
-    log = [brake.format(k, t) for k, t in ((1, "100.0"), (2, "200.0"), (3, "320.0"))]  # off, off, handing back
+    log = [brake.format(k, t) for k, t in ((1, "100.0"), (2, "200.0"), (3, "320.0"))]  # off, off, back
     (tmp_path / "sumo.log").write_text("".join(log))
     pd.DataFrame({"collider": ["a", "b"], "victim": ["c", "d"], "time_s": [170.0, 250.0]}).to_csv(
         tmp_path / "collisions.csv", index=False
