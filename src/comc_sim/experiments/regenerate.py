@@ -45,6 +45,15 @@ def _batch(name: str, spec: str | None = None) -> tuple[Action, ...]:
     )
 
 
+def _map(spec: str, work: str, target: str) -> tuple[Action, ...]:
+    """Run (or resume) a benefit map into the work folder and publish its tables, figure and spec."""
+    return (
+        ("comc", "map", spec, "--out", f"{{work}}/{work}", "--jobs", "{jobs}", "--no-progress"),
+        Publish(work, target, ("map.csv", "map.md", "map.png")),
+        Copy(spec, target),
+    )
+
+
 PAPER_SCENARIOS = ("1A", "1B", "1C", "2A", "2B", "2C")
 """Table IV's scenarios."""
 
@@ -182,12 +191,7 @@ STEPS: tuple[Step, ...] = (
         "map",
         "Where CoMC pays: base against CoMC over a demand grid, both driver profiles "
         "(experiments/benefit-map.toml).",
-        (
-            ("comc", "map", "experiments/benefit-map.toml", "--out", "{work}/map",
-             "--jobs", "{jobs}", "--no-progress"),
-            Publish("map", "map", ("map.csv", "map.md", "map.png")),
-            Copy("experiments/benefit-map.toml", "map"),
-        ),
+        _map("experiments/benefit-map.toml", "map", "map"),
         after=("calibration",),
     ),
     Step(
@@ -196,14 +200,8 @@ STEPS: tuple[Step, ...] = (
         "grids (experiments/benefit-map-2l.toml, benefit-map-3l.toml); from them the adaptive "
         "controller's benefit tables on two and three lanes (scenarios/adaptive/benefit-2L.csv, -3L.csv).",
         (
-            ("comc", "map", "experiments/benefit-map-2l.toml", "--out", "{work}/multilane-map",
-             "--jobs", "{jobs}", "--no-progress"),
-            Publish("multilane-map", "multilane-map", ("map.csv", "map.md", "map.png")),
-            Copy("experiments/benefit-map-2l.toml", "multilane-map"),
-            ("comc", "map", "experiments/benefit-map-3l.toml", "--out", "{work}/multilane-map-3l",
-             "--jobs", "{jobs}", "--no-progress"),
-            Publish("multilane-map-3l", "multilane-map/three-lanes", ("map.csv", "map.md", "map.png")),
-            Copy("experiments/benefit-map-3l.toml", "multilane-map/three-lanes"),
+            *_map("experiments/benefit-map-2l.toml", "multilane-map", "multilane-map"),
+            *_map("experiments/benefit-map-3l.toml", "multilane-map-3l", "multilane-map/three-lanes"),
             ("python", "scripts/adaptive_benefit.py", "--map", "results/multilane-map/map.csv",
              "--lanes", "2"),
             ("python", "scripts/adaptive_benefit.py", "--map", "results/multilane-map/three-lanes/map.csv",
