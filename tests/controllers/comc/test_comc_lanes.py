@@ -16,10 +16,10 @@ from comc_sim.controllers.comc.lanes import (
     GapProtection,
     LaneCounters,
     LaneDiscipline,
-    LaneLocks,
     MultiLane,
     courtesy_zone_m,
 )
+from comc_sim.controllers.comc.locks import LaneLocks
 from comc_sim.controllers.comc.state import Cycle, CyclePhase, FacilitatorState, Member
 from comc_sim.corridor.network import CorridorGeometry
 from comc_sim.corridor.scenario import load_scenario
