@@ -209,10 +209,8 @@ class Courtesy:
         self._follow(sim, now, request_s)
         if self._credit < 1.0:
             return
-        for veh in sim.approaching("main"):  # the merge lane, upstream first
+        for veh in reversed(sim.lane_vehicles(0, *self.zone_m)):  # the merge lane's zone, upstream first
             x = sim.x_m(veh)
-            if x < self.zone_m[0]:
-                continue
             if x > self.zone_m[1] - sim.speed_mps(veh) * request_s:
                 break  # too close to the zone's end to be asked now
             if veh in self.asked_ever or not sim.is_cav(veh) or self._busy(veh):
