@@ -122,6 +122,7 @@ def _vtype(vtype_id: str, cc0_m: float, cc1_s: float, scenario: RunScenario, w: 
         "emergencyDecel": w.emergency_decel_mps2,
         "speedFactor": w.speed_factor,
         "speedDev": w.speed_dev,
+        "emissionClass": scenario.sumo.emission_class,
         "laneChangeModel": "LC2013",
         "lcStrategic": lc.lc_strategic,
         "lcCooperative": lc.lc_cooperative,

@@ -142,6 +142,13 @@ class RunSpec:
             raise ConfigError("cross_section_to_m must not be below cross_section_from_m")
 
 
+MODELS_WITH_CLASSES = ("HBEFA2", "HBEFA3", "HBEFA4", "PHEMlight", "PHEMlight5")
+"""SUMO's emission models whose classes are named MODEL/CLASS (SUMO checks the class itself)."""
+
+EMISSION_MODELS = (*MODELS_WITH_CLASSES, "Energy", "MMPEVEM", "Zero")
+"""Every SUMO emission model (docs: Models/Emissions)."""
+
+
 @dataclass(frozen=True)
 class SumoSpec:
     """SUMO options that decide what counts as a collision and what happens then."""
@@ -150,12 +157,21 @@ class SumoSpec:
     """0: a collision is physical contact (gap < 0), not W99's creep below 0.1 * minGap."""
     collision_action: str = "warn"
     time_to_teleport_s: float = field(default=300.0, metadata={"range": (-1.0, 1e6)})
+    emission_class: str = "HBEFA3/PC_G_EU4"
+    """Every vehicle's SUMO emission class (fuel and CO2 of each trip, SUMO's emissions device)."""
 
     def validate(self) -> None:
-        """Known collision actions only."""
+        """Known collision actions only; an emission class of one of SUMO's emission models."""
         if self.collision_action not in ("warn", "teleport", "remove", "none"):
             raise ConfigError(
                 f"collision_action = {self.collision_action!r}; allowed warn, teleport, remove, none"
+            )
+        model = self.emission_class.partition("/")[0]
+        if model not in EMISSION_MODELS or (model in MODELS_WITH_CLASSES and "/" not in self.emission_class):
+            raise ConfigError(
+                f"emission_class = {self.emission_class!r}; allowed a SUMO emission class "
+                f"MODEL/CLASS (MODEL one of {', '.join(MODELS_WITH_CLASSES)}, e.g. HBEFA3/PC_G_EU4), "
+                f"or {', '.join(m for m in EMISSION_MODELS if m not in MODELS_WITH_CLASSES)}"
             )
 
 

@@ -38,6 +38,14 @@ HEADLINE_METRICS = (*TRAVEL_METRICS, "throughput_vph", "vehicles_completed", "in
 """The headline figures of a run: the CLI's summary line, the report's tables and the regression
 reference read these (with :data:`SAFETY_METRICS`)."""
 
+ENERGY_METRICS = (
+    *(f"{s}_fuel_l_per_100km" for s in STREAMS),
+    *(f"{s}_co2_g_per_km" for s in STREAMS),
+    "fuel_total_l",
+    "co2_total_kg",
+)
+"""Fuel and CO2 of a run (:func:`energy`): per vehicle-km of each stream's completed trips, and in all."""
+
 SAFETY_METRICS = ("collisions", "teleports", "emergency_brakes")
 """Safety counts of a run, reported and pinned for every run."""
 
@@ -196,7 +204,7 @@ def vehicle_table(rec: RunRecords) -> pd.DataFrame:
     columns = [
         "veh", "stream", "desired_depart_s", "inserted", "depart_s", "insertion_delay_s",
         "entry_s", "exit_s", "completed", "section_travel_time_s", "travel_time_s", "ideal_time_s",
-        "section_delay_s", "delay_s", "arrival_s",
+        "section_delay_s", "delay_s", "arrival_s", "route_m", "fuel_ml", "co2_g",
     ]  # fmt: skip
     return table[columns].sort_values(["desired_depart_s", "veh"], ignore_index=True)
 
@@ -231,6 +239,28 @@ def collision_pairs(rec: RunRecords) -> pd.DataFrame:
         pos_m=("pos_m", "first"),
     ).reset_index()
     return pairs.sort_values("time_s", ignore_index=True)
+
+
+def energy(vehicles: pd.DataFrame) -> dict[str, float]:
+    """Fuel (l / 100 km) and CO2 (g / km) per stream, and the run's totals (l, kg).
+
+    From SUMO's emissions device (every trip from its insertion, standing at a hold included). Per
+    vehicle-km: the fuel and CO2 of the trips that reached the corridor's end over the distance they
+    drove (SUMO's ``routeLength``); totals: every trip in the network, finished or not.
+    """
+    arrived = vehicles[vehicles["arrival_s"].notna()]
+    out: dict[str, float] = {}
+    for name, part in (
+        ("mainline", arrived[arrived["stream"] == "main"]),
+        ("ramp", arrived[arrived["stream"] == "ramp"]),
+        ("overall", arrived),
+    ):
+        km = float(part["route_m"].sum()) / 1000.0
+        out[f"{name}_fuel_l_per_100km"] = float(part["fuel_ml"].sum()) / 10.0 / km if km > 0 else math.nan
+        out[f"{name}_co2_g_per_km"] = float(part["co2_g"].sum()) / km if km > 0 else math.nan
+    out["fuel_total_l"] = float(vehicles["fuel_ml"].sum()) / 1000.0
+    out["co2_total_kg"] = float(vehicles["co2_g"].sum()) / 1000.0
+    return out
 
 
 def summary(rec: RunRecords, vehicles: pd.DataFrame) -> dict[str, Any]:
@@ -278,6 +308,8 @@ def summary(rec: RunRecords, vehicles: pd.DataFrame) -> dict[str, Any]:
         "collision_steps": len(rec.collisions),
         "teleports": int(stats["teleports"]),
         "emergency_brakes": int(stats["emergency_brakes"]),
+        **energy(vehicles),
+        "emission_class": rec.scenario.sumo.emission_class,
         "running_at_end": int(stats["running"]),
         "seed_sumo": rec.seed,
         "sumo_version": rec.sumo_version,

@@ -64,15 +64,22 @@ def _num(series: pd.Series) -> pd.Series:
     return pd.to_numeric(series, errors="coerce")
 
 
-def _read_parquet(path: Path, columns: list[str]) -> pd.DataFrame:
-    """``columns`` of a SUMO Parquet output, or an empty table of them.
+def _read_parquet(path: Path, columns: list[str], optional: list[str] | None = None) -> pd.DataFrame:
+    """``columns`` of a SUMO Parquet output, or an empty table of them; ``optional`` ones NaN if absent.
 
     SUMO writes a file without columns when it has no rows (no vehicle inserted or detected in a
-    very short run).
+    very short run). An optional column is one an older run folder may lack (its tripinfo before
+    the emissions device).
     """
-    if not set(columns) <= set(pq.read_schema(path).names):
-        return pd.DataFrame({name: pd.Series(dtype=object) for name in columns})
-    return pd.read_parquet(path, columns=columns)
+    optional = optional or []
+    names = set(pq.read_schema(path).names)
+    if not set(columns) <= names:
+        return pd.DataFrame({name: pd.Series(dtype=object) for name in (*columns, *optional)})
+    frame = pd.read_parquet(path, columns=[*columns, *(c for c in optional if c in names)])
+    for name in optional:
+        if name not in frame:
+            frame[name] = float("nan")
+    return frame
 
 
 def read_demand(path: Path) -> pd.DataFrame:
@@ -87,13 +94,18 @@ def read_demand(path: Path) -> pd.DataFrame:
 
 def read_trips(path: Path) -> pd.DataFrame:
     """Insertion and arrival times from SUMO's tripinfo (unfinished trips have arrival NaN)."""
-    raw = _read_parquet(path, ["tripinfo_id", "tripinfo_depart", "tripinfo_departDelay", "tripinfo_arrival"])
+    columns = ["tripinfo_id", "tripinfo_depart", "tripinfo_departDelay", "tripinfo_arrival"]
+    energy = ["tripinfo_routeLength", "emissions_fuel_abs", "emissions_CO2_abs"]
+    raw = _read_parquet(path, columns, optional=energy)
     frame = pd.DataFrame(
         {
             "veh": raw["tripinfo_id"].astype(str),
             "depart_s": _num(raw["tripinfo_depart"]),
             "insertion_delay_s": _num(raw["tripinfo_departDelay"]),
             "arrival_s": _num(raw["tripinfo_arrival"]),
+            "route_m": _num(raw["tripinfo_routeLength"]),
+            "fuel_ml": _num(raw["emissions_fuel_abs"]),  # ml: emissions.volumetric-fuel
+            "co2_g": _num(raw["emissions_CO2_abs"]) / 1000.0,  # SUMO gives mg
         }
     )
     frame.loc[frame["arrival_s"] < 0, "arrival_s"] = float("nan")

@@ -114,6 +114,8 @@ def sumo_options(scenario: RunScenario, seed: int) -> dict[str, str]:
         "time-to-teleport": f"{s.time_to_teleport_s:g}",
         "tripinfo-output": sumo_files.TRIPINFO,
         "tripinfo-output.write-unfinished": "true",
+        "device.emissions.probability": "1",  # every trip's fuel and CO2 in the tripinfo
+        "emissions.volumetric-fuel": "true",  # fuel in ml (SUMO's own conversion), not mg
         "fcd-output": sumo_files.FCD,
         "device.fcd.period": f"{scenario.run.trajectory_period_s:g}",
         "fcd-output.attributes": "id,lane,pos,speed",
