@@ -144,7 +144,6 @@ class RunSpec:
 
 MODELS_WITH_CLASSES = ("HBEFA2", "HBEFA3", "HBEFA4", "PHEMlight", "PHEMlight5")
 """SUMO's emission models whose classes are named MODEL/CLASS (SUMO checks the class itself)."""
-
 EMISSION_MODELS = (*MODELS_WITH_CLASSES, "Energy", "MMPEVEM", "Zero")
 """Every SUMO emission model (docs: Models/Emissions)."""
 
@@ -157,8 +156,7 @@ class SumoSpec:
     """0: a collision is physical contact (gap < 0), not W99's creep below 0.1 * minGap."""
     collision_action: str = "warn"
     time_to_teleport_s: float = field(default=300.0, metadata={"range": (-1.0, 1e6)})
-    emission_class: str = "HBEFA3/PC_G_EU4"
-    """Every vehicle's SUMO emission class (fuel and CO2 of each trip, SUMO's emissions device)."""
+    emission_class: str = "HBEFA3/PC_G_EU4"  # every vehicle's: fuel and CO2 of its trip (emissions device)
 
     def validate(self) -> None:
         """Known collision actions only; an emission class of one of SUMO's emission models."""
@@ -166,12 +164,12 @@ class SumoSpec:
             raise ConfigError(
                 f"collision_action = {self.collision_action!r}; allowed warn, teleport, remove, none"
             )
-        model = self.emission_class.partition("/")[0]
-        if model not in EMISSION_MODELS or (model in MODELS_WITH_CLASSES and "/" not in self.emission_class):
+        model, slash, _ = self.emission_class.partition("/")
+        if model not in EMISSION_MODELS or (model in MODELS_WITH_CLASSES) != bool(slash):
+            others = ", ".join(m for m in EMISSION_MODELS if m not in MODELS_WITH_CLASSES)
             raise ConfigError(
-                f"emission_class = {self.emission_class!r}; allowed a SUMO emission class "
-                f"MODEL/CLASS (MODEL one of {', '.join(MODELS_WITH_CLASSES)}, e.g. HBEFA3/PC_G_EU4), "
-                f"or {', '.join(m for m in EMISSION_MODELS if m not in MODELS_WITH_CLASSES)}"
+                f"emission_class = {self.emission_class!r}; allowed a SUMO emission class MODEL/CLASS "
+                f"(MODEL one of {', '.join(MODELS_WITH_CLASSES)}, e.g. HBEFA3/PC_G_EU4), or {others}"
             )
 
 

@@ -18,10 +18,11 @@ import pandas as pd
 from comc_sim.config import read_toml
 from comc_sim.controllers.names import ADAPTIVE_COMC, PAPER_COMC, paper_key
 from comc_sim.experiments.batch import FAILED_DIR, RUNS_DIR
+from comc_sim.experiments.energy import ENERGY_COLUMNS, energy_section, energy_table
 from comc_sim.experiments.spec import axis_label
 from comc_sim.experiments.stats import ci_halfwidth
 from comc_sim.planner.inputs import builtin_scenario_dir
-from comc_sim.sim.metrics import COMC_METRICS, ENERGY_METRICS, SAFETY_METRICS, STREAMS, TRAVEL_METRICS
+from comc_sim.sim.metrics import COMC_METRICS, SAFETY_METRICS, STREAMS, TRAVEL_METRICS
 from comc_sim.sim.run_files import check_tables, read_json_object
 
 MEASURES = {"travel_time": "Travel time", "delay": "Delay"}
@@ -239,49 +240,6 @@ def throughput_table(agg: pd.DataFrame, paper: PaperResults) -> pd.DataFrame:
     return out
 
 
-def energy_table(runs: pd.DataFrame) -> pd.DataFrame:
-    """Fuel (l / 100 km) and CO2 (g / km) per stream and in all: means over seeds, with CIs.
-
-    Empty for runs made before the emissions device (no ``overall_fuel_l_per_100km``).
-    """
-    present = [c for c in ENERGY_METRICS if c in runs]
-    if "overall_fuel_l_per_100km" not in present or runs["overall_fuel_l_per_100km"].isna().all():
-        return pd.DataFrame()
-    agg = aggregate(runs, present)
-    keep = ["scenario", "controller", "seeds"]
-    for col in present:
-        keep += [col, f"{col}_ci95"]
-    return agg[keep]
-
-
-def _energy_section(fuel: pd.DataFrame, runs: pd.DataFrame) -> list[str]:
-    """The report's fuel and CO2 section (none for runs without them)."""
-    if fuel.empty:
-        return []
-    classes = ", ".join(sorted(set(map(str, runs.get("emission_class", pd.Series(["?"])).dropna()))))
-    rows = [
-        "| scenario | controller | fuel main / ramp / all (l/100 km) | CO2 main / ramp / all (g/km) | "
-        "fuel, all (l) | CO2, all (kg) |",
-        "|---|---|---|---|---|---|",
-    ]
-    for r in fuel.to_dict("records"):
-        litres = " / ".join(f"{r[f'{s}_fuel_l_per_100km']:.2f}" for s in STREAMS)
-        grams = " / ".join(f"{r[f'{s}_co2_g_per_km']:.0f}" for s in STREAMS)
-        rows.append(
-            f"| {r['scenario']} | {r['controller']} | {litres} | {grams} | {r['fuel_total_l']:.1f} "
-            f"| {r['co2_total_kg']:.1f} |"
-        )
-    return [
-        "## Fuel and CO2 (means over seeds)",
-        "",
-        f"SUMO's emissions device, class {classes}: every trip from its insertion to the corridor's end,",
-        "standing at a hold included; per vehicle-km over the trips that reached the end.",
-        "",
-        *rows,
-        "",
-    ]
-
-
 def safety_table(runs: pd.DataFrame) -> pd.DataFrame:
     """Collisions, teleports and emergency brakes summed over seeds, per scenario and controller."""
     present = [c for c in SAFETY_COLUMNS if c in runs]
@@ -409,7 +367,7 @@ def write_report(batch_dir: Path, figures: bool = True) -> Path:
     changes.to_csv(batch_dir / "changes.csv", index=False)
     throughput.to_csv(batch_dir / "throughput.csv", index=False)
     safety.to_csv(batch_dir / "safety.csv", index=False)
-    fuel = energy_table(runs)
+    fuel = energy_table(aggregate(runs, [c for c in ENERGY_COLUMNS if c in runs]))
     if not fuel.empty:
         fuel.to_csv(batch_dir / "energy.csv", index=False)
     images: dict[str, list[str]] = {}
@@ -454,7 +412,7 @@ def write_report(batch_dir: Path, figures: bool = True) -> Path:
         "",
         markdown_frame(safety, digits=0),
         "",
-        *_energy_section(fuel, runs),
+        *energy_section(fuel, runs),
         "## CoMC execution (means over seeds)",
         "",
         markdown_frame(execution, digits=3),

@@ -98,6 +98,15 @@ class RunSummary(TypedDict, total=False):
     collision_steps: int
     teleports: int
     emergency_brakes: int
+    mainline_fuel_l_per_100km: float
+    ramp_fuel_l_per_100km: float
+    overall_fuel_l_per_100km: float
+    mainline_co2_g_per_km: float
+    ramp_co2_g_per_km: float
+    overall_co2_g_per_km: float
+    fuel_total_l: float
+    co2_total_kg: float
+    emission_class: str
     running_at_end: int
     seed_sumo: int
     sumo_version: str
