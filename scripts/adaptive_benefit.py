@@ -30,6 +30,7 @@ from comc_sim.controllers.adaptive.activation import (
     load_benefit,
 )
 from comc_sim.corridor.scenario import load_scenario
+from comc_sim.experiments.benefit_map import cell_name
 from comc_sim.planner.inputs import builtin_scenario_dir
 
 SCENARIOS = ("1A", "1B", "1C", "2A", "2B", "2C")
@@ -77,7 +78,7 @@ def map_benefit_table(cells: pd.DataFrame, behaviour: str, variant: str | None =
         base = round(float(r["base_overall_delay_s"]), 3)
         runs = bool(r["plan_feasible"]) and not bool(r["comc_stalls"])
         comc = round(float(r["comc_overall_delay_s"]), 3) if runs else base
-        name = f"m{r['main_vph']:.0f}-r{r['ramp_vph']:.0f}"
+        name = cell_name(float(r["main_vph"]), float(r["ramp_vph"]))
         rows.append((name, float(r["main_vph"]), float(r["ramp_vph"]), base, comc, round(base - comc, 3)))
     return pd.DataFrame(rows, columns=list(BENEFIT_COLUMNS))
 

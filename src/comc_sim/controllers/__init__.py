@@ -27,6 +27,11 @@ def _base(scenario: RunScenario, seed: int) -> Controller:
     return BaseController()
 
 
+def _variant(scenario: RunScenario) -> Variant:
+    """The planner variant of ``[comc] variant``."""
+    return "printed" if scenario.comc.variant == "printed" else "tabulated"
+
+
 def lane_plan(scenario: RunScenario, courtesy: bool | None = None) -> LanePlan:
     """The merge lane's plan of a multi-lane scenario for its nominal demand (:func:`plan_lanes`).
 
@@ -36,12 +41,11 @@ def lane_plan(scenario: RunScenario, courtesy: bool | None = None) -> LanePlan:
     from comc_sim.planner.multilane import DEFAULT_COURTESY, plan_lanes
 
     spec, demand, lanes = scenario.comc, scenario.demand, scenario.network.main_lanes
-    variant: Variant = "printed" if spec.variant == "printed" else "tabulated"
     shares = spec.plan_lane_shares or demand.lane_shares(lanes)
     flows = [demand.main_vph * share for share in shares]
     allowed = spec.courtesy if courtesy is None else courtesy
     courtesy_spec = DEFAULT_COURTESY if allowed else None
-    return plan_lanes(scenario.planner_params(), flows, demand.ramp_vph, variant, courtesy_spec)
+    return plan_lanes(scenario.planner_params(), flows, demand.ramp_vph, _variant(scenario), courtesy_spec)
 
 
 def _comc_oracle(scenario: RunScenario, seed: int) -> Controller:
@@ -56,9 +60,8 @@ def _comc_oracle(scenario: RunScenario, seed: int) -> Controller:
 
     params = scenario.planner_params()
     spec, demand, lanes = scenario.comc, scenario.demand, scenario.network.main_lanes
-    variant: Variant = "printed" if spec.variant == "printed" else "tabulated"
     if lanes == 1:
-        plan = plan_for(params, demand.main_vph, demand.ramp_vph, variant)
+        plan = plan_for(params, demand.main_vph, demand.ramp_vph, _variant(scenario))
         return CoMCController(plan, params, seed, spec, border_m=scenario.run.border_m)
     planned = lane_plan(scenario)
     multi = MultiLane(lanes, planned.courtesy_vph if planned.feasible else 0.0)
@@ -76,10 +79,9 @@ def _comc(scenario: RunScenario, seed: int) -> Controller:
         main = mean_flow_vph(d.main_profile, d.main_vph, t0, t1)
         return main, mean_flow_vph(d.ramp_profile, d.ramp_vph, t0, t1)
 
-    variant: Variant = "printed" if scenario.comc.variant == "printed" else "tabulated"
     params = scenario.planner_params()
     return AdaptiveCoMCController(
-        params, seed, scenario.comc, scenario.adaptive, variant, scenario.run.border_m, demanded,
+        params, seed, scenario.comc, scenario.adaptive, _variant(scenario), scenario.run.border_m, demanded,
         main_lanes=scenario.network.main_lanes, upstream_m=scenario.network.upstream_m,
     )  # fmt: skip
 
@@ -95,33 +97,22 @@ def _alinea(scenario: RunScenario, seed: int) -> Controller:
     return AlineaController(scenario.alinea, accel_mps2=accel, main_lanes=scenario.network.main_lanes)
 
 
-ONE_LANE_ONLY: dict[str, str] = {}
-"""Controllers that drive a one-lane freeway only, and why."""
-
-_LOCKS = (
+CAVS_ON_LANES = (
     "on more lanes its protected gap and courtesy changes suspend other vehicles' own lane changes, "
     "which only a CAV takes as a command"
 )
-ALL_CAV_ON_LANES = {"comc-oracle": _LOCKS, "comc": _LOCKS}
-"""Controllers that drive more than one lane only in a corridor of CAVs, and why."""
+"""Why the CoMC controllers drive more than one lane only in a corridor of CAVs."""
 
 
-def _one_lane(name: str, factory: ControllerFactory) -> ControllerFactory:
-    """``factory``, refusing more than one mainline lane (or, for some, mixed traffic on them)."""
+def _cavs_on_lanes(name: str, factory: ControllerFactory) -> ControllerFactory:
+    """``factory``, refusing mixed traffic on more than one mainline lane (:data:`CAVS_ON_LANES`)."""
 
     def build(scenario: RunScenario, seed: int) -> Controller:
-        lanes = scenario.network.main_lanes
-        if lanes > 1 and name in ONE_LANE_ONLY:
-            raise ConfigError(
-                f"{scenario.source}: [network] main_lanes = {lanes}: controller {name!r} drives a "
-                f"one-lane freeway only ({ONE_LANE_ONLY[name]}); allowed main_lanes = 1, or controller "
-                "'comc-oracle', 'alinea' or 'base'"
-            )
-        share = scenario.demand.cav_share
-        if lanes > 1 and name in ALL_CAV_ON_LANES and share < 1.0:
+        lanes, share = scenario.network.main_lanes, scenario.demand.cav_share
+        if lanes > 1 and share < 1.0:
             raise ConfigError(
                 f"{scenario.source}: [demand] cav_share = {share:g} with [network] main_lanes = {lanes}: "
-                f"controller {name!r} needs every vehicle to be a CAV there ({ALL_CAV_ON_LANES[name]}); "
+                f"controller {name!r} needs every vehicle to be a CAV there ({CAVS_ON_LANES}); "
                 "allowed cav_share = 1"
             )
         return factory(scenario, seed)
@@ -132,8 +123,8 @@ def _one_lane(name: str, factory: ControllerFactory) -> ControllerFactory:
 
 CONTROLLERS: dict[str, ControllerFactory] = {
     "base": _base,
-    "comc": _one_lane("comc", _comc),
-    "comc-oracle": _one_lane("comc-oracle", _comc_oracle),
+    "comc": _cavs_on_lanes("comc", _comc),
+    "comc-oracle": _cavs_on_lanes("comc-oracle", _comc_oracle),
     "alinea": _alinea,
 }
 """Registered controllers by name."""

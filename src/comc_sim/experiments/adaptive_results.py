@@ -107,14 +107,18 @@ EMERGENCY = re.compile(r"performs emergency braking.*time=([0-9]+(?:\.[0-9]+)?)"
 """An emergency brake in ``sumo.log``."""
 
 
+def mode_at(trace: pd.DataFrame, t_s: float) -> str:
+    """What an adaptive controller was doing at ``t_s``: its plan trace's last mode by then, else inactive."""
+    before = trace[trace["t_s"] <= t_s]
+    return str(before["mode"].iloc[-1]) if not before.empty else "inactive"
+
+
 def brakes_by_mode(run_dir: Path) -> dict[str, int]:
     """Emergency brakes of an adaptive run by what the controller was doing then (from its trace)."""
     trace = pd.read_parquet(run_dir / "plan_trace.parquet")
     log = (run_dir / "sumo.log").read_text(errors="replace") if (run_dir / "sumo.log").exists() else ""
     out: dict[str, int] = {}
     for match in EMERGENCY.finditer(log):
-        t = float(match.group(1))
-        before = trace[trace["t_s"] <= t]
-        mode = str(before["mode"].iloc[-1]) if not before.empty else "inactive"
+        mode = mode_at(trace, float(match.group(1)))
         out[mode] = out.get(mode, 0) + 1
     return out

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from comc_sim.experiments.adaptive_results import brakes_by_mode
+from comc_sim.experiments.adaptive_results import brakes_by_mode, mode_at
 from comc_sim.experiments.batch import RUNS_DIR
 from comc_sim.experiments.report import aggregate, load_runs
 from comc_sim.sim.lanes import changes_into_gaps, cycle_windows, followers_moved_left
@@ -124,12 +124,9 @@ def while_on(run_dir: Path) -> dict[str, float]:
         return {"collisions_comc_on": math.nan, "emergency_brakes_comc_on": math.nan}
     trace = pd.read_parquet(trace_path)
     brakes = brakes_by_mode(run_dir)
-    collisions = pd.read_csv(run_dir / "collisions.csv") if (run_dir / "collisions.csv").exists() else None
-    on = 0
-    if collisions is not None:
-        for t in collisions["time_s"]:
-            before = trace[trace["t_s"] <= float(t)]
-            on += not before.empty and str(before["mode"].iloc[-1]) != "inactive"
+    path = run_dir / "collisions.csv"
+    times = pd.read_csv(path)["time_s"].tolist() if path.exists() else []
+    on = sum(mode_at(trace, float(t)) != "inactive" for t in times)
     return {
         "collisions_comc_on": float(on),
         "emergency_brakes_comc_on": float(sum(n for mode, n in brakes.items() if mode != "inactive")),

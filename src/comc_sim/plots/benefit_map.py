@@ -25,11 +25,10 @@ def plot_benefit_map(
 ) -> Path:
     """One heatmap per profile and CoMC variant: CoMC - base overall delay (%), breakdowns hatched.
 
-    Panels by the table's ``panel`` column (else by profile); infeasible cells marked; ``curve``: the
+    Panels by the table's ``panel`` column (profile, and variant); infeasible cells marked; ``curve``: the
     planner's largest ramp flow (None: not drawn).
     """
-    panels = sorted(table["panel"].unique()) if "panel" in table else sorted(table["behaviour"].unique())
-    column = "panel" if "panel" in table else "behaviour"
+    panels = sorted(table["panel"].unique())
     mains = np.array(sorted(table["main_vph"].unique()))
     ramps = np.array(sorted(table["ramp_vph"].unique()))
     step_m = float(np.diff(mains).min()) if len(mains) > 1 else 200.0
@@ -43,7 +42,7 @@ def plot_benefit_map(
         fig, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.2), squeeze=False)
         mesh = None
         for ax, panel in zip(axes[0], panels, strict=True):
-            frame = table[table[column] == panel]
+            frame = table[table["panel"] == panel]
             grid = np.full((len(ramps), len(mains)), np.nan)
             for _, r in frame.iterrows():
                 i, j = int(np.searchsorted(ramps, r["ramp_vph"])), int(np.searchsorted(mains, r["main_vph"]))

@@ -194,11 +194,14 @@ class AdaptiveCoMCController:
         arrived = entered + self._ramp_waiting - waiting  # a queue back to the entry delays entries only
         if end <= self.spec.warmup_s + 1e-9:
             return
-        read = sim.loop_vehicles, sim.loop_speed_mps
-        lanes = [Interval(end, period, read[0](loop), read[1](loop)) for loop in self._main_loops]
-        for est, interval in zip(self.lanes, lanes, strict=False):
-            est.add(interval)
-        self.main.add(lanes[0] if len(lanes) == 1 else _total(lanes))
+        lanes = [
+            Interval(end, period, sim.loop_vehicles(loop), sim.loop_speed_mps(loop))
+            for loop in self._main_loops
+        ]
+        if self.main_lanes > 1:
+            for est, interval in zip(self.lanes, lanes, strict=True):
+                est.add(interval)
+        self.main.add(lanes[0] if self.main_lanes == 1 else _total(lanes))
         count = sim.loop_vehicles(RAMP_LOOP)
         if self.spec.ramp_entry_count:
             count = arrived  # a queue standing over the loop, or back to the entry, cannot blind it

@@ -315,18 +315,13 @@ class MultiLane:
         """
         self.discipline = LaneDiscipline(-upstream_m + ENTRY_CLEAR_M, em_x_m, self.locks, self.counters)
         self._start_args = (em_x_m, busy, reserve)
-        if self.courtesy_vph <= 0:
-            return
-        if zone_m is None:
-            self.courtesy_off_reason = _NO_ZONE
-            return
-        self.courtesy = Courtesy(self.courtesy_vph, zone_m, em_x_m, self.locks, self.counters, busy, reserve)
+        self.replan(zone_m, self.courtesy_vph)
 
     def replan(self, zone_m: tuple[float, float] | None, courtesy_vph: float) -> None:
-        """A new plan (the adaptive controller's, between cycles): its courtesy flow, in its zone.
+        """The plan's courtesy flow, in its zone: at the start, and with each new plan.
 
-        Pending requests stay pending (and reserved under the new plan's facilitation); the movers
-        keep lane 1 to EM.
+        A new plan is the adaptive controller's, between cycles: pending requests stay pending (and
+        reserved under the new plan's facilitation), the movers keep lane 1 to EM.
         """
         self.courtesy_vph = courtesy_vph
         old = self.courtesy
@@ -350,8 +345,7 @@ class MultiLane:
 
         Courtesy requests are given up (not counted as failed); the rules resume with the next step.
         """
-        for veh in self.locks.held():
-            self.locks.release_all(sim, veh)
+        self.locks.release_everyone(sim)
         if self.discipline is not None:
             self.discipline.held.clear()
         if self.courtesy is not None:

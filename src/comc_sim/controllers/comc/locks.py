@@ -45,14 +45,12 @@ class LaneLocks:
         else:
             self.unlock(sim, veh, why)
 
-    def held(self) -> list[str]:
-        """Every vehicle locked now, for any reason."""
-        return list(self._why)
-
-    def release_all(self, sim: Facade, veh: str) -> None:
-        """Drop every reason of ``veh``'s (:meth:`release` each)."""
-        for why in list(self._why.get(veh, ())):
-            self.release(sim, veh, why)
+    def release_everyone(self, sim: Facade) -> None:
+        """Every vehicle held, for any reason, gets its own lane changes back (one gone is forgotten)."""
+        for veh in list(self._why):
+            del self._why[veh]
+            if not math.isnan(sim.x_m(veh)):
+                sim.set_lane_changes(veh, LaneChanges.DEFAULT)
 
     def locked(self, veh: str, why: str) -> bool:
         """Whether ``veh`` is locked for reason ``why``."""
