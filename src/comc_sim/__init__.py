@@ -116,7 +116,8 @@ def run_scenario(
     """
     from comc_sim.config import SEED_MAX, ConfigError, check_range
     from comc_sim.controllers import CONTROLLERS
-    from comc_sim.corridor.scenario import RunSpec, load_scenario
+    from comc_sim.corridor.run_spec import RunSpec
+    from comc_sim.corridor.scenario import load_scenario
 
     if controller not in CONTROLLERS:
         raise ConfigError(f"controller {controller!r}: unknown; registered: {', '.join(sorted(CONTROLLERS))}")

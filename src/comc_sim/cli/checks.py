@@ -28,7 +28,7 @@ IMAGE_FORMATS = ("png", "pdf", "svg", "jpg", "jpeg", "tif", "tiff", "webp", "eps
 
 
 def _duration_field() -> dataclasses.Field[float]:
-    from comc_sim.corridor.scenario import RunSpec
+    from comc_sim.corridor.run_spec import RunSpec
 
     return next(f for f in dataclasses.fields(RunSpec) if f.name == "duration_s")
 

@@ -97,6 +97,45 @@ def _alinea(scenario: RunScenario, seed: int) -> Controller:
     return AlineaController(scenario.alinea, accel_mps2=accel, main_lanes=scenario.network.main_lanes)
 
 
+PER_VEHICLE_NEEDS = "each vehicle of the merging sequence is steered by speed commands, which a CAV takes"
+"""Why the per-vehicle strategies run only in a corridor of CAVs on one mainline lane."""
+
+
+def check_per_vehicle(name: str, scenario: RunScenario) -> None:
+    """A per-vehicle strategy needs every vehicle a CAV and one mainline lane (:data:`PER_VEHICLE_NEEDS`)."""
+    share, lanes = scenario.demand.cav_share, scenario.network.main_lanes
+    if share < 1.0:
+        raise ConfigError(
+            f"{scenario.source}: [demand] cav_share = {share:g}: controller {name!r} needs every vehicle "
+            f"to be a CAV ({PER_VEHICLE_NEEDS}); allowed cav_share = 1"
+        )
+    if lanes > 1:
+        raise ConfigError(
+            f"{scenario.source}: [network] main_lanes = {lanes}: controller {name!r} drives a one-lane "
+            "freeway only (its sequence is one lane's); allowed main_lanes = 1"
+        )
+
+
+def _fifo_optimal(scenario: RunScenario, seed: int) -> Controller:
+    """Decentralised optimal merging (Rios-Torres & Malikopoulos 2017) with ``[fifo_optimal]``."""
+    from comc_sim.controllers.pervehicle import FifoOptimalController
+
+    check_per_vehicle("fifo-optimal", scenario)
+    spec = scenario.fifo_optimal
+    spec.check_corridor(scenario.network)
+    return FifoOptimalController(spec, scenario.planner_params())
+
+
+def _virtual_platoon(scenario: RunScenario, seed: int) -> Controller:
+    """Virtual-vehicle mapping (Uno et al. 1999) with ``[virtual_platoon]``."""
+    from comc_sim.controllers.pervehicle import VirtualPlatoonController
+
+    check_per_vehicle("virtual-platoon", scenario)
+    spec = scenario.virtual_platoon
+    spec.check_corridor(scenario.network)
+    return VirtualPlatoonController(spec, scenario.planner_params())
+
+
 CAVS_ON_LANES = (
     "on more lanes its protected gap and courtesy changes suspend other vehicles' own lane changes, "
     "which only a CAV takes as a command"
@@ -126,6 +165,8 @@ CONTROLLERS: dict[str, ControllerFactory] = {
     "comc": _cavs_on_lanes("comc", _comc),
     "comc-oracle": _cavs_on_lanes("comc-oracle", _comc_oracle),
     "alinea": _alinea,
+    "fifo-optimal": _fifo_optimal,
+    "virtual-platoon": _virtual_platoon,
 }
 """Registered controllers by name."""
 

@@ -173,6 +173,15 @@ class RunSummary(TypedDict, total=False):
     courtesy_asked: int
     courtesy_moved: int
     courtesy_failed: int
+    sequenced: int
+    sequence_late_merges: int
+    sequence_merged: int
+    sequence_retimed: int
+    sequence_unfit: int
+    projection_steps: int
+    mapping_swaps: int
+    sequence_guarded: int
+    creep_stops: int
     courtesy_moved_vph: float
     gap_held_vehicles: int
     discipline_from_m: float

@@ -1,0 +1,309 @@
+"""What both per-vehicle strategies share: one merging sequence, the ramp vehicles' merges, hand-back.
+
+Vehicles of both roads join the sequence in the order they pass their road's control point (the
+strategy says where: the same distance from MP, or the same free-flow time). A strategy
+(:class:`SequenceController` subclass) says what speed a vehicle of the sequence is given and when
+it is done. Commanded speeds are upper bounds that SUMO caps with its car-following safe speed
+(speed mode 31), so a command never closes in on a real leader, and brake at most at
+:data:`COMMAND_DECEL_MPS2`; the acceleration lane's merge is made only into a gap that respects the
+other drivers' speeds and braking (LaneChanges.COURTEOUS).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import pandas as pd
+
+from comc_sim.config import ConfigError
+from comc_sim.controllers.base import NO_NEEDS, Facade, LaneChanges, Role, SumoNeeds
+from comc_sim.controllers.comc.guards import chain_gap_ok
+from comc_sim.controllers.pervehicle.profile import Bounds, crossing_time_s
+from comc_sim.planner.inputs import PlannerParams
+
+MERGE_REQUEST_S = 60.0
+"""A ramp vehicle's lane-change request lasts this long (s): longer than any time on the acceleration lane."""
+
+COMMAND_DECEL_MPS2 = 1.0
+"""The hardest braking a command asks for (m/s^2): CoMC's facilitator's default. Commands braking at
+the planner's b = 2.75 m/s^2 to follow a projection set off braking waves in which W99 followers ran
+into each other (virtual-platoon, 2C, seed 1, 900 s: 15 collisions, all between uncommanded
+mainline vehicles 330-400 m upstream of MP)."""
+
+CREEP_PERIOD_S = 0.5
+"""How often standing queues are checked for creeping vehicles (s)."""
+
+CREEP_MPS = 1.0
+"""A vehicle slower than this behind a standing leader ... (m/s)"""
+
+CREEP_GAP_M = 0.5
+"""... within CC0 plus this is stopped by a speed command of 0 until its leader moves off (m). SUMO's
+W99 keeps creeping towards a standing leader below CC0 and at times touches it: a ramp queue behind
+the merge counted such contacts (fifo-optimal, 2C, seed 1, 1800 s: ramp.42 into ramp.41 at 0.3 m/s
+from 0.31 m). A CAV standing in a queue does not creep; CoMC's and ALINEA's queues are SUMO stops."""
+
+HAND_BACK_M = 80.0
+"""A ramp vehicle still on the acceleration lane this far before its end is handed back to SUMO's own
+lane changing (counted as a late merge) (m): LC2013 then merges it as in the base case."""
+
+
+@dataclass
+class Entry:
+    """One vehicle of the merging sequence and what happened to it (a row of ``sequence.parquet``)."""
+
+    veh: str
+    stream: str
+    order: int
+    entered_s: float
+    """When it passed its road's control point (estimated from where it was found)."""
+    slot_s: float = math.nan
+    """fifo-optimal: its assigned merging-zone entry time."""
+    fits: bool = True
+    """fifo-optimal: whether its profile kept the bounds at the assigned time."""
+    reached_mp_s: float = math.nan
+    merged_s: float = math.nan
+    merged_x_m: float = math.nan
+    late_merge: bool = False
+    released_s: float = math.nan
+    commanded: bool = False
+    asked_merge: bool = False
+    done: bool = False
+
+
+class SequenceController:
+    """Base of the per-vehicle strategies: registration at the control points, merges, hand-back."""
+
+    name = "sequence"
+    decision_period_s = 0.1
+    needs: SumoNeeds = NO_NEEDS
+
+    def __init__(self, params: PlannerParams, zone_m: float, main_zone_m: float) -> None:
+        """``zone_m``, ``main_zone_m``: the ramp's and the mainline's control points, upstream of MP (m)."""
+        self.params = params
+        self.zone_m = zone_m
+        self.main_zone_m = main_zone_m
+        self.accepting = True
+        """Whether vehicles join the sequence (adaptive CoMC turns it off while CoMC runs)."""
+        self.excluded: Callable[[str], bool] = lambda veh: False
+        """Vehicles another controller drives (adaptive CoMC's queue): never joined."""
+        self.order: list[Entry] = []
+        """The sequence from its oldest entry not done, in order."""
+        self.log: list[Entry] = []
+        self._known: dict[str, Entry] = {}
+        self._count = 0
+        self._dt_s = 0.1
+        self.guarded = 0
+        """Commands withheld because the real leader was near (vehicle-steps)."""
+        self._creep_held: set[str] = set()
+        self.creep_stops = 0
+        self._next_creep_s = 0.0
+
+    # ---- set-up and the step ---------------------------------------------------------------------
+    def start(self, sim: Facade) -> None:
+        """One mainline lane only, and the control points on the corridor."""
+        self._dt_s = max(sim.step_length_s(), self.decision_period_s)
+        geo = sim.geometry()
+        if geo.multilane:
+            raise ConfigError(
+                f"controller {self.name!r} drives a one-lane freeway only ([network] main_lanes = "
+                f"{geo.main_lanes}); allowed main_lanes = 1"
+            )
+        if self.main_zone_m > geo.upstream_m:
+            most_m = geo.upstream_m * self.zone_m / self.main_zone_m
+            raise ConfigError(
+                f"the ramp's control point {self.zone_m:g} m upstream of MP puts the mainline's "
+                f"{self.main_zone_m:g} m upstream: before the mainline's start ([network] upstream_m = "
+                f"{geo.upstream_m:g} m); allowed a ramp control point <= {most_m:g} m"
+            )
+
+    @property
+    def idle(self) -> bool:
+        """No vehicle in the strategy's hands."""
+        return not any(e.commanded or (e.stream == "ramp" and not e.done) for e in self.order)
+
+    def step(self, sim: Facade) -> None:
+        """Forget who left, register who passed a control point, then command the sequence."""
+        now = sim.time_s()
+        for veh in sim.left():
+            self._creep_held.discard(veh)
+            entry = self._known.get(veh)
+            if entry is not None and not entry.done:
+                entry.done, entry.released_s = True, now
+        if self.accepting:
+            self._register(sim, now)
+        for index, entry in enumerate(self.order):
+            if entry.done:
+                continue
+            if entry.stream == "ramp":
+                self._merge(sim, now, entry)
+                if entry.done:
+                    continue
+            if self._finished(sim, entry):
+                self._release(sim, now, entry)
+                continue
+            speed = self._command(sim, now, index, entry)
+            if speed is not None and not self._leader_far(sim, entry.veh):
+                speed = None
+                self.guarded += 1
+            if speed is not None:
+                sim.set_speed(entry.veh, speed)
+                entry.commanded = True
+                self._creep_held.discard(entry.veh)
+            elif entry.commanded:
+                sim.set_speed(entry.veh, None)
+                entry.commanded = False
+        while self.order and self.order[0].done and self._may_forget(self.order[0]):
+            self.order.pop(0)
+        if now >= self._next_creep_s - 1e-9:
+            self._next_creep_s = now + CREEP_PERIOD_S
+            self._stop_creep(sim)
+
+    def _stop_creep(self, sim: Facade) -> None:
+        """Stop every uncommanded vehicle creeping up to a standing leader; let go of those whose leader left.
+
+        All vehicles of the corridor, in the strategy's zones or not: a queue behind the merge may
+        reach back beyond them.
+        """
+        geo = sim.geometry()
+        commanded = {e.veh for e in self.order if e.commanded}
+        corridor = sim.lane_vehicles(0, -geo.upstream_m, geo.acc_lane_m + geo.downstream_m)
+        for veh in (*corridor, *sim.vehicles("ramp")):
+            if veh in commanded:
+                continue
+            held = veh in self._creep_held
+            if not held and sim.speed_mps(veh) >= CREEP_MPS:
+                continue
+            found = sim.leader(veh)
+            creeping = found is not None and found[1] < self.params.cc0 + CREEP_GAP_M
+            creeping = creeping and found is not None and sim.speed_mps(found[0]) < CREEP_MPS
+            if creeping and not held:
+                sim.set_speed(veh, 0.0)
+                self._creep_held.add(veh)
+                self.creep_stops += 1
+            elif held and not creeping:
+                sim.set_speed(veh, None)
+                self._creep_held.discard(veh)
+
+    def release_all(self, sim: Facade) -> None:
+        """Hand every vehicle of the sequence back to SUMO at once."""
+        now = sim.time_s()
+        for entry in self.order:
+            if not entry.done:
+                self._release(sim, now, entry)
+
+    # ---- the strategy's part ---------------------------------------------------------------------
+    def _admit(self, sim: Facade, now: float, entry: Entry) -> None:
+        """A vehicle has joined the sequence (fifo-optimal assigns its time here)."""
+
+    def _command(self, sim: Facade, now: float, index: int, entry: Entry) -> float | None:
+        """The speed to command now; None for none (SUMO's own driving)."""
+        raise NotImplementedError
+
+    def _finished(self, sim: Facade, entry: Entry) -> bool:
+        """Whether the vehicle is done with (mainline) or has merged and is done (ramp)."""
+        raise NotImplementedError
+
+    def _may_forget(self, entry: Entry) -> bool:
+        """Whether a done entry at the sequence's head may leave it (a virtual leader may still lead)."""
+        return True
+
+    def bounds(self, sim: Facade, veh: str) -> Bounds:
+        """Speed and acceleration bounds of a vehicle where it is (the ramp's speed on the ramp)."""
+        geo = sim.geometry()
+        on_ramp = sim.stream(veh) == "ramp" and sim.x_m(veh) < 0
+        v_max = geo.ramp_speed_mps if on_ramp else geo.main_speed_mps
+        return Bounds(v_max, self.params.a_max, COMMAND_DECEL_MPS2)
+
+    def _leader_far(self, sim: Facade, veh: str) -> bool:
+        """Whether a command may stand: the real leader is far enough for it (or there is none).
+
+        A vehicle under a speed command brakes at most at its decel (speed mode 31): nearer its
+        leader, only W99 with its emergency braking keeps it safe. Without this guard, commanded
+        vehicles following their leaders in the merge's congestion ran into them (fifo-optimal, 2C,
+        seed 1, 1800 s: 515 collisions between two commanded vehicles).
+        """
+        found = sim.leader(veh)
+        if found is None:
+            return True
+        leader, gap = found
+        return chain_gap_ok(sim.speed_mps(veh), sim.speed_mps(leader), gap, self.params)
+
+    # ---- registration, merges, hand-back -------------------------------------------------------
+    def _register(self, sim: Facade, now: float) -> None:
+        found: list[tuple[float, str, str]] = []
+        for stream, veh in self._candidates(sim):
+            if veh in self._known or self.excluded(veh) or not sim.is_cav(veh):
+                continue
+            point = -self.main_zone_m if stream == "main" else -self.zone_m
+            found.append((crossing_time_s(now, sim.x_m(veh), point, sim.speed_mps(veh)), stream, veh))
+        for entered, stream, veh in sorted(found):
+            entry = Entry(veh, stream, self._count, entered)
+            self._count += 1
+            self._known[veh] = entry
+            self.order.append(entry)
+            self.log.append(entry)
+            if stream == "ramp":
+                sim.set_lane_changes(veh, LaneChanges.COURTEOUS)  # its merge is asked for in its turn
+            sim.mark(veh, Role.MEMBER)
+            self._admit(sim, now, entry)
+
+    def _candidates(self, sim: Facade) -> list[tuple[str, str]]:
+        """(stream, vehicle) between each road's control point and MP."""
+        out = [("main", veh) for veh in sim.lane_vehicles(0, -self.main_zone_m, 0.0)]
+        for veh in sim.vehicles("ramp"):
+            x = sim.x_m(veh)
+            if -self.zone_m <= x < 0:
+                out.append(("ramp", veh))
+        return out
+
+    def _merge(self, sim: Facade, now: float, entry: Entry) -> None:
+        """A ramp vehicle past MP: ask for its merge once, note when it is on the through lane."""
+        veh = entry.veh
+        x = sim.x_m(veh)
+        if x < 0 or not math.isfinite(x):
+            return
+        if math.isnan(entry.reached_mp_s):
+            entry.reached_mp_s = now
+        if not math.isnan(entry.merged_s):
+            return
+        if not sim.on_acceleration_lane(veh):
+            entry.merged_s, entry.merged_x_m = now, x
+            return
+        if not entry.asked_merge:
+            sim.change_lane(veh, 1, MERGE_REQUEST_S)
+            entry.asked_merge = True
+        if x >= sim.geometry().acc_lane_m - HAND_BACK_M:
+            entry.late_merge = True
+            self._release(sim, now, entry)
+
+    def _release(self, sim: Facade, now: float, entry: Entry) -> None:
+        """Back to SUMO's own driving: no speed command, its own lane changes."""
+        veh = entry.veh
+        if entry.commanded:
+            sim.set_speed(veh, None)
+            entry.commanded = False
+        if entry.stream == "ramp":
+            sim.set_lane_changes(veh, LaneChanges.DEFAULT)
+        sim.mark(veh, Role.NONE)
+        entry.done, entry.released_s = True, now
+
+    # ---- results -------------------------------------------------------------------------------------
+    def tables(self) -> dict[str, pd.DataFrame]:
+        """``sequence``: every vehicle of the sequence, in order, and what happened to it."""
+        internal = ("commanded", "asked_merge", "done")
+        rows = [{k: v for k, v in asdict(e).items() if k not in internal} for e in self.log]
+        return {"sequence": pd.DataFrame(rows)}
+
+    def summary(self) -> dict[str, object]:
+        """How many were sequenced, how many ramp vehicles merged late (handed back)."""
+        ramp = [e for e in self.log if e.stream == "ramp"]
+        return {
+            "controller": self.name,
+            "sequenced": len(self.log),
+            "sequence_late_merges": sum(e.late_merge for e in ramp),
+            "sequence_merged": sum(not math.isnan(e.merged_s) for e in ramp),
+            "sequence_guarded": self.guarded,
+            "creep_stops": self.creep_stops,
+        }
