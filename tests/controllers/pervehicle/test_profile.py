@@ -101,7 +101,9 @@ def test_clamp_and_follow_speed() -> None:
     assert clamp_speed_mps(0.0, 30.0, 0.1, BOUNDS) == pytest.approx(29.9)
     assert clamp_speed_mps(50.0, 33.3, 0.1, BOUNDS) == pytest.approx(33.33)
     # gap 40 m at 20 m/s behind a 15 m/s leader: desired 1.5 + 0.9 * 20 = 19.5 m; 15 + 20.5 / 2
-    assert follow_speed_mps(40.0, 20.0, 15.0, 1.5, 0.9, 2.0) == pytest.approx(25.25)
+    assert follow_speed_mps(40.0, 20.0, 15.0, 1.5, 0.9, 2.0, 20.0) == pytest.approx(25.25)
+    # ... unless that speed cannot be shed at 1 m/s^2 over the 20.5 m: 15 + sqrt(41)
+    assert follow_speed_mps(40.0, 20.0, 15.0, 1.5, 0.9, 2.0, 1.0) == pytest.approx(15 + 41**0.5)
 
 
 def test_crossing_time() -> None:

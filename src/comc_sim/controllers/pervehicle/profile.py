@@ -134,14 +134,23 @@ def clamp_speed_mps(target_mps: float, v_mps: float, dt_s: float, bounds: Bounds
 
 
 def follow_speed_mps(
-    gap_m: float, v_mps: float, leader_mps: float, cc0_m: float, time_gap_s: float, relax_s: float
+    gap_m: float,
+    v_mps: float,
+    leader_mps: float,
+    cc0_m: float,
+    time_gap_s: float,
+    relax_s: float,
+    decel_mps2: float,
 ) -> float:
     """Speed that closes the gap to a (virtual) leader onto CC0 + h v in about ``relax_s``.
 
-    v = v_leader + (gap - (CC0 + h v)) / relax: the constant-time-gap law in speed form.
+    v = v_leader + (gap - (CC0 + h v)) / relax, the constant-time-gap law in speed form, but never
+    above the speed that can still be shed to the leader's at ``decel_mps2`` before the gap is down
+    to CC0 + h v: a follower closing in fast begins braking early enough to stay behind.
     """
-    desired = cc0_m + time_gap_s * v_mps
-    return leader_mps + (gap_m - desired) / relax_s
+    room_m = gap_m - (cc0_m + time_gap_s * v_mps)
+    shed = leader_mps + math.sqrt(2 * decel_mps2 * max(0.0, room_m))
+    return min(leader_mps + room_m / relax_s, shed)
 
 
 def crossing_time_s(now_s: float, x_m: float, point_m: float, speed_mps: float) -> float:

@@ -67,8 +67,9 @@ class VirtualPlatoonController(SequenceController):
             self.order[index - 1], self.order[index] = entry, leader
             self.swaps += 1
             return None
-        target = follow_speed_mps(gap, speed, sim.speed_mps(leader.veh), p.cc0, p.cc1, self.spec.gap_relax_s)
         bounds = self.bounds(sim, veh)
+        lead_v, relax = sim.speed_mps(leader.veh), self.spec.gap_relax_s
+        target = follow_speed_mps(gap, speed, lead_v, p.cc0, p.cc1, relax, bounds.b_mps2)
         if target >= bounds.v_max_mps:
             return None  # the projection is no constraint: SUMO's own driving
         self.followed += 1

@@ -1,0 +1,167 @@
+"""The per-vehicle strategies' logic on the fake facade: sequence, schedule, projections, hand-back."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from comc_sim.config import ConfigError
+from comc_sim.controllers import CONTROLLERS
+from comc_sim.controllers.base import LaneChanges
+from comc_sim.controllers.pervehicle import FifoOptimalController, VirtualPlatoonController
+from comc_sim.controllers.pervehicle.sequence import HAND_BACK_M
+from comc_sim.corridor.controller_specs import FifoOptimalSpec, VirtualPlatoonSpec
+from comc_sim.corridor.network import CorridorGeometry
+from comc_sim.corridor.scenario import load_scenario
+from comc_sim.planner.inputs import default_params
+from fake_facade import FakeFacade
+
+PARAMS = default_params()
+
+
+def fifo() -> FifoOptimalController:
+    return FifoOptimalController(FifoOptimalSpec(), PARAMS)
+
+
+def test_vehicles_join_in_the_order_they_pass_their_control_points() -> None:
+    """fifo-optimal: the ramp's point 400 m before MP, the mainline's 800 m (the same free-flow time)."""
+    sim, ctl = FakeFacade(), fifo()
+    ctl.start(sim)
+    sim.add("main.0", "main", -790.0)  # passed -800 m 0.3 s ago at 33.3 m/s
+    sim.add("ramp.0", "ramp", -398.0)  # passed -400 m 0.12 s ago at 16.7 m/s
+    sim.add("main.1", "main", -805.0)  # not yet
+    sim.advance(ctl, 0.1)
+    assert [e.veh for e in ctl.order] == ["main.0", "ramp.0"]
+    sim.advance(ctl, 0.3)
+    assert [e.veh for e in ctl.order] == ["main.0", "ramp.0", "main.1"]
+    assert sim.fleet["ramp.0"].lane_changes is LaneChanges.COURTEOUS  # its merge waits for its turn
+
+
+def test_fifo_times_follow_the_predecessor() -> None:
+    """t_i >= t_{i-1} + S / v_m from the other road, + delta / v_m on the same road."""
+    sim, ctl = FakeFacade(), fifo()
+    ctl.start(sim)
+    sim.add("main.0", "main", -795.0)
+    sim.add("ramp.0", "ramp", -399.0)
+    sim.add("ramp.1", "ramp", -390.0, speed_mps=16.67)
+    sim.advance(ctl, 0.1)
+    slots = {e.veh: e.slot_s for e in ctl.order}
+    order = [e.veh for e in ctl.order]
+    assert order == ["ramp.1", "main.0", "ramp.0"]
+    v_m = 60 / 3.6
+    assert ctl.same_road_s == pytest.approx((PARAMS.length + PARAMS.cc0 + PARAMS.cc1 * v_m) / v_m)
+    assert ctl.other_road_s == pytest.approx(30.0 / v_m)
+    assert slots["main.0"] >= slots["ramp.1"] + ctl.other_road_s - 1e-9
+    assert slots["ramp.0"] >= slots["main.0"] + ctl.other_road_s - 1e-9
+
+
+def test_fifo_drives_to_v_m_at_mp_then_hands_back() -> None:
+    """A lone mainline vehicle slows to v_m by MP, keeps it through the merging zone, is let go after."""
+    sim, ctl = FakeFacade(), fifo()
+    ctl.start(sim)
+    sim.add("main.0", "main", -790.0)
+    v_m = ctl.v_m
+    while sim.fleet["main.0"].x_m < 0:
+        sim.advance(ctl, 0.1)
+    assert sim.fleet["main.0"].speed_mps == pytest.approx(v_m, abs=0.3)
+    entry = ctl.order[0]
+    assert abs(sim.now_s - entry.slot_s) < 0.5  # on its time
+    while sim.fleet["main.0"].x_m < ctl.spec.merge_zone_m + 1:
+        sim.advance(ctl, 0.1)
+    assert sim.fleet["main.0"].command_mps is None and entry.done
+
+
+def test_a_ramp_vehicle_merges_at_mp_or_is_handed_back_late() -> None:
+    sim, ctl = FakeFacade(), fifo()
+    ctl.start(sim)
+    sim.add("ramp.0", "ramp", -399.0)
+    sim.add("ramp.1", "ramp", -300.0)
+    sim.refuse_changes.add("ramp.1")
+    sim.advance(ctl, 60.0)
+    merged, late = (next(e for e in ctl.log if e.veh == v) for v in ("ramp.0", "ramp.1"))
+    assert ("change_lane" in [what for _, what, veh in sim.log if veh == "ramp.0"])
+    assert merged.merged_x_m == pytest.approx(0.0, abs=4.0) and not merged.late_merge
+    assert late.late_merge and late.done
+    assert late.released_s == pytest.approx(late.reached_mp_s + (240 - HAND_BACK_M) / ctl.v_m, abs=1.0)
+    assert sim.fleet.get("ramp.1") is None or sim.fleet["ramp.1"].lane_changes is LaneChanges.DEFAULT
+    assert ctl.summary()["sequence_late_merges"] == 1 and ctl.summary()["sequence_merged"] == 1
+
+
+def test_nobody_joins_while_not_accepting_or_excluded() -> None:
+    sim, ctl = FakeFacade(), fifo()
+    ctl.start(sim)
+    ctl.accepting = False
+    sim.add("main.0", "main", -700.0)
+    sim.advance(ctl, 0.2)
+    assert not ctl.order
+    ctl.accepting = True
+    ctl.excluded = lambda veh: veh == "main.0"
+    sim.add("ramp.0", "ramp", -300.0)
+    sim.advance(ctl, 0.2)
+    assert [e.veh for e in ctl.order] == ["ramp.0"]
+    assert not ctl.idle
+    ctl.release_all(sim)
+    assert ctl.idle and sim.fleet["ramp.0"].command_mps is None
+
+
+def test_virtual_platoon_follows_the_projection_and_swaps_when_passed() -> None:
+    """main.0, mapped after ramp.0, keeps CC0 + CC1 v to ramp.0's projection; one that passed it swaps."""
+    spec = VirtualPlatoonSpec()
+    sim, ctl = FakeFacade(), VirtualPlatoonController(spec, PARAMS)
+    ctl.start(sim)
+    sim.add("ramp.0", "ramp", -390.0)
+    sim.add("main.0", "main", -600.0)
+    sim.advance(ctl, 6.5)  # main.0 passes -400 m after ramp.0 did, 100 m behind its projection
+    assert [e.veh for e in ctl.order] == ["ramp.0", "main.0"]
+    sim.advance(ctl, 14.0)
+    gap = sim.fleet["ramp.0"].x_m - sim.fleet["main.0"].x_m - PARAMS.length
+    main_speed = sim.fleet["main.0"].speed_mps
+    assert main_speed < sim.geo.main_speed_mps - 5  # slowed for the projection
+    assert gap == pytest.approx(PARAMS.cc0 + PARAMS.cc1 * main_speed, rel=0.3)
+    # a mainline vehicle mapped behind a ramp vehicle's projection it has already passed swaps with it
+    sim2, ctl2 = FakeFacade(), VirtualPlatoonController(spec, PARAMS)
+    ctl2.start(sim2)
+    sim2.add("ramp.1", "ramp", -399.0)
+    sim2.add("main.1", "main", -396.0)
+    sim2.advance(ctl2, 0.1)
+    assert [e.veh for e in ctl2.order] == ["ramp.1", "main.1"]
+    sim2.advance(ctl2, 0.1)
+    assert [e.veh for e in ctl2.order] == ["main.1", "ramp.1"] and ctl2.swaps == 1
+
+
+def test_creeping_up_to_a_standing_leader_is_stopped() -> None:
+    sim, ctl = FakeFacade(), fifo()
+    ctl.start(sim)
+    sim.add("ramp.0", "ramp", -600.0, speed_mps=0.0)
+    sim.fleet["ramp.0"].command_mps = 0.0  # standing (the test holds it)
+    sim.add("ramp.1", "ramp", -600.0 - PARAMS.length - 1.6, speed_mps=0.3)
+    sim.fleet["ramp.1"].command_mps = 0.3
+    sim.advance(ctl, 0.1)
+    assert sim.fleet["ramp.1"].command_mps == 0.0 and ctl.creep_stops == 1
+    sim.fleet["ramp.0"].command_mps = 10.0
+    sim.advance(ctl, 1.0)
+    assert sim.fleet["ramp.1"].command_mps is None  # its leader left: W99's again
+
+
+def test_one_lane_of_cavs_only() -> None:
+    with pytest.raises(ConfigError, match=r"main_lanes = 2.*allowed main_lanes = 1"):
+        FifoOptimalController(FifoOptimalSpec(), PARAMS).start(FakeFacade(CorridorGeometry(main_lanes=2)))
+    mixed = load_scenario("2C").with_cav_share(0.5)
+    for name in ("fifo-optimal", "virtual-platoon"):
+        with pytest.raises(ConfigError, match=r"cav_share = 0.5: controller .* allowed cav_share = 1"):
+            CONTROLLERS[name](mixed, 1)
+    lanes = load_scenario("2L-2C")
+    with pytest.raises(ConfigError, match="main_lanes = 2: controller 'virtual-platoon'"):
+        CONTROLLERS["virtual-platoon"](lanes, 1)
+
+
+def test_zones_must_fit_the_corridor() -> None:
+    short = dataclasses.replace(load_scenario("2C"), fifo_optimal=FifoOptimalSpec(control_zone_m=680.0))
+    with pytest.raises(ConfigError, match=r"control_zone_m = 680 m does not fit .* control_zone_m <= 650"):
+        CONTROLLERS["fifo-optimal"](short, 1)
+    fast = dataclasses.replace(load_scenario("2C"), fifo_optimal=FifoOptimalSpec(merge_speed_kmh=80.0))
+    with pytest.raises(ConfigError, match=r"merge_speed_kmh = 80 exceeds .* allowed \(0, 60\] km/h"):
+        CONTROLLERS["fifo-optimal"](fast, 1)
+    with pytest.raises(ConfigError, match="range_m = 900 m does not fit"):
+        VirtualPlatoonSpec(range_m=900.0).check_corridor(CorridorGeometry())
