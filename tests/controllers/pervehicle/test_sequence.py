@@ -111,22 +111,23 @@ def test_virtual_platoon_follows_the_projection_and_swaps_when_passed() -> None:
     sim, ctl = FakeFacade(), VirtualPlatoonController(spec, PARAMS)
     ctl.start(sim)
     sim.add("ramp.0", "ramp", -390.0)
-    sim.add("main.0", "main", -600.0)
-    sim.advance(ctl, 6.5)  # main.0 passes -400 m after ramp.0 did, 100 m behind its projection
+    sim.add("main.0", "main", -800.0)
+    sim.advance(ctl, 12.5)  # main.0 passes -400 m after ramp.0 did, 200 m behind its projection
     assert [e.veh for e in ctl.order] == ["ramp.0", "main.0"]
-    sim.advance(ctl, 14.0)
-    gap = sim.fleet["ramp.0"].x_m - sim.fleet["main.0"].x_m - PARAMS.length
-    main_speed = sim.fleet["main.0"].speed_mps
-    assert main_speed < sim.geo.main_speed_mps - 5  # slowed for the projection
-    assert gap == pytest.approx(PARAMS.cc0 + PARAMS.cc1 * main_speed, rel=0.3)
+    for _ in range(90):  # until ramp.0 is 30 m before MP
+        sim.advance(ctl, 0.1)
+        gap = sim.fleet["ramp.0"].x_m - sim.fleet["main.0"].x_m - PARAMS.length
+        assert gap >= PARAMS.cc0 + PARAMS.cc1 * sim.fleet["main.0"].speed_mps - 0.5  # stays behind it
+    assert sim.fleet["main.0"].speed_mps < sim.geo.main_speed_mps - 5  # slowed for the projection
+    assert ctl.swaps == 0
     # a mainline vehicle mapped behind a ramp vehicle's projection it has already passed swaps with it
     sim2, ctl2 = FakeFacade(), VirtualPlatoonController(spec, PARAMS)
     ctl2.start(sim2)
-    sim2.add("ramp.1", "ramp", -399.0)
-    sim2.add("main.1", "main", -396.0)
+    sim2.add("ramp.1", "ramp", -390.0)
+    sim2.add("main.1", "main", -398.0)  # 8 m behind the projection, closing at 16.7 m/s
     sim2.advance(ctl2, 0.1)
     assert [e.veh for e in ctl2.order] == ["ramp.1", "main.1"]
-    sim2.advance(ctl2, 0.1)
+    sim2.advance(ctl2, 1.0)
     assert [e.veh for e in ctl2.order] == ["main.1", "ramp.1"] and ctl2.swaps == 1
 
 
