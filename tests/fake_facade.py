@@ -30,6 +30,8 @@ class FakeVehicle:
     accel_until_s: float = -1.0
     lane_changes: LaneChanges = LaneChanges.DEFAULT
     safe_speed: bool = True
+    capped: bool = False
+    """Commands only cap the model's speed (:meth:`FakeFacade.cap_speed`)."""
     accel_now_mps2: float = 0.0
     """Acceleration over the last step (set by the test to model a braking vehicle)."""
     calls: list[str] = field(default_factory=list)
@@ -245,6 +247,11 @@ class FakeFacade:
 
     def set_safe_speed(self, veh: str, on: bool) -> None:
         self.fleet[veh].safe_speed = on
+        self.fleet[veh].capped = False
+
+    def cap_speed(self, veh: str) -> None:
+        self.fleet[veh].safe_speed = True
+        self.fleet[veh].capped = True
 
     def set_lane_changes(self, veh: str, changes: LaneChanges) -> None:
         self.fleet[veh].lane_changes = changes

@@ -213,6 +213,14 @@ class Facade(Protocol):
         """
         ...
 
+    def cap_speed(self, veh: str) -> None:
+        """From now on commanded speeds only cap the car-following model's: it may brake harder.
+
+        Under a command the vehicle brakes at most at its decel otherwise, even when the model would
+        brake harder for its leader. :meth:`set_safe_speed` (on) restores the default.
+        """
+        ...
+
     def set_lane_changes(self, veh: str, changes: LaneChanges) -> None:
         """Which lane changes the vehicle makes from now on."""
         ...

@@ -14,7 +14,13 @@ from types import ModuleType
 from comc_sim.controllers.base import LaneChanges, Role, Signal
 from comc_sim.corridor.demand import stream_of
 from comc_sim.corridor.network import ACC, MAIN_DOWN, MAIN_ROUTE, METER_NODE, CorridorGeometry
-from comc_sim.sim.loops import LANE_CHANGE_MODES, SPEED_MODE_SAFE, SPEED_MODE_UNCAPPED, LoopReadings
+from comc_sim.sim.loops import (
+    LANE_CHANGE_MODES,
+    SPEED_MODE_CAP,
+    SPEED_MODE_SAFE,
+    SPEED_MODE_UNCAPPED,
+    LoopReadings,
+)
 
 HOLD_DURATION_S = 1e5
 """Duration of a hold (s): until released."""
@@ -314,6 +320,11 @@ class SumoFacade(LoopReadings):
         """Speed mode 31 (all checks) or 30 (all but the car-following safe speed, bit 0)."""
         self._fresh()
         self._sumo.vehicle.setSpeedMode(veh, SPEED_MODE_SAFE if on else SPEED_MODE_UNCAPPED)
+
+    def cap_speed(self, veh: str) -> None:
+        """Speed mode 27 (:data:`SPEED_MODE_CAP`): commands cap the model's speed, braking unlimited."""
+        self._fresh()
+        self._sumo.vehicle.setSpeedMode(veh, SPEED_MODE_CAP)
 
     def set_lane_changes(self, veh: str, changes: LaneChanges) -> None:
         """The SUMO lane-change mode for ``changes`` (:data:`LANE_CHANGE_MODES`)."""

@@ -17,6 +17,11 @@ SPEED_MODE_SAFE = 31
 SPEED_MODE_UNCAPPED = 30
 """SUMO speed mode without the safe speed (bit 0): acceleration and deceleration limits and right of
 way only. A controlled vehicle then holds its commanded speed or acceleration exactly."""
+SPEED_MODE_CAP = 27
+"""SUMO speed mode without the deceleration limit (bit 2): a commanded speed is an upper bound on
+the car-following model's, which may brake harder than the vehicle's decel (as without a command,
+up to its emergency decel). Under mode 31 a command also holds W99 to the decel, and commanded W99
+followers ran into their leaders (fifo-optimal, 2C, seed 1, 1800 s: 515 collisions)."""
 LANE_CHANGE_MODES = {
     LaneChanges.NONE: 0,
     LaneChanges.COMMANDED: 256,

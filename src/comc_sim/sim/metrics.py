@@ -180,7 +180,6 @@ class RunSummary(TypedDict, total=False):
     sequence_unfit: int
     projection_steps: int
     mapping_swaps: int
-    sequence_guarded: int
     creep_stops: int
     courtesy_moved_vph: float
     gap_held_vehicles: int

@@ -35,7 +35,7 @@ def test_vehicles_join_in_the_order_they_pass_their_control_points() -> None:
     assert [e.veh for e in ctl.order] == ["main.0", "ramp.0"]
     sim.advance(ctl, 0.3)
     assert [e.veh for e in ctl.order] == ["main.0", "ramp.0", "main.1"]
-    assert sim.fleet["ramp.0"].lane_changes is LaneChanges.COURTEOUS  # its merge waits for its turn
+    assert sim.fleet["ramp.0"].lane_changes is LaneChanges.NONE  # its merge waits for its turn
 
 
 def test_fifo_times_follow_the_predecessor() -> None:

@@ -21,7 +21,12 @@ from __future__ import annotations
 import math
 
 from comc_sim.controllers.base import Facade
-from comc_sim.controllers.pervehicle.profile import earliest_time_s, next_speed_mps, schedule_s
+from comc_sim.controllers.pervehicle.profile import (
+    clamp_speed_mps,
+    earliest_time_s,
+    next_speed_mps,
+    schedule_s,
+)
 from comc_sim.controllers.pervehicle.sequence import Entry, SequenceController
 from comc_sim.corridor.controller_specs import FifoOptimalSpec
 from comc_sim.planner.inputs import PlannerParams, kmh_to_mps
@@ -66,8 +71,8 @@ class FifoOptimalController(SequenceController):
     def _command(self, sim: Facade, now: float, index: int, entry: Entry) -> float | None:
         veh = entry.veh
         x = sim.x_m(veh)
-        if x >= 0:
-            return self.v_m  # the merging zone at v_m
+        if x >= 0:  # the merging zone at v_m
+            return clamp_speed_mps(self.v_m, sim.speed_mps(veh), self._dt_s, self.bounds(sim, veh))
         left_s, bounds = entry.slot_s - now, self.bounds(sim, veh)
         return next_speed_mps(-x, sim.speed_mps(veh), self.v_m, left_s, self._dt_s, bounds)
 

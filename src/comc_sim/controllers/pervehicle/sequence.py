@@ -3,10 +3,12 @@
 Vehicles of both roads join the sequence in the order they pass their road's control point (the
 strategy says where: the same distance from MP, or the same free-flow time). A strategy
 (:class:`SequenceController` subclass) says what speed a vehicle of the sequence is given and when
-it is done. Commanded speeds are upper bounds that SUMO caps with its car-following safe speed
-(speed mode 31), so a command never closes in on a real leader, and brake at most at
-:data:`COMMAND_DECEL_MPS2`; the acceleration lane's merge is made only into a gap that respects the
-other drivers' speeds and braking (LaneChanges.COURTEOUS).
+it is done. Commanded speeds brake at most at :data:`COMMAND_DECEL_MPS2` and are upper bounds
+only: W99 still follows the real leader and may brake harder than a command for it, as without one
+(:meth:`~comc_sim.controllers.base.Facade.cap_speed`). A ramp vehicle makes no lane change of its
+own before its merge; past MP it is asked to merge whenever CoMC's merge rules find the gap beside
+it free, and near the acceleration lane's end it is handed back to SUMO's own lane changing. Every
+uncommanded vehicle creeping up to a standing leader is stopped (:data:`CREEP_GAP_M`).
 """
 
 from __future__ import annotations
@@ -19,12 +21,9 @@ import pandas as pd
 
 from comc_sim.config import ConfigError
 from comc_sim.controllers.base import NO_NEEDS, Facade, LaneChanges, Role, SumoNeeds
-from comc_sim.controllers.comc.guards import chain_gap_ok
+from comc_sim.controllers.comc.guards import merge_gap_ahead_m, merge_gap_m
 from comc_sim.controllers.pervehicle.profile import Bounds, crossing_time_s
 from comc_sim.planner.inputs import PlannerParams
-
-MERGE_REQUEST_S = 60.0
-"""A ramp vehicle's lane-change request lasts this long (s): longer than any time on the acceleration lane."""
 
 COMMAND_DECEL_MPS2 = 1.0
 """The hardest braking a command asks for (m/s^2): CoMC's facilitator's default. Commands braking at
@@ -94,8 +93,6 @@ class SequenceController:
         self._known: dict[str, Entry] = {}
         self._count = 0
         self._dt_s = 0.1
-        self.guarded = 0
-        """Commands withheld because the real leader was near (vehicle-steps)."""
         self._creep_held: set[str] = set()
         self.creep_stops = 0
         self._next_creep_s = 0.0
@@ -144,9 +141,6 @@ class SequenceController:
                 self._release(sim, now, entry)
                 continue
             speed = self._command(sim, now, index, entry)
-            if speed is not None and not self._leader_far(sim, entry.veh):
-                speed = None
-                self.guarded += 1
             if speed is not None:
                 sim.set_speed(entry.veh, speed)
                 entry.commanded = True
@@ -179,12 +173,16 @@ class SequenceController:
             creeping = found is not None and found[1] < self.params.cc0 + CREEP_GAP_M
             creeping = creeping and found is not None and sim.speed_mps(found[0]) < CREEP_MPS
             if creeping and not held:
+                sim.set_safe_speed(veh, True)  # stopped at its decel at the most
                 sim.set_speed(veh, 0.0)
                 self._creep_held.add(veh)
                 self.creep_stops += 1
             elif held and not creeping:
                 sim.set_speed(veh, None)
                 self._creep_held.discard(veh)
+                entry = self._known.get(veh)
+                if entry is not None and not entry.done:
+                    sim.cap_speed(veh)
 
     def release_all(self, sim: Facade) -> None:
         """Hand every vehicle of the sequence back to SUMO at once."""
@@ -216,20 +214,6 @@ class SequenceController:
         v_max = geo.ramp_speed_mps if on_ramp else geo.main_speed_mps
         return Bounds(v_max, self.params.a_max, COMMAND_DECEL_MPS2)
 
-    def _leader_far(self, sim: Facade, veh: str) -> bool:
-        """Whether a command may stand: the real leader is far enough for it (or there is none).
-
-        A vehicle under a speed command brakes at most at its decel (speed mode 31): nearer its
-        leader, only W99 with its emergency braking keeps it safe. Without this guard, commanded
-        vehicles following their leaders in the merge's congestion ran into them (fifo-optimal, 2C,
-        seed 1, 1800 s: 515 collisions between two commanded vehicles).
-        """
-        found = sim.leader(veh)
-        if found is None:
-            return True
-        leader, gap = found
-        return chain_gap_ok(sim.speed_mps(veh), sim.speed_mps(leader), gap, self.params)
-
     # ---- registration, merges, hand-back -------------------------------------------------------
     def _register(self, sim: Facade, now: float) -> None:
         found: list[tuple[float, str, str]] = []
@@ -244,8 +228,9 @@ class SequenceController:
             self._known[veh] = entry
             self.order.append(entry)
             self.log.append(entry)
+            sim.cap_speed(veh)
             if stream == "ramp":
-                sim.set_lane_changes(veh, LaneChanges.COURTEOUS)  # its merge is asked for in its turn
+                sim.set_lane_changes(veh, LaneChanges.NONE)  # it merges when asked to, in its turn
             sim.mark(veh, Role.MEMBER)
             self._admit(sim, now, entry)
 
@@ -259,7 +244,16 @@ class SequenceController:
         return out
 
     def _merge(self, sim: Facade, now: float, entry: Entry) -> None:
-        """A ramp vehicle past MP: ask for its merge once, note when it is on the through lane."""
+        """A ramp vehicle past MP: ask for its merge, for one step, whenever the through lane's gap is free.
+
+        Free by CoMC's rules for a late merger: the whole W99 following distance behind
+        (:func:`~comc_sim.controllers.comc.guards.merge_gap_m`) and ahead, closing speeds shed at b
+        (:func:`~comc_sim.controllers.comc.guards.merge_gap_ahead_m`). With half of it, W99
+        followers braked at 9 m/s^2 behind ramp vehicles that merged just ahead of them
+        (fifo-optimal, 2C, seed 1, 1800 s); with SUMO's own gap rules (a standing request in the
+        courteous mode) ramp vehicles waited beside the gaps made for them: 8 of 49 in 400 s reached
+        the lane's end (virtual-platoon, 2C, seed 1).
+        """
         veh = entry.veh
         x = sim.x_m(veh)
         if x < 0 or not math.isfinite(x):
@@ -271,12 +265,23 @@ class SequenceController:
         if not sim.on_acceleration_lane(veh):
             entry.merged_s, entry.merged_x_m = now, x
             return
-        if not entry.asked_merge:
-            sim.change_lane(veh, 1, MERGE_REQUEST_S)
-            entry.asked_merge = True
         if x >= sim.geometry().acc_lane_m - HAND_BACK_M:
             entry.late_merge = True
             self._release(sim, now, entry)
+            return
+        if self._gap_free(sim, veh):
+            if not entry.asked_merge:
+                sim.set_lane_changes(veh, LaneChanges.COMMANDED)
+                entry.asked_merge = True
+            sim.change_lane(veh, 1, self._dt_s)
+
+    def _gap_free(self, sim: Facade, veh: str) -> bool:
+        """Whether the through lane beside ``veh`` has CoMC's merge gaps ahead and behind."""
+        ahead, behind = sim.through_lane_neighbours(veh)
+        v = sim.speed_mps(veh)
+        if ahead is not None and ahead[1] < merge_gap_ahead_m(v, sim.speed_mps(ahead[0]), True, self.params):
+            return False
+        return behind is None or behind[1] >= merge_gap_m(sim.speed_mps(behind[0]), v, True, self.params)
 
     def _release(self, sim: Facade, now: float, entry: Entry) -> None:
         """Back to SUMO's own driving: no speed command, its own lane changes."""
@@ -284,6 +289,7 @@ class SequenceController:
         if entry.commanded:
             sim.set_speed(veh, None)
             entry.commanded = False
+        sim.set_safe_speed(veh, True)
         if entry.stream == "ramp":
             sim.set_lane_changes(veh, LaneChanges.DEFAULT)
         sim.mark(veh, Role.NONE)
@@ -304,6 +310,5 @@ class SequenceController:
             "sequenced": len(self.log),
             "sequence_late_merges": sum(e.late_merge for e in ramp),
             "sequence_merged": sum(not math.isnan(e.merged_s) for e in ramp),
-            "sequence_guarded": self.guarded,
             "creep_stops": self.creep_stops,
         }

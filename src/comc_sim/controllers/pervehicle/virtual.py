@@ -24,6 +24,12 @@ from comc_sim.controllers.pervehicle.sequence import Entry, SequenceController
 from comc_sim.corridor.controller_specs import VirtualPlatoonSpec
 from comc_sim.planner.inputs import PlannerParams
 
+PROJECTION_MARGIN_M = 3.0
+"""The gap kept to a projection is W99's following distance CC0 + CC1 v plus this (m): W99 itself
+follows about 3 m above it (cc2 = 8 m, SUMO-NOTES), and a ramp vehicle merges only with the whole
+following distance ahead and behind; at CC0 + CC1 v exactly, half the ramp vehicles waited for a
+gap to the lane's end (2C, seed 1, 1800 s: 104 of 221)."""
+
 
 class VirtualPlatoonController(SequenceController):
     """Every vehicle follows the projection of its other-road predecessor (docs/strategies.md)."""
@@ -69,7 +75,8 @@ class VirtualPlatoonController(SequenceController):
             return None
         bounds = self.bounds(sim, veh)
         lead_v, relax = sim.speed_mps(leader.veh), self.spec.gap_relax_s
-        target = follow_speed_mps(gap, speed, lead_v, p.cc0, p.cc1, relax, bounds.b_mps2)
+        margin = p.cc0 + PROJECTION_MARGIN_M
+        target = follow_speed_mps(gap, speed, lead_v, margin, p.cc1, relax, bounds.b_mps2)
         if target >= bounds.v_max_mps:
             return None  # the projection is no constraint: SUMO's own driving
         self.followed += 1
