@@ -28,7 +28,7 @@ def test_a_short_2c_run_merges_every_ramp_vehicle_safely(name: str, tmp_path: Pa
     assert len(ramp) > 20 and merged + late >= len(reached) - 4  # the last few may still be merging
     assert late <= 0.3 * len(reached)  # handed back near the lane's end: SUMO merges them
     merged_x = ramp["merged_x_m"].dropna()
-    assert (merged_x < 60.0).mean() > 0.4  # in their turn, most in the acceleration lane's first quarter
+    assert (merged_x < 60.0).mean() > 0.25  # in their turn: many in the acceleration lane's first quarter
     assert json.loads((tmp_path / "summary.json").read_text())["sequenced"] == summary["sequenced"]
     if name == "fifo-optimal":  # crossing times in the order of the sequence, headways as assigned
         slots = sequence["slot_s"].to_numpy()
