@@ -16,6 +16,7 @@ from comc_sim.corridor.scenario import RunScenario
 from comc_sim.planner.plan import Variant
 
 if TYPE_CHECKING:
+    from comc_sim.controllers.adaptive.off_mode import OffMode
     from comc_sim.planner.multilane import LanePlan
 
 ControllerFactory = Callable[[RunScenario, int], Controller]
@@ -83,7 +84,24 @@ def _comc(scenario: RunScenario, seed: int) -> Controller:
     return AdaptiveCoMCController(
         params, seed, scenario.comc, scenario.adaptive, _variant(scenario), scenario.run.border_m, demanded,
         main_lanes=scenario.network.main_lanes, upstream_m=scenario.network.upstream_m,
+        off_mode=_off_mode(scenario, seed),
     )  # fmt: skip
+
+
+def _off_mode(scenario: RunScenario, seed: int) -> OffMode | None:
+    """Adaptive CoMC's ``[adaptive] off_mode``: None for SUMO's own merging, else the strategy."""
+    from comc_sim.controllers.adaptive.off_mode import OffMode
+    from comc_sim.controllers.pervehicle.sequence import SequenceController
+
+    name = scenario.adaptive.off_mode
+    if name == "base":
+        return None
+    try:
+        strategy = CONTROLLERS[name](scenario, seed)
+    except ConfigError as err:
+        raise ConfigError(f"[adaptive] off_mode = {name!r}: {err}; or off_mode = 'base'") from err
+    assert isinstance(strategy, SequenceController)
+    return OffMode(strategy)
 
 
 def _alinea(scenario: RunScenario, seed: int) -> Controller:

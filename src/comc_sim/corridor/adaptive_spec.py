@@ -9,6 +9,9 @@ from dataclasses import dataclass, field
 
 from comc_sim.config import ConfigError
 
+OFF_MODES = ("base", "virtual-platoon", "fifo-optimal")
+"""What ``[adaptive] off_mode`` may name."""
+
 
 @dataclass(frozen=True)
 class AdaptiveSpec:
@@ -78,9 +81,15 @@ class AdaptiveSpec:
     """Switch off (hand the corridor back) when it falls below this."""
     min_switch_dwell_s: float = field(default=300.0, metadata={"range": (0.0, 7200.0), "unit": "s"})
     """Shortest time between switching CoMC on and off."""
+    off_mode: str = "virtual-platoon"
+    """What merges while CoMC is off: ``base`` (SUMO's own merging) or a per-vehicle strategy,
+    ``virtual-platoon`` or ``fifo-optimal`` (docs/strategies.md), which needs a corridor of CAVs on
+    one mainline lane."""
 
     def validate(self) -> None:
-        """Hysteresis the right way round; windows that hold at least one loop interval."""
+        """Hysteresis the right way round; windows that hold at least one loop interval; a known off mode."""
+        if self.off_mode not in OFF_MODES:
+            raise ConfigError(f"off_mode = {self.off_mode!r}; allowed {', '.join(OFF_MODES)}")
         if self.fast_on_benefit_s < self.on_benefit_s:
             raise ConfigError(
                 f"fast_on_benefit_s = {self.fast_on_benefit_s:g} s is below on_benefit_s = "

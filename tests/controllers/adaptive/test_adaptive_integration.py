@@ -61,15 +61,18 @@ def test_comc_switches_on_at_2c_and_runs_safely(run_2c: tuple[dict[str, object],
     assert json.loads((out / "summary.json").read_text())["adaptive_switches"] >= 1
 
 
-def test_at_1a_it_stays_off_and_the_run_is_the_base_run(tmp_path: Path) -> None:
-    sc = load_scenario("1A").with_duration(600.0)
+@pytest.mark.parametrize("off_mode", ["base", "virtual-platoon"])
+def test_at_1a_it_stays_off_and_the_run_is_the_off_modes_run(off_mode: str, tmp_path: Path) -> None:
+    """Off all the run: with ``off_mode = "base"`` the base run, else the strategy's, vehicle by vehicle."""
+    sc = load_scenario("1A", overrides=[("adaptive.off_mode", off_mode)]).with_duration(600.0)
     adaptive = simulate(sc, CONTROLLERS["comc"](sc, 4), 4, tmp_path / "adaptive")
-    base = simulate(sc, CONTROLLERS["base"](sc, 4), 4, tmp_path / "base")
+    alone = simulate(sc, CONTROLLERS[off_mode](sc, 4), 4, tmp_path / "alone")
     assert adaptive["comc_active"] is False and adaptive["adaptive_switches"] == 0
+    assert adaptive["off_mode"] == off_mode
     a = pd.read_parquet(tmp_path / "adaptive" / "vehicles.parquet")
-    b = pd.read_parquet(tmp_path / "base" / "vehicles.parquet")
+    b = pd.read_parquet(tmp_path / "alone" / "vehicles.parquet")
     pd.testing.assert_frame_equal(a, b)
-    assert adaptive["overall_delay_s"] == base["overall_delay_s"]
+    assert adaptive["overall_delay_s"] == alone["overall_delay_s"]
 
 
 def test_into_the_peak_it_plans_for_the_peak_demand(tmp_path: Path) -> None:

@@ -37,6 +37,7 @@ import pandas as pd
 
 from comc_sim.controllers.adaptive.activation import BenefitMap, decide, load_benefit
 from comc_sim.controllers.adaptive.estimator import Estimate, Interval, LoopEstimator
+from comc_sim.controllers.adaptive.off_mode import OffMode
 from comc_sim.controllers.adaptive.regime import Regime
 from comc_sim.controllers.adaptive.room import ROOM_BEYOND_N, ramp_places, room_for
 from comc_sim.controllers.adaptive.swap_rule import worth_swapping
@@ -104,6 +105,7 @@ class AdaptiveCoMCController:
         benefit: BenefitMap | None = None,
         main_lanes: int = 1,
         upstream_m: float = 2000.0,
+        off_mode: OffMode | None = None,
     ) -> None:
         """``demand_vph(t0, t1)``: the demanded (main, ramp) flows over [t0, t1), for the trace only.
 
@@ -111,6 +113,7 @@ class AdaptiveCoMCController:
         ``benefit``: the activation rule's measured map (the built-in table of ``main_lanes`` lanes by
         default). ``main_lanes`` > 1: one mainline loop a lane, ``ENTRY_CLEAR_M`` after the entry
         ``upstream_m`` upstream of MP (the one-lane loop's ``main_loop_x_m`` is not used).
+        ``off_mode``: the per-vehicle strategy that merges while CoMC is off (None: SUMO's merging).
         """
         self.params, self.seed, self.settings, self.spec = params, seed, settings, spec
         self.variant: Variant = variant
@@ -136,6 +139,7 @@ class AdaptiveCoMCController:
         self.regimes = (Regime(spec), Regime(spec))
         """The plan's input flows, mainline and ramp (:mod:`.regime`)."""
         self._demand_vph = demand_vph
+        self.off_mode = off_mode
         self.mode = Mode.INACTIVE
         self.comc: CoMCController | None = None
         self.inputs_vph: tuple[float, float] | None = None
@@ -161,6 +165,8 @@ class AdaptiveCoMCController:
         now = sim.time_s()
         self._next_read_s = now + self.spec.loop_period_s + READ_LAG_S
         self._next_decision_s = now + self.spec.replan_period_s + READ_LAG_S
+        if self.off_mode is not None:
+            self.off_mode.start(sim)
 
     def step(self, sim: Facade) -> None:
         """Read the loops when an interval has closed, re-plan on the period, run CoMC while it is on."""
@@ -172,6 +178,8 @@ class AdaptiveCoMCController:
         if now >= self._next_decision_s - 1e-9:
             self._next_decision_s += self.spec.replan_period_s
             self._decide(sim, now)
+        if self.off_mode is not None:
+            self.off_mode.step(sim, self.comc, self.mode is Mode.INACTIVE)
         if self.comc is None or self.mode is Mode.INACTIVE:
             return
         settle_wait_position(self.comc)
@@ -179,7 +187,11 @@ class AdaptiveCoMCController:
             self.pending = None  # waiting for the cycles to end would overfill the ramp: keep the plan
             self.comc.appointing = True
             self.swaps_cancelled += 1
+        appointing = self.comc.appointing
+        if self.off_mode is not None:  # no facilitator before the off mode's vehicles have merged
+            self.comc.appointing = self.off_mode.gate(self.comc)
         self.comc.step(sim)
+        self.comc.appointing = appointing
         if self.comc.idle:
             self._between_cycles(sim, now)
 
@@ -402,11 +414,14 @@ class AdaptiveCoMCController:
         out = {"plan_trace": trace_table(self.trace)}
         if self.comc is not None:
             out.update(self.comc.tables())
+        if self.off_mode is not None:
+            out.update(self.off_mode.tables())
         return out
 
     def summary(self) -> dict[str, object]:
         """CoMC's figures (once it ran) and the adaptive controller's own."""
         out: dict[str, object] = dict(self.comc.summary()) if self.comc is not None else {}
+        out.update(self.off_mode.summary() if self.off_mode is not None else {"off_mode": "base"})
         active_s = sum(self.spec.replan_period_s for row in self.trace if row.mode == Mode.ACTIVE.value)
         out.update(
             controller="comc",

@@ -165,6 +165,17 @@ class CoMCController:
         """Whether ``veh`` is F of a cycle still open."""
         return any(c.facilitator == veh for c in self._open)
 
+    def owns(self, veh: str) -> bool:
+        """Whether ``veh`` is the controller's: queued, or F or a member of a cycle still open."""
+        if veh in self.queue.vehicles:
+            return True
+        for cycle in self._open:
+            if cycle.facilitator == veh and cycle.facilitator_state is not FacilitatorState.DONE:
+                return True
+            if any(m.veh == veh and m.phase is not MemberPhase.DONE for m in cycle.members):
+                return True
+        return False
+
     @property
     def idle(self) -> bool:
         """No cycle open: the plan may be swapped (:func:`.replan.swap_plan`)."""

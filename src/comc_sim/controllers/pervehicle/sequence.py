@@ -167,6 +167,9 @@ class SequenceController:
             if veh in commanded:
                 continue
             held = veh in self._creep_held
+            if self.excluded(veh):  # another controller's (its commands stand)
+                self._creep_held.discard(veh)
+                continue
             if not held and sim.speed_mps(veh) >= CREEP_MPS:
                 continue
             found = sim.leader(veh)
