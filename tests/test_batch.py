@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -15,9 +16,9 @@ import pandas as pd
 import pytest
 
 from comc_sim.config import ConfigError
-from comc_sim.experiments.batch import run_batch
+from comc_sim.experiments.batch import check_made_alike, run_batch, run_folder
 from comc_sim.experiments.report import write_report
-from comc_sim.experiments.spec import BatchSpec, load_spec
+from comc_sim.experiments.spec import BatchSpec, RunTask, load_spec
 from comc_sim.planner.inputs import builtin_scenario_dir
 
 COMC = str(Path(sys.executable).parent / "comc")
@@ -229,3 +230,15 @@ def test_a_meter_without_storage_is_refused_when_the_batch_is_loaded(tmp_path: P
     load_spec(write_spec(tmp_path / "base.toml", body.format("comc-oracle")))  # no meter: nothing to check
     with pytest.raises(ConfigError, match=r"no-storage\.toml \[alinea\] .*queue_reserve_m = 600"):
         load_spec(write_spec(tmp_path / "meter.toml", body.format("alinea")))
+
+
+def test_a_horizon_of_zero_is_the_scenarios_own(tmp_path: Path) -> None:
+    """A spec without duration_s may reuse runs made for the scenario's horizon, not others."""
+    made = RunTask("2C", "base", 1, duration_s=7200.0)
+    folder = run_folder(tmp_path, made)
+    folder.mkdir(parents=True)
+    (folder / "summary.json").write_text("{}")
+    (folder / "task.json").write_text(json.dumps(dataclasses.asdict(made)))
+    check_made_alike(tmp_path, dataclasses.replace(made, duration_s=0.0))  # 2C runs 7200 s: alike
+    with pytest.raises(ConfigError, match="made with duration_s = 7200.0, this batch asks for 3600.0"):
+        check_made_alike(tmp_path, dataclasses.replace(made, duration_s=3600.0))

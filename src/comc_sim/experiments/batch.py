@@ -171,18 +171,35 @@ seed are in the key)."""
 
 
 def check_made_alike(batch_dir: Path, task: RunTask) -> None:
-    """Refuse a completed run of ``task``'s key that was made with other settings."""
+    """Refuse a completed run of ``task``'s key that was made with other settings.
+
+    A horizon of 0 is the scenario's own: a run made for 7200 s of a 7200 s scenario is made alike
+    (a spec without ``duration_s`` may reuse another's runs of the same horizon).
+    """
     stored_path = run_folder(batch_dir, task) / "task.json"
     if not is_complete(batch_dir, task) or not stored_path.is_file():
         return
     stored = json.loads(stored_path.read_text())
     wanted = json.loads(json.dumps(asdict(task)))
     for name in MADE_WITH:
-        if stored.get(name, wanted[name] if name == "duration_s" else []) != wanted[name]:
-            raise ConfigError(
-                f"{stored_path.parent}: made with {name} = {stored.get(name)!r}, this batch asks for "
-                f"{wanted[name]!r}; give the batch another --out (or remove that run folder)"
-            )
+        have = stored.get(name, wanted[name] if name == "duration_s" else [])
+        if have == wanted[name]:
+            continue
+        if name == "duration_s" and _horizon_s(task, have) == _horizon_s(task, wanted[name]):
+            continue
+        raise ConfigError(
+            f"{stored_path.parent}: made with {name} = {stored.get(name)!r}, this batch asks for "
+            f"{wanted[name]!r}; give the batch another --out (or remove that run folder)"
+        )
+
+
+def _horizon_s(task: RunTask, duration_s: float) -> float:
+    """A run's horizon: ``duration_s``, or the scenario's own for 0."""
+    if duration_s > 0:
+        return float(duration_s)
+    from comc_sim.corridor.scenario import load_scenario
+
+    return load_scenario(task.scenario, task.behaviour or None, task.overrides).run.duration_s
 
 
 def remove_partial_runs(batch_dir: Path) -> None:

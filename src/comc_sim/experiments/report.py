@@ -110,10 +110,17 @@ def results_table(agg: pd.DataFrame, paper: PaperResults, measure: str) -> pd.Da
     return pd.DataFrame(rows)
 
 
-COMPARED = (PAPER_COMC, ADAPTIVE_COMC, "alinea")
+COMPARED = (PAPER_COMC, ADAPTIVE_COMC, "alinea", "fifo-optimal", "virtual-platoon")
 """Controllers compared with base in Fig. 8 (the paper has CoMC only: its changes are NaN for others)."""
 
-CASE_NAMES = {"base": "base", PAPER_COMC: "CoMC", ADAPTIVE_COMC: "CoMC adaptive", "alinea": "ALINEA"}
+CASE_NAMES = {
+    "base": "base",
+    PAPER_COMC: "CoMC",
+    ADAPTIVE_COMC: "CoMC adaptive",
+    "alinea": "ALINEA",
+    "fifo-optimal": "FIFO-optimal",
+    "virtual-platoon": "virtual platoon",
+}
 """How the report names the controllers."""
 
 
