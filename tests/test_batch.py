@@ -240,5 +240,5 @@ def test_a_horizon_of_zero_is_the_scenarios_own(tmp_path: Path) -> None:
     (folder / "summary.json").write_text("{}")
     (folder / "task.json").write_text(json.dumps(dataclasses.asdict(made)))
     check_made_alike(tmp_path, dataclasses.replace(made, duration_s=0.0))  # 2C runs 7200 s: alike
-    with pytest.raises(ConfigError, match="made with duration_s = 7200.0, this batch asks for 3600.0"):
+    with pytest.raises(ConfigError, match=r"made with duration_s = 7200\.0, this batch asks for 3600\.0"):
         check_made_alike(tmp_path, dataclasses.replace(made, duration_s=3600.0))
