@@ -81,10 +81,11 @@ class AdaptiveSpec:
     """Switch off (hand the corridor back) when it falls below this."""
     min_switch_dwell_s: float = field(default=300.0, metadata={"range": (0.0, 7200.0), "unit": "s"})
     """Shortest time between switching CoMC on and off."""
-    off_mode: str = "virtual-platoon"
+    off_mode: str = "base"
     """What merges while CoMC is off: ``base`` (SUMO's own merging) or a per-vehicle strategy,
     ``virtual-platoon`` or ``fifo-optimal`` (docs/strategies.md), which needs a corridor of CAVs on
-    one mainline lane."""
+    one mainline lane. The default stays SUMO's merging until the adaptive results are remade with
+    a strategy (results/strategies measures ``virtual-platoon`` as the off mode)."""
 
     def validate(self) -> None:
         """Hysteresis the right way round; windows that hold at least one loop interval; a known off mode."""
