@@ -6,7 +6,9 @@
 Writes comparison.csv (per scenario and strategy: delays, throughput, fuel and CO2 with their
 95 % CI, summed safety counts, the rank by overall delay and the distance to the best), best.csv
 (the best strategy per scenario, and the best flow-level and per-vehicle ones), fig_strategies.png
-and strategies.md, the tables in Markdown.
+and strategies.md, the tables in Markdown. With --off-mode, the adaptive-off-mode batch too
+(off_mode.csv): adaptive CoMC with virtual-platoon merging while CoMC is off, beside virtual-platoon
+alone on the same seeds.
 """
 
 from __future__ import annotations
@@ -29,6 +31,30 @@ def fmt(value: float, ci: float = math.nan, digits: int = 1) -> str:
 
 def count(value: float) -> str:
     return "-" if not math.isfinite(value) else f"{int(value)}"
+
+
+def off_mode_markdown(table: pd.DataFrame, best: pd.DataFrame) -> list[str]:
+    """The off-mode batch: adaptive CoMC beside virtual-platoon alone, and how far from the best."""
+    lines = ["", "## Adaptive CoMC with virtual-platoon off (held-out seeds)", "",
+             "| scenario | strategy | seeds | overall delay (s) | vs virtual platoon alone | collisions "
+             "| teleports | emergency brakes (CoMC on / off) | CoMC on (s per run) |",
+             "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for scenario, group in table.groupby("scenario", sort=True):
+        by = group.set_index("controller")
+        alone = by["overall_delay_s"].get("virtual-platoon", math.nan)
+        for controller, r in by.iterrows():
+            split = f"{count(r['emergency_brakes'])}"
+            if controller == "comc":
+                on, off = count(r["emergency_brakes_comc_on"]), count(r["emergency_brakes_comc_off"])
+                split += f" ({on} / {off})"
+            lines.append(
+                f"| {scenario} | {LABELS.get(str(controller), controller)} | {r['seeds']} "
+                f"| {fmt(r['overall_delay_s'], r['overall_delay_s_ci95'])} "
+                f"| {100 * (r['overall_delay_s'] / alone - 1):+.1f} % | {count(r['collisions'])} "
+                f"| {count(r['teleports'])} | {split} "
+                f"| {fmt(r.get('adaptive_active_s', math.nan), digits=0)} |"
+            )
+    return lines
 
 
 def markdown(table: pd.DataFrame, best: pd.DataFrame) -> str:
@@ -75,6 +101,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=raw)
     parser.add_argument("batch", type=Path, help="the strategies batch folder")
     parser.add_argument("--out", type=Path, default=Path("results/strategies"))
+    parser.add_argument("--off-mode", type=Path, help="the adaptive-off-mode batch folder")
     args = parser.parse_args()
     runs = load_strategy_runs(args.batch)
     if runs.empty:
@@ -85,7 +112,15 @@ def main() -> None:
     table.to_csv(args.out / "comparison.csv", index=False)
     best.to_csv(args.out / "best.csv", index=False)
     plot_strategies(table, args.out / "fig_strategies.png")
-    (args.out / "strategies.md").write_text(markdown(table, best))
+    text = markdown(table, best)
+    if args.off_mode is not None:
+        off_runs = load_strategy_runs(args.off_mode)
+        if off_runs.empty:
+            raise SystemExit(f"{args.off_mode}: no completed runs")
+        off = comparison_table(off_runs)
+        off.to_csv(args.out / "off_mode.csv", index=False)
+        text += "\n".join(off_mode_markdown(off, best)) + "\n"
+    (args.out / "strategies.md").write_text(text)
     print(f"wrote {args.out}")
 
 

@@ -30,8 +30,8 @@ def test_steps_come_after_what_they_are_made_from() -> None:
 def test_the_calibration_runs_only_on_purpose_and_remakes_everything_after_it() -> None:
     assert "calibration" not in [s.name for s in plan()]
     assert {s.name for s in plan(["calibration"])} >= {"calibration", "paper", "adaptive", "map", "reference"}
-    assert dependents("paper") == {"paper", "adaptive", "multilane"}
-    assert [s.name for s in plan(["paper"])] == ["paper", "adaptive", "multilane"]
+    assert dependents("paper") == {"paper", "adaptive", "multilane", "strategies"}
+    assert [s.name for s in plan(["paper"])] == ["paper", "adaptive", "multilane", "strategies"]
 
 
 def test_an_unknown_folder_is_refused_naming_the_known_ones() -> None:
@@ -52,7 +52,7 @@ def test_a_folder_s_readme_names_the_commands_that_made_it() -> None:
 def test_the_dry_run_prints_the_plan_and_runs_nothing(tmp_path: Path) -> None:
     lines: list[str] = []
     assert regenerate(Context(tmp_path, 2), dry_run=True, echo=lines.append) == []
-    assert lines[0].startswith("comc regenerate: 11 steps")
+    assert lines[0].startswith("comc regenerate: 12 steps")
     assert any("comc batch mixed --out runs/regenerate/mixed --jobs 2" in line for line in lines)
     assert not (tmp_path / "runs").exists()
 

@@ -242,6 +242,30 @@ STEPS: tuple[Step, ...] = (
             "- The batch's report (Tables V and VI, Figs. 7-9, safety): base, CoMC with courtesy, ALINEA.",
         ),
     ),
+    Step(
+        "strategies",
+        "CoMC against the per-vehicle strategies fifo-optimal and virtual-platoon, base and ALINEA, in the "
+        "six paper scenarios (experiments/strategies.toml; the paper batch's runs reused), and adaptive "
+        "CoMC with virtual-platoon merging while it is off, on held-out seeds (adaptive-off-mode.toml).",
+        (
+            Reuse("paper", "strategies", "*-s*"),
+            *_batch("strategies"),
+            ("comc", "batch", "adaptive-off-mode", "--out", "{work}/adaptive-off-mode", "--jobs", "{jobs}",
+             "--no-progress"),
+            ("python", "scripts/strategies_results.py", "{work}/strategies", "--off-mode",
+             "{work}/adaptive-off-mode", "--out", "results/strategies"),
+        ),
+        after=("paper",),
+        notes=(
+            "- `strategies.md`, `comparison.csv`: per scenario and strategy the delays, throughput, fuel and",
+            "  CO2 (means with their 95 % CIs), the safety counts summed over the seeds, the rank by overall",
+            "  delay; `best.csv`: the best strategy per scenario; docs/strategies.md discusses them.",
+            "- `fig_strategies.png`: overall delay and fuel per scenario, the strategies side by side.",
+            "- `off_mode.csv`: adaptive CoMC with virtual-platoon off against virtual-platoon alone (1A,",
+            "  peak, seeds 301-310), its emergency brakes split by whether CoMC ran.",
+            "- The batch's report (Tables V and VI, Figs. 7-9, safety, fuel and CO2) of every strategy.",
+        ),
+    ),
 )  # fmt: skip
 """Every results folder, in dependency order (the quicker ones first where the order is free)."""
 

@@ -37,6 +37,7 @@ MEANS = (
     "overall_fuel_l_per_100km",
     "overall_co2_g_per_km",
     "insertion_backlog",
+    "adaptive_active_s",
 )
 """Figures averaged over the seeds (with a 95 % CI)."""
 
