@@ -166,3 +166,15 @@ def test_zones_must_fit_the_corridor() -> None:
         CONTROLLERS["fifo-optimal"](fast, 1)
     with pytest.raises(ConfigError, match="range_m = 900 m does not fit"):
         VirtualPlatoonSpec(range_m=900.0).check_corridor(CorridorGeometry())
+
+
+def test_bad_keys_and_values_name_the_table_and_the_allowed_range() -> None:
+    with pytest.raises(ConfigError, match=r"\[fifo_optimal\]: unknown key 'merge_speed'; allowed keys are"):
+        load_scenario("2C", overrides=[("fifo_optimal.merge_speed", 50.0)])
+    with pytest.raises(ConfigError, match=r"\[virtual_platoon\]\.gap_relax_s: .* allowed \[0\.1, 60\.0\] s"):
+        load_scenario("2C", overrides=[("virtual_platoon.gap_relax_s", 0.0)])
+    with pytest.raises(ConfigError, match=r"off_mode = 'platoon'; allowed base, virtual-platoon, fifo"):
+        load_scenario("2C", overrides=[("adaptive.off_mode", "platoon")])
+    mixed = load_scenario("2C", overrides=[("adaptive.off_mode", "virtual-platoon")]).with_cav_share(0.5)
+    with pytest.raises(ConfigError, match=r"'virtual-platoon': .*cav_share = 0.5.*off_mode = 'base'"):
+        CONTROLLERS["comc"](mixed, 1)
