@@ -92,7 +92,8 @@ def test_next_speed_follows_the_cubic_within_bounds() -> None:
     profile = cubic(400.0, 30.0, 20.0, 16.0)  # a = 0, b = -0.625 m/s^2
     v = next_speed_mps(400.0, 30.0, 20.0, 16.0, 0.1, BOUNDS)
     assert v == pytest.approx(30.0 + profile.b * 0.1 + profile.a * 0.005) and v == pytest.approx(29.9375)
-    assert next_speed_mps(0.5, 20.0, 16.67, 0.05, 0.1, BOUNDS) == 16.67  # under a step left: v_m
+    assert next_speed_mps(0.5, 16.7, 16.67, 0.05, 0.1, BOUNDS) == 16.67  # under a step left: v_m ...
+    assert next_speed_mps(0.5, 20.0, 16.67, 0.05, 0.1, BOUNDS) == pytest.approx(19.9)  # ... within b
     assert next_speed_mps(10.0, 30.0, 16.67, 1.0, 0.1, BOUNDS) == pytest.approx(29.9)  # braking at b
 
 

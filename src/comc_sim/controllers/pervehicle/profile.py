@@ -117,10 +117,11 @@ def next_speed_mps(
 ) -> float:
     """The speed to command for the next step: the cubic re-solved from now, then the bounds.
 
-    With less than one step left, v_end.
+    With less than one step left (or none), v_end, within the bounds too: a late vehicle's speed
+    set to v_m at once braked it at 10-12 m/s^2 (fifo-optimal, 1A, seed 1: 77 emergency brakes).
     """
     if left_s <= dt_s or dist_m <= 0.0:
-        return v_end_mps
+        return clamp_speed_mps(v_end_mps, v0_mps, dt_s, bounds)
     profile = cubic(dist_m, v0_mps, v_end_mps, left_s)
     target = v0_mps + profile.b * dt_s + 0.5 * profile.a * dt_s**2
     return clamp_speed_mps(target, v0_mps, dt_s, bounds)

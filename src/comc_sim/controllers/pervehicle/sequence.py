@@ -38,10 +38,12 @@ CREEP_MPS = 1.0
 """A vehicle slower than this behind a standing leader ... (m/s)"""
 
 CREEP_GAP_M = 0.5
-"""... within CC0 plus this is stopped by a speed command of 0 until its leader moves off (m). SUMO's
+"""... within CC0 plus this is stopped by a speed command of 0 until its leader moves off (m), commanded
+or not. SUMO's
 W99 keeps creeping towards a standing leader below CC0 and at times touches it: a ramp queue behind
 the merge counted such contacts (fifo-optimal, 2C, seed 1, 1800 s: ramp.42 into ramp.41 at 0.3 m/s
-from 0.31 m). A CAV standing in a queue does not creep; CoMC's and ALINEA's queues are SUMO stops."""
+from 0.31 m; a commanded one, 1B, seed 10, main.397 into main.396 at 0.2 m/s). A CAV standing in a
+queue does not creep; CoMC's and ALINEA's queues are SUMO stops."""
 
 HAND_BACK_M = 80.0
 """A ramp vehicle still on the acceleration lane this far before its end is handed back to SUMO's own
@@ -141,6 +143,9 @@ class SequenceController:
                 self._release(sim, now, entry)
                 continue
             speed = self._command(sim, now, index, entry)
+            slow = speed is not None and sim.speed_mps(entry.veh) < CREEP_MPS
+            if slow and self._creeping(sim, entry.veh):  # a command does not keep W99 from creeping either
+                speed = max(0.0, sim.speed_mps(entry.veh) - COMMAND_DECEL_MPS2 * self._dt_s)
             if speed is not None:
                 sim.set_speed(entry.veh, speed)
                 entry.commanded = True
@@ -153,6 +158,13 @@ class SequenceController:
         if now >= self._next_creep_s - 1e-9:
             self._next_creep_s = now + CREEP_PERIOD_S
             self._stop_creep(sim)
+
+    def _creeping(self, sim: Facade, veh: str) -> bool:
+        """Whether ``veh`` is within CC0 + :data:`CREEP_GAP_M` of a leader slower than :data:`CREEP_MPS`."""
+        found = sim.leader(veh)
+        if found is None or found[1] >= self.params.cc0 + CREEP_GAP_M:
+            return False
+        return sim.speed_mps(found[0]) < CREEP_MPS
 
     def _stop_creep(self, sim: Facade) -> None:
         """Stop every uncommanded vehicle creeping up to a standing leader; let go of those whose leader left.
@@ -172,9 +184,7 @@ class SequenceController:
                 continue
             if not held and sim.speed_mps(veh) >= CREEP_MPS:
                 continue
-            found = sim.leader(veh)
-            creeping = found is not None and found[1] < self.params.cc0 + CREEP_GAP_M
-            creeping = creeping and found is not None and sim.speed_mps(found[0]) < CREEP_MPS
+            creeping = self._creeping(sim, veh)
             if creeping and not held:
                 sim.set_safe_speed(veh, True)  # stopped at its decel at the most
                 sim.set_speed(veh, 0.0)
