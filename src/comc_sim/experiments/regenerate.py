@@ -268,7 +268,7 @@ STEPS: tuple[Step, ...] = (
             "  place, streams and lane changes (scripts/base_safety.py), and the counts by class for",
             "  virtual-platoon and base.",
             "- `off_mode.csv`: adaptive CoMC with virtual-platoon off against virtual-platoon alone (1A,",
-            "  peak, seeds 301-310), its emergency brakes split by whether CoMC ran.",
+            "  peak, seeds 301-305), its emergency brakes split by whether CoMC ran.",
             "- The batch's report (Tables V and VI, Figs. 7-9, safety, fuel and CO2) of every strategy.",
         ),
     ),
