@@ -14,19 +14,18 @@ alone on the same seeds.
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 from pathlib import Path
 
 import pandas as pd
 
+from comc_sim.experiments import report
 from comc_sim.experiments.strategies_results import LABELS, best_table, comparison_table, load_strategy_runs
 from comc_sim.plots.strategies import plot_strategies
 
-
-def fmt(value: float, ci: float = math.nan, digits: int = 1) -> str:
-    if not math.isfinite(value):
-        return "-"
-    return f"{value:.{digits}f}" + (f" ± {ci:.{digits}f}" if math.isfinite(ci) else "")
+fmt = functools.partial(report.fmt, digits=1)
+"""The report's ``12.3 ± 0.4``, to one decimal unless told."""
 
 
 def count(value: float) -> str:
@@ -78,8 +77,8 @@ def markdown(table: pd.DataFrame, best: pd.DataFrame) -> str:
             f"| {fmt(r['ramp_delay_s'], r['ramp_delay_s_ci95'])} "
             f"| {fmt(r['overall_delay_s'], r['overall_delay_s_ci95'])} | +{r['overall_vs_best_pct']:.0f} % "
             f"| {fmt(r['throughput_vph'], digits=0)} "
-            f"| {fmt(r['overall_fuel_l_per_100km'], r['overall_fuel_l_per_100km_ci95'], 2)} "
-            f"| {fmt(r['overall_co2_g_per_km'], r['overall_co2_g_per_km_ci95'], 0)} "
+            f"| {fmt(r['overall_fuel_l_per_100km'], r['overall_fuel_l_per_100km_ci95'], digits=2)} "
+            f"| {fmt(r['overall_co2_g_per_km'], r['overall_co2_g_per_km_ci95'], digits=0)} "
             f"| {count(r['collisions'])} | {count(r['teleports'])} | {brakes} |"
         )
     lines += ["", "## Best per scenario (overall delay)", "",

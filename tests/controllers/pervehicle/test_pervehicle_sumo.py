@@ -18,8 +18,7 @@ def test_a_short_2c_run_merges_every_ramp_vehicle_safely(name: str, tmp_path: Pa
     scenario = load_scenario("2C").with_duration(400.0)
     summary = simulate(scenario, CONTROLLERS[name](scenario, 1), 1, tmp_path)
     assert summary["controller"] == name
-    assert summary["collisions"] == 0 and summary["teleports"] == 0
-    assert summary["emergency_brakes"] >= 0  # counted; W99's own braking waves (docs/strategies.md)
+    assert summary["collisions"] == 0 and summary["teleports"] == 0  # emergency brakes: docs/strategies.md
     sequence = pd.read_parquet(tmp_path / "sequence.parquet")
     ramp = sequence[sequence["stream"] == "ramp"]
     assert summary["sequenced"] == len(sequence) > 100  # both streams, for 400 s at 2300 veh/h

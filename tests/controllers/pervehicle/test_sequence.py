@@ -101,8 +101,6 @@ def test_nobody_joins_while_not_accepting_or_excluded() -> None:
     sim.advance(ctl, 0.2)
     assert [e.veh for e in ctl.order] == ["ramp.0"]
     assert not ctl.idle
-    ctl.release_all(sim)
-    assert ctl.idle and sim.fleet["ramp.0"].command_mps is None
 
 
 def test_virtual_platoon_follows_the_projection_and_swaps_when_passed() -> None:

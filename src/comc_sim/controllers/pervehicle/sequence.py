@@ -197,13 +197,6 @@ class SequenceController:
                 if entry is not None and not entry.done:
                     sim.cap_speed(veh)
 
-    def release_all(self, sim: Facade) -> None:
-        """Hand every vehicle of the sequence back to SUMO at once."""
-        now = sim.time_s()
-        for entry in self.order:
-            if not entry.done:
-                self._release(sim, now, entry)
-
     # ---- the strategy's part ---------------------------------------------------------------------
     def _admit(self, sim: Facade, now: float, entry: Entry) -> None:
         """A vehicle has joined the sequence (fifo-optimal assigns its time here)."""
