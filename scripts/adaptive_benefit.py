@@ -7,11 +7,16 @@ CoMC). More lanes (``--map``): every cell of a benefit map measured on them (``m
 ``comc map``, e.g. results/multilane-map), for one profile and CoMC variant; a cell where CoMC
 stalls (it does not serve the ramp: its delays are no benefit) or has no plan the corridor holds
 (CoMC runs as the base case) is written with CoMC's delay equal to the base's, a benefit of 0, so
-the activation rule does not switch CoMC on there. Rerun after those results are regenerated:
+the activation rule does not switch CoMC on there. Over a per-vehicle strategy (``--strategies``,
+the activation rule's table when that strategy is the off mode): for each Table IV scenario the
+overall delay of the strategy and of CoMC (``comc-oracle``) from results/strategies/comparison.csv,
+written to ``benefit-<strategy>.csv``. Rerun after those results are regenerated:
 
     .venv/bin/python scripts/adaptive_benefit.py [--paper results/paper/table6_delay.csv] [--out ...]
     .venv/bin/python scripts/adaptive_benefit.py --map results/multilane-map/map.csv --lanes 2 \
         [--behaviour calibrated] [--variant courtesy=true]  (default: the map's only variant, else that)
+    .venv/bin/python scripts/adaptive_benefit.py --strategies results/strategies/comparison.csv \
+        --against virtual-platoon
 
 The output is read (and validated) by :func:`comc_sim.controllers.adaptive.activation.load_benefit`.
 """
@@ -26,6 +31,7 @@ import pandas as pd
 from comc_sim.controllers.adaptive.activation import (
     BENEFIT_COLUMNS,
     BENEFIT_FILE,
+    benefit_columns,
     benefit_file,
     load_benefit,
 )
@@ -43,19 +49,25 @@ COMC = "comc-oracle"
 """The CoMC controller of the paper experiment (the fixed plan from the scenario's demand)."""
 
 
-def benefit_table(delays: pd.DataFrame, scenarios: tuple[str, ...] = SCENARIOS) -> pd.DataFrame:
-    """Rows of :data:`BENEFIT_COLUMNS` from a table6_delay frame (scenario, controller, overall_delay_s)."""
+def benefit_table(
+    delays: pd.DataFrame, scenarios: tuple[str, ...] = SCENARIOS, against: str = "base"
+) -> pd.DataFrame:
+    """Rows of :func:`benefit_columns` over ``against`` from (scenario, controller, overall_delay_s) rows.
+
+    results/paper's table6_delay.csv over base, results/strategies' comparison.csv over a strategy.
+    """
     rows = []
     for name in scenarios:
         demand = load_scenario(name).demand
         pick = delays[delays["scenario"] == name].set_index("controller")["overall_delay_s"]
-        missing = [c for c in ("base", COMC) if c not in pick.index]
+        missing = [c for c in (against, COMC) if c not in pick.index]
         if missing:
-            raise SystemExit(f"scenario {name}: no overall delay of {missing} in the paper results")
-        base, comc = float(pick["base"]), float(pick[COMC])
-        rows.append((name, demand.main_vph, demand.ramp_vph, round(base, 3), round(comc, 3), 0.0))
-    out = pd.DataFrame(rows, columns=list(BENEFIT_COLUMNS))
-    out["benefit_s"] = (out["base_delay_s"] - out["comc_delay_s"]).round(3)
+            raise SystemExit(f"scenario {name}: no overall delay of {missing} in the results read")
+        other, comc = float(pick[against]), float(pick[COMC])
+        rows.append((name, demand.main_vph, demand.ramp_vph, round(other, 3), round(comc, 3), 0.0))
+    columns = list(benefit_columns(against))
+    out = pd.DataFrame(rows, columns=columns)
+    out["benefit_s"] = (out[columns[3]] - out["comc_delay_s"]).round(3)
     return out
 
 
@@ -90,9 +102,16 @@ def main() -> None:
     parser.add_argument("--lanes", type=int, default=1, help="Mainline lanes of the map (its table's name).")
     parser.add_argument("--behaviour", default="calibrated")
     parser.add_argument("--variant", default=None, help="The map's CoMC variant (default: docstring).")
+    parser.add_argument("--strategies", type=Path, default=None, help="results/strategies' comparison.csv.")
+    parser.add_argument("--against", default="virtual-platoon", help="The strategy of --strategies.")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
-    if args.map is None:
+    against = "base"
+    if args.strategies is not None:
+        against = args.against
+        table = benefit_table(pd.read_csv(args.strategies), against=against)
+        args.out = args.out or benefit_file(1, against)
+    elif args.map is None:
         table = benefit_table(pd.read_csv(args.paper))
         args.out = args.out or builtin_scenario_dir() / BENEFIT_FILE
     else:
@@ -101,7 +120,7 @@ def main() -> None:
         table = map_benefit_table(pd.read_csv(args.map), args.behaviour, args.variant)
         args.out = args.out or benefit_file(args.lanes)
     table.to_csv(args.out, index=False)
-    load_benefit(args.out)  # what is written must load
+    load_benefit(args.out, against=against)  # what is written must load
     print(f"{args.out}: {len(table)} points")
     print(table.to_string(index=False))
 

@@ -1,14 +1,15 @@
 """CoMC against the per-vehicle strategies: results/strategies/ from the strategies batch.
 
 .venv/bin/comc batch strategies --jobs 2 --out runs/strategies
-.venv/bin/python scripts/strategies_results.py runs/strategies [--out results/strategies]
+.venv/bin/python scripts/strategies_results.py runs/strategies [runs/strategies-adaptive] \
+    [--off-mode runs/adaptive-off-mode runs/adaptive-handover] [--out results/strategies]
 
 Writes comparison.csv (per scenario and strategy: delays, throughput, fuel and CO2 with their
 95 % CI, summed safety counts, the rank by overall delay and the distance to the best), best.csv
 (the best strategy per scenario, and the best flow-level and per-vehicle ones), fig_strategies.png
-and strategies.md, the tables in Markdown. With --off-mode, the adaptive-off-mode batch too
-(off_mode.csv): adaptive CoMC with virtual-platoon merging while CoMC is off, beside virtual-platoon
-alone on the same seeds.
+and strategies.md, the tables in Markdown, from one or more batch folders (their runs together).
+With --off-mode, the held-out batches too (off_mode.csv): every strategy on the peak and in 1A, and
+adaptive CoMC handing over to virtual-platoon and back.
 """
 
 from __future__ import annotations
@@ -32,9 +33,14 @@ def count(value: float) -> str:
     return "-" if not math.isfinite(value) else f"{int(value)}"
 
 
+def versus(delay_s: float, alone_s: float) -> str:
+    """``+12.3 %`` against virtual-platoon alone; "-" without it."""
+    return f"{100 * (delay_s / alone_s - 1):+.1f} %" if math.isfinite(alone_s) else "-"
+
+
 def off_mode_markdown(table: pd.DataFrame, best: pd.DataFrame) -> list[str]:
     """The off-mode batch: adaptive CoMC beside virtual-platoon alone, and how far from the best."""
-    lines = ["", "## Adaptive CoMC with virtual-platoon off (held-out seeds)", "",
+    lines = ["", "## Held-out seeds: the peak, 1A, and adaptive CoMC handing over", "",
              "| scenario | strategy | seeds | overall delay (s) | vs virtual platoon alone | collisions "
              "| teleports | emergency brakes (CoMC on / off) | CoMC on (s per run) |",
              "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
@@ -49,7 +55,7 @@ def off_mode_markdown(table: pd.DataFrame, best: pd.DataFrame) -> list[str]:
             lines.append(
                 f"| {scenario} | {LABELS.get(str(controller), controller)} | {r['seeds']} "
                 f"| {fmt(r['overall_delay_s'], r['overall_delay_s_ci95'])} "
-                f"| {100 * (r['overall_delay_s'] / alone - 1):+.1f} % | {count(r['collisions'])} "
+                f"| {versus(r['overall_delay_s'], alone)} | {count(r['collisions'])} "
                 f"| {count(r['teleports'])} | {split} "
                 f"| {fmt(r.get('adaptive_active_s', math.nan), digits=0)} |"
             )
@@ -95,16 +101,25 @@ def markdown(table: pd.DataFrame, best: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
+def load_batches(folders: list[Path]) -> pd.DataFrame:
+    """The completed runs of every folder, together; an error naming a folder without any."""
+    frames = []
+    for folder in folders:
+        runs = load_strategy_runs(folder)
+        if runs.empty:
+            raise SystemExit(f"{folder}: no completed runs")
+        frames.append(runs)
+    return pd.concat(frames, ignore_index=True)
+
+
 def main() -> None:
     raw = argparse.RawDescriptionHelpFormatter
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=raw)
-    parser.add_argument("batch", type=Path, help="the strategies batch folder")
+    parser.add_argument("batch", type=Path, nargs="+", help="the strategies batch folders")
     parser.add_argument("--out", type=Path, default=Path("results/strategies"))
-    parser.add_argument("--off-mode", type=Path, help="the adaptive-off-mode batch folder")
+    parser.add_argument("--off-mode", type=Path, nargs="+", help="the held-out batch folders")
     args = parser.parse_args()
-    runs = load_strategy_runs(args.batch)
-    if runs.empty:
-        raise SystemExit(f"{args.batch}: no completed runs")
+    runs = load_batches(args.batch)
     table = comparison_table(runs)
     best = best_table(table)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -113,10 +128,7 @@ def main() -> None:
     plot_strategies(table, args.out / "fig_strategies.png")
     text = markdown(table, best)
     if args.off_mode is not None:
-        off_runs = load_strategy_runs(args.off_mode)
-        if off_runs.empty:
-            raise SystemExit(f"{args.off_mode}: no completed runs")
-        off = comparison_table(off_runs)
+        off = comparison_table(load_batches(args.off_mode))
         off.to_csv(args.out / "off_mode.csv", index=False)
         text += "\n".join(off_mode_markdown(off, best)) + "\n"
     (args.out / "strategies.md").write_text(text)

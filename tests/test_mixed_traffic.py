@@ -102,8 +102,12 @@ def test_comc_at_half_penetration_on_the_real_sumo(tmp_path: Path) -> None:
 def test_the_sweeps_collisions_among_cavs_are_gone(
     tmp_path: Path, scenario: str, share: float, seed: int, duration_s: float
 ) -> None:
-    """The failing runs of the penetration sweep, up to just past their first collision: none now."""
-    sc = load_scenario(scenario).with_duration(duration_s).with_cav_share(share)
+    """The failing runs of the penetration sweep, up to just past their first collision: none now.
+
+    Uncontrolled merging while CoMC is off: the per-vehicle strategies need a corridor of CAVs.
+    """
+    uncontrolled = [("adaptive.off_mode", "base")]
+    sc = load_scenario(scenario, overrides=uncontrolled).with_duration(duration_s).with_cav_share(share)
     summary = simulate(sc, CONTROLLERS["comc"](sc, seed), seed, tmp_path)
     humans = {a.veh_id for a in arrivals(sc, seed) if not a.cav}
     collisions = pd.read_csv(tmp_path / "collisions.csv")

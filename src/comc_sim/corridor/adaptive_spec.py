@@ -12,6 +12,9 @@ from comc_sim.config import ConfigError
 OFF_MODES = ("base", "virtual-platoon", "fifo-optimal")
 """What ``[adaptive] off_mode`` may name."""
 
+COMPARE_WITH = ("off-mode", "base")
+"""What ``[adaptive] compare_with`` may name."""
+
 
 @dataclass(frozen=True)
 class AdaptiveSpec:
@@ -81,16 +84,28 @@ class AdaptiveSpec:
     """Switch off (hand the corridor back) when it falls below this."""
     min_switch_dwell_s: float = field(default=300.0, metadata={"range": (0.0, 7200.0), "unit": "s"})
     """Shortest time between switching CoMC on and off."""
-    off_mode: str = "base"
-    """What merges while CoMC is off: ``base`` (SUMO's own merging) or a per-vehicle strategy,
-    ``virtual-platoon`` or ``fifo-optimal`` (docs/strategies.md), which needs a corridor of CAVs on
-    one mainline lane. The default stays SUMO's merging until the adaptive results are remade with
-    a strategy (results/strategies measures ``virtual-platoon`` as the off mode)."""
+    off_mode: str = "virtual-platoon"
+    """What merges while CoMC is off: a per-vehicle strategy, ``virtual-platoon`` or ``fifo-optimal``
+    (docs/strategies.md), which needs a corridor of CAVs on one mainline lane, or ``base``, SUMO's
+    own merging (set it for mixed traffic and more lanes). ``virtual-platoon`` by the measurements:
+    on the paper's corridor it has the least delay of every strategy in all six scenarios
+    (results/strategies), where ``base`` has 41 % more in 1A and emergency brakes."""
+    compare_with: str = "off-mode"
+    """What the activation rule's predicted benefit is over: ``off-mode``, the off mode's measured
+    delay (the benefit table of ``off_mode``), or ``base``, uncontrolled merging's (the table of
+    ``base``, whatever merges while CoMC is off)."""
+
+    @property
+    def benefit_against(self) -> str:
+        """The controller whose measured delay the activation rule's benefit is over."""
+        return self.off_mode if self.compare_with == "off-mode" else "base"
 
     def validate(self) -> None:
         """Hysteresis the right way round; windows that hold at least one loop interval; a known off mode."""
         if self.off_mode not in OFF_MODES:
             raise ConfigError(f"off_mode = {self.off_mode!r}; allowed {', '.join(OFF_MODES)}")
+        if self.compare_with not in COMPARE_WITH:
+            raise ConfigError(f"compare_with = {self.compare_with!r}; allowed {', '.join(COMPARE_WITH)}")
         if self.fast_on_benefit_s < self.on_benefit_s:
             raise ConfigError(
                 f"fast_on_benefit_s = {self.fast_on_benefit_s:g} s is below on_benefit_s = "

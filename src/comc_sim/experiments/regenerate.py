@@ -161,11 +161,10 @@ STEPS: tuple[Step, ...] = (
     ),
     Step(
         "adaptive",
-        "Adaptive CoMC: its benefit table from results/paper, then its five batches (the steady batch "
-        "reuses the paper batch's CoMC runs: same scenarios, code and seeds), then its tables.",
+        "Adaptive CoMC against uncontrolled merging (off_mode = base): its benefit table from "
+        "results/paper, then its five batches, then its tables.",
         (
             ("python", "scripts/adaptive_benefit.py"),
-            Reuse("paper", "adaptive-steady", "*-comc-oracle-s*"),
             *(
                 ("comc", "batch", name, "--out", f"{{work}}/{name}", "--jobs", "{jobs}", "--no-progress")
                 for name in ADAPTIVE_BATCHES
@@ -245,15 +244,27 @@ STEPS: tuple[Step, ...] = (
     Step(
         "strategies",
         "CoMC against the per-vehicle strategies fifo-optimal and virtual-platoon, base and ALINEA, in the "
-        "six paper scenarios (experiments/strategies.toml; the paper batch's runs reused), and adaptive "
-        "CoMC with virtual-platoon merging while it is off, on held-out seeds (adaptive-off-mode.toml).",
+        "six paper scenarios (experiments/strategies.toml; the paper batch's runs reused); from them the "
+        "activation rule's tables over the strategies, then adaptive CoMC with its default off mode "
+        "(strategies-adaptive.toml), every strategy on the peak and in 1A on held-out seeds "
+        "(adaptive-off-mode.toml) and adaptive CoMC handing over to virtual-platoon "
+        "(adaptive-handover.toml).",
         (
             Reuse("paper", "strategies", "*-s*"),
             *_batch("strategies"),
-            ("comc", "batch", "adaptive-off-mode", "--out", "{work}/adaptive-off-mode", "--jobs", "{jobs}",
-             "--no-progress"),
-            ("python", "scripts/strategies_results.py", "{work}/strategies", "--off-mode",
-             "{work}/adaptive-off-mode", "--out", "results/strategies"),
+            ("python", "scripts/strategies_results.py", "{work}/strategies", "--out", "results/strategies"),
+            *(
+                ("python", "scripts/adaptive_benefit.py", "--strategies", "results/strategies/comparison.csv",
+                 "--against", strategy)
+                for strategy in ("virtual-platoon", "fifo-optimal")
+            ),
+            *(
+                ("comc", "batch", name, "--out", f"{{work}}/{name}", "--jobs", "{jobs}", "--no-progress")
+                for name in ("strategies-adaptive", "adaptive-off-mode", "adaptive-handover")
+            ),
+            ("python", "scripts/strategies_results.py", "{work}/strategies", "{work}/strategies-adaptive",
+             "--off-mode", "{work}/adaptive-off-mode", "{work}/adaptive-handover",
+             "--out", "results/strategies"),
             ("python", "scripts/base_safety.py", "{work}/strategies", "--controller", "fifo-optimal",
              "--compare", "virtual-platoon", "base"),
             Publish("strategies", "strategies", ("fifo-optimal_safety.csv", "fifo-optimal_safety.md")),
@@ -267,8 +278,9 @@ STEPS: tuple[Step, ...] = (
             "- `fifo-optimal_safety.csv`, `.md`: every emergency brake of the fifo-optimal runs classed by",
             "  place, streams and lane changes (scripts/base_safety.py), and the counts by class for",
             "  virtual-platoon and base.",
-            "- `off_mode.csv`: adaptive CoMC with virtual-platoon off against virtual-platoon alone (1A,",
-            "  peak, seeds 301-305), its emergency brakes split by whether CoMC ran.",
+            "- `off_mode.csv`: every strategy on the peak and in 1A (seeds 301-305), and adaptive CoMC",
+            "  handing over to virtual-platoon and back on the peak, its emergency brakes split by whether",
+            "  CoMC ran.",
             "- The batch's report (Tables V and VI, Figs. 7-9, safety, fuel and CO2) of every strategy.",
         ),
     ),

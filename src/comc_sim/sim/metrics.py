@@ -181,6 +181,8 @@ class RunSummary(TypedDict, total=False):
     projection_steps: int
     mapping_swaps: int
     creep_stops: int
+    room_steps: int
+    approach_stops: int
     off_mode: str
     off_mode_waits: int
     courtesy_moved_vph: float

@@ -1,4 +1,7 @@
-"""The adaptive controller on the real SUMO (short horizons): loops, estimates, plan trace, off = base."""
+"""The adaptive controller on the real SUMO (short horizons): loops, estimates, plan trace, the off mode.
+
+Most of them run CoMC against uncontrolled merging (``off_mode = "base"``), as results/adaptive does.
+"""
 
 from __future__ import annotations
 
@@ -18,11 +21,13 @@ from comc_sim.sim.runner import simulate
 
 pytestmark = pytest.mark.integration
 
+UNCONTROLLED = [("adaptive.off_mode", "base")]
+
 
 @pytest.fixture(scope="module")
 def run_2c(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, object], pd.DataFrame, Path]:
     out = tmp_path_factory.mktemp("adaptive-2c")
-    sc = load_scenario("2C").with_duration(900.0)
+    sc = load_scenario("2C", overrides=UNCONTROLLED).with_duration(900.0)
     summary = simulate(sc, CONTROLLERS["comc"](sc, 2), 2, out)
     return summary, pd.read_parquet(out / "plan_trace.parquet"), out
 
@@ -82,7 +87,7 @@ def test_into_the_peak_it_plans_for_the_peak_demand(tmp_path: Path) -> None:
     32 vehicles were gated (hidden from CoMC) over the 3 h run before; the gate is gone, and the
     queue holds every ramp vehicle (docs/adaptive.md).
     """
-    sc = load_scenario("peak").with_duration(5400.0)
+    sc = load_scenario("peak", overrides=UNCONTROLLED).with_duration(5400.0)
     summary = simulate(sc, CONTROLLERS["comc"](sc, 3), 3, tmp_path)
     trace = pd.read_parquet(tmp_path / "plan_trace.parquet")
     on = trace[trace["mode"] == "active"].iloc[0]
@@ -91,6 +96,18 @@ def test_into_the_peak_it_plans_for_the_peak_demand(tmp_path: Path) -> None:
     assert "adaptive_gated" not in summary
     assert summary["queue_overflow"] == 0  # the queue passed the room once (33 of 32), never the ramp
     assert summary["collisions"] == 0 and summary["teleports"] == 0
+
+
+def test_by_default_virtual_platoon_merges_while_off_and_the_rule_compares_with_it() -> None:
+    """Virtual-platoon has less delay than CoMC in every Table IV scenario (results/strategies)."""
+    sc = load_scenario("2C")
+    assert sc.adaptive.off_mode == "virtual-platoon" and sc.adaptive.compare_with == "off-mode"
+    ctl = CONTROLLERS["comc"](sc, 1)
+    assert ctl.benefit.at(1800.0, 500.0) < 0  # type: ignore[attr-defined]
+    base = CONTROLLERS["comc"](load_scenario("2C", overrides=[("adaptive.compare_with", "base")]), 1)
+    assert base.benefit.at(1800.0, 500.0) > 100.0  # type: ignore[attr-defined]
+    with pytest.raises(ConfigError, match=r"'virtual-platoon': .*cav_share = 0.5.*off_mode = 'base'"):
+        CONTROLLERS["comc"](sc.with_cav_share(0.5), 1)
 
 
 def test_on_two_lanes_it_reads_a_loop_a_lane_and_runs_the_merge_lane_plan(tmp_path: Path) -> None:

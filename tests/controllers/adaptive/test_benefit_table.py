@@ -111,3 +111,22 @@ def test_a_multilane_table_is_made_from_a_map_with_no_benefit_where_comc_stalls_
     assert load_benefit(path).at(3800.0, 300.0) == pytest.approx(1.5)
     with pytest.raises(SystemExit, match="no map cells of behaviour 'calibrated' and variant 'x'"):
         map_benefit_table(cells, "calibrated", "x")
+
+
+def test_the_table_over_virtual_platoon_is_the_strategies_results() -> None:
+    """The shipped benefit-virtual-platoon.csv is virtual-platoon - comc-oracle of results/strategies."""
+    comparison = pd.read_csv(REPO / "results" / "strategies" / "comparison.csv")
+    shipped = REPO / "scenarios" / "adaptive" / "benefit-virtual-platoon.csv"
+    table = load_benefit(against="virtual-platoon")
+    delay = comparison.set_index(["scenario", "controller"])["overall_delay_s"]
+    expected_2c = delay[("2C", "virtual-platoon")] - delay[("2C", "comc-oracle")]
+    assert table.at(1800, 500) == pytest.approx(expected_2c, abs=2e-3)
+    assert benefit_table(comparison, against="virtual-platoon").equals(pd.read_csv(shipped))
+
+
+def test_a_table_over_a_strategy_names_its_delay_column(tmp_path: Path) -> None:
+    path = write(tmp_path, rows())  # base_delay_s: not a table over virtual-platoon
+    with pytest.raises(ConfigError, match=r"expected \[.*'virtual-platoon_delay_s', 'comc_delay_s'"):
+        load_benefit(path, against="virtual-platoon")
+    with pytest.raises(ConfigError, match=r"no benefit table over .platoon.*compare_with = .base."):
+        load_benefit(against="platoon")

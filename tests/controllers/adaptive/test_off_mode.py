@@ -29,8 +29,12 @@ def test_comc_appoints_only_once_the_strategy_is_done() -> None:
 
 @pytest.mark.slow
 def test_into_the_peak_the_strategy_hands_over_to_comc_safely(tmp_path: Path) -> None:
-    """The peak's seed 3 to 30 minutes into the peak demand, virtual-platoon merging while CoMC is off."""
-    sc = load_scenario("peak", overrides=[("adaptive.off_mode", "virtual-platoon")]).with_duration(5400.0)
+    """The peak's seed 3 to 30 minutes into the peak demand, virtual-platoon merging while CoMC is off.
+
+    The rule compares CoMC with uncontrolled merging (against virtual-platoon CoMC never switches on).
+    """
+    keys = [("adaptive.off_mode", "virtual-platoon"), ("adaptive.compare_with", "base")]
+    sc = load_scenario("peak", overrides=keys).with_duration(5400.0)
     summary = simulate(sc, CONTROLLERS["comc"](sc, 3), 3, tmp_path)
     assert summary["off_mode"] == "virtual-platoon" and summary["comc_active"] is True
     assert summary["collisions"] == 0 and summary["teleports"] == 0 and summary["emergency_brakes"] == 0

@@ -14,6 +14,7 @@ from comc_sim.controllers.pervehicle.profile import (
     follow_speed_mps,
     free_time_s,
     next_speed_mps,
+    queue_speed_mps,
     schedule_s,
 )
 
@@ -109,3 +110,17 @@ def test_clamp_and_follow_speed() -> None:
 
 def test_crossing_time() -> None:
     assert crossing_time_s(100.0, -390.0, -400.0, 20.0) == pytest.approx(99.5)
+
+
+@pytest.mark.parametrize("room_m, leader_mps", [(0.0, 0.0), (2.0, 0.0), (10.0, 0.0), (3.0, 2.0), (20.0, 6.0)])
+def test_queue_speed_keeps_the_time_gap_and_the_distance_to_brake_to_the_leader(
+    room_m: float, leader_mps: float
+) -> None:
+    v = queue_speed_mps(room_m, leader_mps, 0.9, 1.0)
+    assert v >= 0.0
+    assert 0.9 * v + (v**2 - leader_mps**2) / 2.0 == pytest.approx(room_m, abs=1e-9)
+
+
+def test_queue_speed_is_zero_without_room_behind_a_standing_leader() -> None:
+    assert queue_speed_mps(-1.0, 0.0, 0.9, 1.0) == 0.0
+    assert queue_speed_mps(0.0, 3.0, 0.9, 1.0) > 0.0  # a moving leader leaves its own braking distance

@@ -137,7 +137,7 @@ def test_creeping_up_to_a_standing_leader_is_stopped() -> None:
     sim.add("ramp.1", "ramp", -600.0 - PARAMS.length - 1.6, speed_mps=0.3)
     sim.fleet["ramp.1"].command_mps = 0.3
     sim.advance(ctl, 0.1)
-    assert sim.fleet["ramp.1"].command_mps == 0.0 and ctl.creep_stops == 1
+    assert sim.fleet["ramp.1"].command_mps == 0.0 and ctl.guard.creep_stops == 1
     sim.fleet["ramp.0"].command_mps = 10.0
     sim.advance(ctl, 1.0)
     assert sim.fleet["ramp.1"].command_mps is None  # its leader left: W99's again
@@ -176,3 +176,55 @@ def test_bad_keys_and_values_name_the_table_and_the_allowed_range() -> None:
     mixed = load_scenario("2C", overrides=[("adaptive.off_mode", "virtual-platoon")]).with_cav_share(0.5)
     with pytest.raises(ConfigError, match=r"'virtual-platoon': .*cav_share = 0.5.*off_mode = 'base'"):
         CONTROLLERS["comc"](mixed, 1)
+
+
+def test_the_through_lane_makes_room_for_a_ramp_vehicle_past_mp_until_it_has_merged() -> None:
+    sim, ctl = FakeFacade(), fifo()
+    ctl.start(sim)
+    sim.add("ramp.0", "ramp", -5.0)
+    sim.refuse_changes.add("ramp.0")
+    sim.advance(ctl, 1.5)
+    ramp_x = sim.fleet["ramp.0"].x_m
+    assert ramp_x > 15.0
+    sim.add("main.9", "main", ramp_x - 15.0, speed_mps=30.0)  # past the zone: not in the sequence
+    sim.fleet["main.9"].command_mps = 30.0
+    sim.advance(ctl, 0.1)
+    slowed = sim.fleet["main.9"].command_mps
+    assert slowed is not None and 30.0 - 0.1 * 1.0 - 1e-6 <= slowed < 30.0  # at most 1 m/s^2
+    assert sim.fleet["main.9"].capped and ctl.summary()["room_steps"] == 1
+    sim.refuse_changes.discard("ramp.0")
+    sim.fleet["main.9"].x_m += 100.0  # gone ahead: the gap behind is free
+    sim.advance(ctl, 0.5)
+    assert not sim.on_acceleration_lane("ramp.0")
+    assert sim.fleet["main.9"].command_mps is None and sim.fleet["main.9"].safe_speed  # W99's again
+
+
+def test_a_merge_needs_the_followers_closing_speed_shed_at_b_behind() -> None:
+    ctl = fifo()
+    # the gap a merger took ahead of a follower 2 m/s faster, at its whole W99 distance, and braked
+    # it at 9 m/s^2 (virtual-platoon, 1A, seed 305): now too short
+    need = ctl._gap_behind_m(21.62, 19.64)
+    assert need > 21.49
+    closing = (21.62 - 19.64) ** 2 / (2 * PARAMS.b)
+    step = PARAMS.cc1 * PARAMS.a_max * 0.1  # the follower's acceleration over the step to the change
+    assert need == pytest.approx(PARAMS.cc0 + PARAMS.cc1 * 21.62 + closing + 1.98 * 0.1 + step)
+    assert ctl._gap_behind_m(20.0, 25.0) == pytest.approx(PARAMS.cc0 + PARAMS.cc1 * 20.0 + step)
+
+
+def test_closing_on_a_standing_leader_stops_gently_behind_it() -> None:
+    sim, ctl = FakeFacade(), fifo()
+    ctl.start(sim)
+    sim.add("main.0", "main", -1500.0, speed_mps=0.0)  # a queue's last vehicle, beyond the zones
+    sim.fleet["main.0"].command_mps = 0.0  # standing (the test holds it)
+    sim.add("main.1", "main", -1500.0 - PARAMS.length - 6.0, speed_mps=3.0)
+    sim.fleet["main.1"].command_mps = 3.0  # W99 would go on at about 1 m/s^2 to CC0 + CC1 v
+    sim.advance(ctl, 0.2)  # found in the first step's sweep, commanded from the next
+    cmd = sim.fleet["main.1"].command_mps
+    assert cmd is not None and 3.0 - PARAMS.b * 0.1 - 1e-9 <= cmd < 3.0  # never braking harder than b
+    assert ctl.summary()["approach_stops"] == 1
+    sim.advance(ctl, 10.0)
+    stood = sim.fleet["main.0"].x_m - sim.fleet["main.1"].x_m - PARAMS.length
+    assert sim.fleet["main.1"].speed_mps < 0.01 and stood >= PARAMS.cc0 + 0.5 - 1e-6
+    sim.fleet["main.0"].command_mps = None  # the leader moves off
+    sim.advance(ctl, 0.5)
+    assert sim.fleet["main.1"].command_mps is None  # W99's again

@@ -25,17 +25,27 @@ BENEFIT_FILE = Path("adaptive") / "benefit.csv"
 """The measured benefit table, relative to the built-in scenario folder."""
 
 
-def benefit_file(lanes: int = 1) -> Path:
-    """The built-in benefit table of a freeway of ``lanes`` mainline lanes.
+def benefit_file(lanes: int = 1, against: str = "base") -> Path:
+    """The built-in benefit table of a freeway of ``lanes`` mainline lanes, over ``against``.
 
-    One lane: :data:`BENEFIT_FILE`, from the paper experiment; more: ``adaptive/benefit-<N>L.csv``,
-    from the benefit map measured on that many lanes (``scripts/adaptive_benefit.py --map``).
+    Over base, one lane: :data:`BENEFIT_FILE`, from the paper experiment; more:
+    ``adaptive/benefit-<N>L.csv``, from the benefit map measured on that many lanes
+    (``scripts/adaptive_benefit.py --map``). Over a per-vehicle strategy (one lane only):
+    ``adaptive/benefit-<strategy>.csv``, from the strategies' comparison (``--strategies``).
     """
-    name = BENEFIT_FILE if lanes == 1 else BENEFIT_FILE.with_name(f"benefit-{lanes}L.csv")
+    if against != "base":
+        name = BENEFIT_FILE.with_name(f"benefit-{against}.csv")
+    else:
+        name = BENEFIT_FILE if lanes == 1 else BENEFIT_FILE.with_name(f"benefit-{lanes}L.csv")
     return builtin_scenario_dir() / name
 
 BENEFIT_COLUMNS = ("scenario", "main_vph", "ramp_vph", "base_delay_s", "comc_delay_s", "benefit_s")
-"""Columns of the benefit table (flows in veh/h, overall delays in s; benefit = base - comc)."""
+"""Columns of the benefit table over base (flows in veh/h, overall delays in s; benefit = base - comc)."""
+
+
+def benefit_columns(against: str = "base") -> tuple[str, ...]:
+    """:data:`BENEFIT_COLUMNS` of a table over ``against``: its delay is ``<against>_delay_s``."""
+    return (*BENEFIT_COLUMNS[:3], f"{against}_delay_s", *BENEFIT_COLUMNS[4:])
 
 FLOW_RANGE_VPH = (1.0, 10000.0)
 """Allowed mainline and ramp flows of a grid point (veh/h)."""
@@ -85,14 +95,20 @@ def _number(path: Path, row: int, key: str, text: str, lo: float, hi: float, uni
     return value
 
 
-def load_benefit(path: Path | None = None, lanes: int = 1) -> BenefitMap:
-    """Read and validate a benefit table (:data:`BENEFIT_COLUMNS`); the built-in one of ``lanes`` by default.
+def load_benefit(path: Path | None = None, lanes: int = 1, against: str = "base") -> BenefitMap:
+    """Read and validate a benefit table over ``against`` (:func:`benefit_columns`), the built-in by default.
 
-    Every value in range, benefit_s = base_delay_s - comc_delay_s, and every (main, ramp) pair of
+    Every value in range, benefit_s = <against>_delay_s - comc_delay_s, and every (main, ramp) pair of
     at least a 2 x 2 grid present exactly once; a :class:`ConfigError` naming the file, row and key.
     """
     if path is None:
-        path = benefit_file(lanes)
+        path = benefit_file(lanes, against)
+        if against != "base" and not path.is_file():
+            raise ConfigError(
+                f"{path}: no benefit table over {against!r}, so the activation rule has nothing to read; "
+                "allowed [adaptive] compare_with = 'base', or write it (scripts/adaptive_benefit.py "
+                "--strategies)"
+            )
         if not path.is_file():
             raise ConfigError(
                 f"{path}: no benefit table measured on {lanes} mainline lanes, so the activation rule "
@@ -104,19 +120,21 @@ def load_benefit(path: Path | None = None, lanes: int = 1) -> BenefitMap:
             header = tuple(rows[0].keys()) if rows else ()
     except OSError as err:
         raise ConfigError(f"{path}: cannot read the benefit table ({err.strerror})") from err
-    if header != BENEFIT_COLUMNS:
-        raise ConfigError(f"{path}: columns {list(header)}; expected {list(BENEFIT_COLUMNS)}")
+    columns = benefit_columns(against)
+    if header != columns:
+        raise ConfigError(f"{path}: columns {list(header)}; expected {list(columns)}")
+    other = columns[3]
     cells: dict[tuple[float, float], float] = {}
     for k, row in enumerate(rows, start=2):  # row 1 is the header
         main = _number(path, k, "main_vph", row["main_vph"], *FLOW_RANGE_VPH, "veh/h")
         ramp = _number(path, k, "ramp_vph", row["ramp_vph"], *FLOW_RANGE_VPH, "veh/h")
-        base = _number(path, k, "base_delay_s", row["base_delay_s"], *DELAY_RANGE_S, "s")
+        base = _number(path, k, other, row[other], *DELAY_RANGE_S, "s")
         comc = _number(path, k, "comc_delay_s", row["comc_delay_s"], *DELAY_RANGE_S, "s")
         hi = DELAY_RANGE_S[1]
         benefit = _number(path, k, "benefit_s", row["benefit_s"], -hi, hi, "s")
         if abs(benefit - (base - comc)) > BENEFIT_TOLERANCE_S:
             raise ConfigError(
-                f"{path}: row {k}: benefit_s = {benefit:g} s is not base_delay_s - comc_delay_s = "
+                f"{path}: row {k}: benefit_s = {benefit:g} s is not {other} - comc_delay_s = "
                 f"{base - comc:g} s"
             )
         if (main, ramp) in cells:

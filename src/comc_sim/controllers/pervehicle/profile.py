@@ -154,6 +154,17 @@ def follow_speed_mps(
     return min(leader_mps + room_m / relax_s, shed)
 
 
+def queue_speed_mps(room_m: float, leader_mps: float, time_gap_s: float, decel_mps2: float) -> float:
+    """The fastest speed v that keeps a gap of CC0 + h v (+ a margin) behind a slow leader, braking at a.
+
+    The root of h v + (v^2 - v_l^2) / (2 a) = ``room_m`` (the gap less CC0 and the margin): from v
+    the follower can still brake to the leader's speed at ``decel_mps2`` within the room, keeping h v
+    (with a standing leader it stops at the margin).
+    """
+    room = max(0.0, room_m + leader_mps**2 / (2 * decel_mps2))
+    return decel_mps2 * (math.sqrt(time_gap_s**2 + 2 * room / decel_mps2) - time_gap_s)
+
+
 def crossing_time_s(now_s: float, x_m: float, point_m: float, speed_mps: float) -> float:
     """When a vehicle now at ``x_m`` passed ``point_m`` behind it, at its present speed (s)."""
     return now_s - (x_m - point_m) / max(speed_mps, 0.1) if math.isfinite(x_m) else now_s

@@ -7,8 +7,9 @@ it is done. Commanded speeds brake at most at :data:`COMMAND_DECEL_MPS2` and are
 only: W99 still follows the real leader and may brake harder than a command for it, as without one
 (:meth:`~comc_sim.controllers.base.Facade.cap_speed`). A ramp vehicle makes no lane change of its
 own before its merge; past MP it is asked to merge whenever CoMC's merge rules find the gap beside
-it free, and near the acceleration lane's end it is handed back to SUMO's own lane changing. Every
-uncommanded vehicle creeping up to a standing leader is stopped (:data:`CREEP_GAP_M`).
+it free, the through-lane vehicle behind it makes room, and near the acceleration lane's end it is
+handed back to SUMO's own lane changing. Every uncommanded vehicle of the corridor in a queue is
+kept off W99's last-moment braking and from creeping (:mod:`.guards`).
 """
 
 from __future__ import annotations
@@ -22,28 +23,20 @@ import pandas as pd
 from comc_sim.config import ConfigError
 from comc_sim.controllers.base import NO_NEEDS, Facade, LaneChanges, Role, SumoNeeds
 from comc_sim.controllers.comc.guards import merge_gap_ahead_m, merge_gap_m
-from comc_sim.controllers.pervehicle.profile import Bounds, crossing_time_s
+from comc_sim.controllers.pervehicle.guards import COMMAND_DECEL_MPS2, CREEP_MPS, QueueGuard
+from comc_sim.controllers.pervehicle.profile import Bounds, clamp_speed_mps, crossing_time_s, follow_speed_mps
 from comc_sim.planner.inputs import PlannerParams
 
-COMMAND_DECEL_MPS2 = 1.0
-"""The hardest braking a command asks for (m/s^2): CoMC's facilitator's default. Commands braking at
-the planner's b = 2.75 m/s^2 to follow a projection set off braking waves in which W99 followers ran
-into each other (virtual-platoon, 2C, seed 1, 900 s: 15 collisions, all between uncommanded
-mainline vehicles 330-400 m upstream of MP)."""
+PROJECTION_MARGIN_M = 3.0
+"""A gap kept by a speed command to a vehicle ahead (a projection, or a ramp vehicle waiting for its
+merge) is W99's following distance CC0 + CC1 v plus this (m): W99 itself follows about 3 m above it
+(cc2 = 8 m, SUMO-NOTES), and a ramp vehicle merges only with the whole following distance ahead and
+behind; at CC0 + CC1 v exactly, half the ramp vehicles waited for a gap to the lane's end
+(virtual-platoon, 2C, seed 1, 1800 s: 104 of 221)."""
 
-CREEP_PERIOD_S = 0.5
-"""How often standing queues are checked for creeping vehicles (s)."""
-
-CREEP_MPS = 1.0
-"""A vehicle slower than this behind a standing leader ... (m/s)"""
-
-CREEP_GAP_M = 0.5
-"""... within CC0 plus this is stopped by a speed command of 0 until its leader moves off (m), commanded
-or not. SUMO's
-W99 keeps creeping towards a standing leader below CC0 and at times touches it: a ramp queue behind
-the merge counted such contacts (fifo-optimal, 2C, seed 1, 1800 s: ramp.42 into ramp.41 at 0.3 m/s
-from 0.31 m; a commanded one, 1B, seed 10, main.397 into main.396 at 0.2 m/s). A CAV standing in a
-queue does not creep; CoMC's and ALINEA's queues are SUMO stops."""
+ROOM_RELAX_S = 2.0
+"""A through-lane vehicle making room for a ramp vehicle beside it closes the error of its gap in
+about this time (s; virtual-platoon's default ``gap_relax_s``)."""
 
 HAND_BACK_M = 80.0
 """A ramp vehicle still on the acceleration lane this far before its end is handed back to SUMO's own
@@ -95,14 +88,16 @@ class SequenceController:
         self._known: dict[str, Entry] = {}
         self._count = 0
         self._dt_s = 0.1
-        self._creep_held: set[str] = set()
-        self.creep_stops = 0
-        self._next_creep_s = 0.0
+        self.guard = QueueGuard(params, self._dt_s)
+        self._making_room: dict[str, str] = {}
+        """Through-lane vehicles slowed for a ramp vehicle past MP: follower -> ramp vehicle."""
+        self.room_steps = 0
 
     # ---- set-up and the step ---------------------------------------------------------------------
     def start(self, sim: Facade) -> None:
         """One mainline lane only, and the control points on the corridor."""
         self._dt_s = max(sim.step_length_s(), self.decision_period_s)
+        self.guard = QueueGuard(self.params, self._dt_s)
         geo = sim.geometry()
         if geo.multilane:
             raise ConfigError(
@@ -126,12 +121,13 @@ class SequenceController:
         """Forget who left, register who passed a control point, then command the sequence."""
         now = sim.time_s()
         for veh in sim.left():
-            self._creep_held.discard(veh)
+            self.guard.forget(veh)
             entry = self._known.get(veh)
             if entry is not None and not entry.done:
                 entry.done, entry.released_s = True, now
         if self.accepting:
             self._register(sim, now)
+        room = self._room_caps(sim)
         for index, entry in enumerate(self.order):
             if entry.done:
                 continue
@@ -143,59 +139,32 @@ class SequenceController:
                 self._release(sim, now, entry)
                 continue
             speed = self._command(sim, now, index, entry)
+            cap = room.pop(entry.veh, None)
+            if cap is not None:
+                speed = cap if speed is None else min(speed, cap)
             slow = speed is not None and sim.speed_mps(entry.veh) < CREEP_MPS
-            if slow and self._creeping(sim, entry.veh):  # a command does not keep W99 from creeping either
+            if slow and self.guard.creeping(sim, entry.veh):  # a command keeps W99 from creeping no more
                 speed = max(0.0, sim.speed_mps(entry.veh) - COMMAND_DECEL_MPS2 * self._dt_s)
             if speed is not None:
-                sim.set_speed(entry.veh, speed)
+                sim.set_speed(entry.veh, self.guard.cap_command(sim, entry.veh, speed))
                 entry.commanded = True
-                self._creep_held.discard(entry.veh)
+                self.guard.forget(entry.veh)
             elif entry.commanded:
                 sim.set_speed(entry.veh, None)
                 entry.commanded = False
+        for veh, cap in room.items():  # vehicles out of the sequence's hands
+            sim.set_speed(veh, cap)
+            self.guard.forget(veh)
+        commanded = lambda: {e.veh for e in self.order if e.commanded} | set(self._making_room)  # noqa: E731
+        self.guard.step(sim, now, room, commanded, self.excluded, lambda veh: self._let_go(sim, veh))
         while self.order and self.order[0].done and self._may_forget(self.order[0]):
             self.order.pop(0)
-        if now >= self._next_creep_s - 1e-9:
-            self._next_creep_s = now + CREEP_PERIOD_S
-            self._stop_creep(sim)
 
-    def _creeping(self, sim: Facade, veh: str) -> bool:
-        """Whether ``veh`` is within CC0 + :data:`CREEP_GAP_M` of a leader slower than :data:`CREEP_MPS`."""
-        found = sim.leader(veh)
-        if found is None or found[1] >= self.params.cc0 + CREEP_GAP_M:
-            return False
-        return sim.speed_mps(found[0]) < CREEP_MPS
-
-    def _stop_creep(self, sim: Facade) -> None:
-        """Stop every uncommanded vehicle creeping up to a standing leader; let go of those whose leader left.
-
-        All vehicles of the corridor, in the strategy's zones or not: a queue behind the merge may
-        reach back beyond them.
-        """
-        geo = sim.geometry()
-        commanded = {e.veh for e in self.order if e.commanded}
-        corridor = sim.lane_vehicles(0, -geo.upstream_m, geo.acc_lane_m + geo.downstream_m)
-        for veh in (*corridor, *sim.vehicles("ramp")):
-            if veh in commanded:
-                continue
-            held = veh in self._creep_held
-            if self.excluded(veh):  # another controller's (its commands stand)
-                self._creep_held.discard(veh)
-                continue
-            if not held and sim.speed_mps(veh) >= CREEP_MPS:
-                continue
-            creeping = self._creeping(sim, veh)
-            if creeping and not held:
-                sim.set_safe_speed(veh, True)  # stopped at its decel at the most
-                sim.set_speed(veh, 0.0)
-                self._creep_held.add(veh)
-                self.creep_stops += 1
-            elif held and not creeping:
-                sim.set_speed(veh, None)
-                self._creep_held.discard(veh)
-                entry = self._known.get(veh)
-                if entry is not None and not entry.done:
-                    sim.cap_speed(veh)
+    def _let_go(self, sim: Facade, veh: str) -> None:
+        """A creep stop of ``veh`` ended: back to the strategy's speed mode if it is in its hands."""
+        entry = self._known.get(veh)
+        if entry is not None and not entry.done:
+            sim.cap_speed(veh)
 
     # ---- the strategy's part ---------------------------------------------------------------------
     def _admit(self, sim: Facade, now: float, entry: Entry) -> None:
@@ -287,7 +256,69 @@ class SequenceController:
         v = sim.speed_mps(veh)
         if ahead is not None and ahead[1] < merge_gap_ahead_m(v, sim.speed_mps(ahead[0]), True, self.params):
             return False
-        return behind is None or behind[1] >= merge_gap_m(sim.speed_mps(behind[0]), v, True, self.params)
+        return behind is None or behind[1] >= self._gap_behind_m(sim.speed_mps(behind[0]), v)
+
+    def _gap_behind_m(self, follower_mps: float, veh_mps: float) -> float:
+        """The gap a merge needs behind: CoMC's late-merge gap, its closing speed shed by the follower alone.
+
+        The follower is W99, which does not know the merger will accelerate: closing in on a new
+        leader within CC0 + CC1 v plus the distance to shed the closing speed at b, W99 brakes at
+        d v^2 / 2 over what is left of it, and at 9 m/s^2 with nothing left. With CoMC's 2 b, a
+        ramp vehicle that merged into such a gap ahead of another that had merged and was
+        accelerating behind it braked that one at 9 m/s^2 (virtual-platoon, 1A, seed 305,
+        t = 1013.4 s). One step of closing and of the follower's acceleration is added: SUMO makes
+        the change in the next step.
+        """
+        p = self.params
+        closing = max(0.0, follower_mps - veh_mps)
+        step_m = (closing + p.cc1 * p.a_max) * self._dt_s
+        return merge_gap_m(follower_mps, veh_mps, True, p, leader_free=False) + step_m
+
+    def _room_caps(self, sim: Facade) -> dict[str, float]:
+        """Speed caps of the through-lane vehicles behind the sequence's ramp vehicles past MP, not merged.
+
+        Each keeps W99's following distance (plus :data:`PROJECTION_MARGIN_M`) to the ramp vehicle
+        beside it, braking at most at :data:`COMMAND_DECEL_MPS2`, as a virtual-platoon follower keeps
+        it to a projection, until the ramp vehicle has merged or is handed back (room also for those
+        handed back, standing at the lane's end, stopped the through lane behind them: virtual-platoon,
+        2C, seed 7, overall delay 115 s against 15 s, and a teleport). Without it a ramp vehicle that had
+        missed its turn stopped at the lane's end beside a through lane at 30 m/s and waited there
+        for SUMO's teleport (fifo-optimal, 2C, seed 1, t = 1839-2147 s), and the ramp vehicles
+        behind it queued.
+        """
+        p, caps = self.params, {}
+        wanted: dict[str, str] = {}
+        for entry in self.order:
+            ramp = entry.veh
+            x = sim.x_m(ramp) if entry.stream == "ramp" and not entry.done else math.nan
+            if not (math.isfinite(x) and x >= 0 and math.isnan(entry.merged_s)):
+                continue
+            _, behind = sim.through_lane_neighbours(ramp)
+            if behind is None or self.excluded(behind[0]) or behind[0] in wanted:
+                continue
+            veh, gap = behind
+            speed, lead_v = sim.speed_mps(veh), sim.speed_mps(ramp)
+            bounds = self.bounds(sim, veh)
+            target = follow_speed_mps(
+                gap, speed, lead_v, p.cc0 + PROJECTION_MARGIN_M, p.cc1, ROOM_RELAX_S, bounds.b_mps2
+            )
+            if target >= bounds.v_max_mps and veh not in self._making_room:
+                continue
+            wanted[veh] = ramp
+            caps[veh] = clamp_speed_mps(target, speed, self._dt_s, bounds)
+        for veh in set(self._making_room) - set(wanted):
+            self._making_room.pop(veh)
+            known = self._known.get(veh)
+            if math.isfinite(sim.x_m(veh)) and (known is None or known.done):
+                sim.set_speed(veh, None)
+                sim.set_safe_speed(veh, True)
+        for veh in set(wanted) - set(self._making_room):
+            known = self._known.get(veh)
+            if known is None or known.done:
+                sim.cap_speed(veh)
+        self._making_room = wanted
+        self.room_steps += len(caps)
+        return caps
 
     def _release(self, sim: Facade, now: float, entry: Entry) -> None:
         """Back to SUMO's own driving: no speed command, its own lane changes."""
@@ -316,5 +347,7 @@ class SequenceController:
             "sequenced": len(self.log),
             "sequence_late_merges": sum(e.late_merge for e in ramp),
             "sequence_merged": sum(not math.isnan(e.merged_s) for e in ramp),
-            "creep_stops": self.creep_stops,
+            "creep_stops": self.guard.creep_stops,
+            "room_steps": self.room_steps,
+            "approach_stops": self.guard.approach_stops,
         }

@@ -20,15 +20,9 @@ import math
 
 from comc_sim.controllers.base import Facade
 from comc_sim.controllers.pervehicle.profile import clamp_speed_mps, follow_speed_mps
-from comc_sim.controllers.pervehicle.sequence import Entry, SequenceController
+from comc_sim.controllers.pervehicle.sequence import PROJECTION_MARGIN_M, Entry, SequenceController
 from comc_sim.corridor.controller_specs import VirtualPlatoonSpec
 from comc_sim.planner.inputs import PlannerParams
-
-PROJECTION_MARGIN_M = 3.0
-"""The gap kept to a projection is W99's following distance CC0 + CC1 v plus this (m): W99 itself
-follows about 3 m above it (cc2 = 8 m, SUMO-NOTES), and a ramp vehicle merges only with the whole
-following distance ahead and behind; at CC0 + CC1 v exactly, half the ramp vehicles waited for a
-gap to the lane's end (2C, seed 1, 1800 s: 104 of 221)."""
 
 
 class VirtualPlatoonController(SequenceController):
