@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import math
+from pathlib import Path
+
 import pandas as pd
 import pytest
 
 from comc_sim.experiments.strategies_results import best_table, comparison_table
+from script_loader import load_script
 
 
 def runs() -> pd.DataFrame:
@@ -38,3 +42,12 @@ def test_best_names_the_best_of_each_kind() -> None:
     assert best["best"] == "virtual-platoon" and best["best_overall_delay_s"] == pytest.approx(5.0)
     assert best["best_flow_level"] == "comc-oracle" and best["flow_level_delay_s"] == pytest.approx(8.0)
     assert best["best_per_vehicle"] == "virtual-platoon"
+
+
+def test_the_script_names_a_folder_without_runs_and_marks_a_missing_reference(tmp_path: Path) -> None:
+    script = load_script("strategies_results")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(SystemExit, match="empty: no completed runs"):
+        script.load_batches([tmp_path / "empty"])
+    assert script.versus(12.0, 10.0) == "+20.0 %"
+    assert script.versus(12.0, math.nan) == "-"  # a batch without virtual-platoon alone

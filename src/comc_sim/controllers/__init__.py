@@ -80,14 +80,11 @@ def _comc(scenario: RunScenario, seed: int) -> Controller:
         main = mean_flow_vph(d.main_profile, d.main_vph, t0, t1)
         return main, mean_flow_vph(d.ramp_profile, d.ramp_vph, t0, t1)
 
-    from comc_sim.controllers.adaptive.activation import load_benefit
-
-    params, lanes = scenario.planner_params(), scenario.network.main_lanes
-    off_mode = _off_mode(scenario, seed)
-    benefit = load_benefit(lanes=lanes, against=scenario.adaptive.benefit_against)
+    params = scenario.planner_params()
     return AdaptiveCoMCController(
         params, seed, scenario.comc, scenario.adaptive, _variant(scenario), scenario.run.border_m, demanded,
-        benefit=benefit, main_lanes=lanes, upstream_m=scenario.network.upstream_m, off_mode=off_mode,
+        main_lanes=scenario.network.main_lanes, upstream_m=scenario.network.upstream_m,
+        off_mode=_off_mode(scenario, seed),
     )  # fmt: skip
 
 

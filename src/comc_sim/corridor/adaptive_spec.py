@@ -95,11 +95,6 @@ class AdaptiveSpec:
     delay (the benefit table of ``off_mode``), or ``base``, uncontrolled merging's (the table of
     ``base``, whatever merges while CoMC is off)."""
 
-    @property
-    def benefit_against(self) -> str:
-        """The controller whose measured delay the activation rule's benefit is over."""
-        return self.off_mode if self.compare_with == "off-mode" else "base"
-
     def validate(self) -> None:
         """Hysteresis the right way round; windows that hold at least one loop interval; a known off mode."""
         if self.off_mode not in OFF_MODES:

@@ -173,6 +173,8 @@ def test_bad_keys_and_values_name_the_table_and_the_allowed_range() -> None:
         load_scenario("2C", overrides=[("virtual_platoon.gap_relax_s", 0.0)])
     with pytest.raises(ConfigError, match=r"off_mode = 'platoon'; allowed base, virtual-platoon, fifo"):
         load_scenario("2C", overrides=[("adaptive.off_mode", "platoon")])
+    with pytest.raises(ConfigError, match=r"compare_with = 'alinea'; allowed off-mode, base"):
+        load_scenario("2C", overrides=[("adaptive.compare_with", "alinea")])
     mixed = load_scenario("2C", overrides=[("adaptive.off_mode", "virtual-platoon")]).with_cav_share(0.5)
     with pytest.raises(ConfigError, match=r"'virtual-platoon': .*cav_share = 0.5.*off_mode = 'base'"):
         CONTROLLERS["comc"](mixed, 1)
@@ -228,3 +230,18 @@ def test_closing_on_a_standing_leader_stops_gently_behind_it() -> None:
     sim.fleet["main.0"].command_mps = None  # the leader moves off
     sim.advance(ctl, 0.5)
     assert sim.fleet["main.1"].command_mps is None  # W99's again
+
+
+def test_a_vehicle_another_controller_takes_over_is_no_longer_capped() -> None:
+    sim, ctl = FakeFacade(), fifo()
+    ctl.start(sim)
+    sim.add("main.0", "main", -1500.0, speed_mps=0.0)
+    sim.fleet["main.0"].command_mps = 0.0
+    sim.add("main.1", "main", -1500.0 - PARAMS.length - 6.0, speed_mps=3.0)
+    sim.fleet["main.1"].command_mps = 3.0
+    sim.advance(ctl, 0.2)
+    assert "main.1" in ctl.guard.approaching
+    ctl.excluded = lambda veh: veh == "main.1"  # adaptive CoMC's now (a facilitator, a member)
+    sim.fleet["main.1"].command_mps = 2.5  # its command
+    sim.advance(ctl, 0.1)
+    assert "main.1" not in ctl.guard.approaching and sim.fleet["main.1"].command_mps == 2.5

@@ -110,14 +110,17 @@ class AdaptiveCoMCController:
         """``demand_vph(t0, t1)``: the demanded (main, ramp) flows over [t0, t1), for the trace only.
 
         They are written to the plan trace beside the estimates and never read by a decision.
-        ``benefit``: the activation rule's measured map (the built-in table of ``main_lanes`` lanes by
-        default). ``main_lanes`` > 1: one mainline loop a lane, ``ENTRY_CLEAR_M`` after the entry
-        ``upstream_m`` upstream of MP (the one-lane loop's ``main_loop_x_m`` is not used).
+        ``benefit``: the activation rule's measured map (by default the built-in table of
+        ``main_lanes`` lanes over what merges while CoMC is off: ``off_mode``'s strategy if
+        ``spec.compare_with`` is ``off-mode``, else base). ``main_lanes`` > 1: one mainline loop a
+        lane, ``ENTRY_CLEAR_M`` after the entry ``upstream_m`` upstream of MP (the one-lane loop's
+        ``main_loop_x_m`` is not used).
         ``off_mode``: the per-vehicle strategy that merges while CoMC is off (None: SUMO's merging).
         """
         self.params, self.seed, self.settings, self.spec = params, seed, settings, spec
         self.variant: Variant = variant
-        self.benefit = benefit or load_benefit(lanes=main_lanes)
+        over = off_mode.strategy.name if off_mode is not None and spec.compare_with == "off-mode" else "base"
+        self.benefit = benefit or load_benefit(lanes=main_lanes, against=over)
         self.border_m = border_m
         self.decision_period_s = 0.1
         self.main_lanes = main_lanes

@@ -1,9 +1,10 @@
-"""Guards for the vehicles a per-vehicle strategy does not command: no creeping, no late braking in queues.
+"""Guards for the vehicles of a per-vehicle strategy's corridor: no creeping, no late braking in queues.
 
 Every vehicle of the corridor (in the strategy's zones or not: a queue behind the merge may reach
-back beyond them) that no controller commands is watched every :data:`CREEP_PERIOD_S`: one closing
-on a slow leader is capped at the speed from which it still keeps W99's following distance
-(:data:`APPROACH_MPS`), one creeping up to a standing leader is stopped (:data:`CREEP_GAP_M`).
+back beyond them) that no other controller drives is watched every :data:`CREEP_PERIOD_S`: one
+closing on a slow leader is capped at the speed from which it still keeps W99's following distance
+(:data:`APPROACH_MPS`; the strategy's own commands take the cap too), one creeping up to a standing
+leader is stopped (:data:`CREEP_GAP_M`; the strategy stops its commanded vehicles itself).
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ ramp.42 into ramp.41 at 0.3 m/s from 0.31 m; a commanded one, 1B, seed 10, main.
 at 0.2 m/s). A CAV standing in a queue does not creep; CoMC's and ALINEA's queues are SUMO stops."""
 
 APPROACH_MPS = 8.0
-"""An uncommanded vehicle slower than this closing on a leader slower than this (a queue) is capped
+"""A vehicle slower than this closing on a leader slower than this (a queue) is capped
 at the speed from which braking at :data:`COMMAND_DECEL_MPS2` keeps CC0 + CC1 v + :data:`CREEP_GAP_M`
 to it, or stops there behind a standing one (:func:`.profile.queue_speed_mps`; each step braking at
 most at b for it) (m/s). W99 approaches a slow leader at about 1 m/s^2 until the gap is down to
@@ -63,8 +64,13 @@ class QueueGuard:
         self._next_s = 0.0
 
     def forget(self, veh: str) -> None:
-        """A vehicle left, or a controller commands it from now on."""
+        """A vehicle the strategy commands from now on: no creep stop (its commands stop it)."""
         self.creep_held.discard(veh)
+
+    def left(self, veh: str) -> None:
+        """A vehicle left, or SUMO began to teleport it (the runner gave it back to SUMO's driving)."""
+        self.creep_held.discard(veh)
+        self.approaching.discard(veh)
 
     def creeping(self, sim: Facade, veh: str) -> bool:
         """Whether ``veh`` is within CC0 + :data:`CREEP_GAP_M` of a leader slower than :data:`CREEP_MPS`."""
@@ -77,19 +83,17 @@ class QueueGuard:
         self,
         sim: Facade,
         now: float,
-        room: dict[str, float],
         commanded: Callable[[], set[str]],
         excluded: Callable[[str], bool],
         let_go: Callable[[str], None],
     ) -> None:
         """Cap the vehicles behind slow leaders; every :data:`CREEP_PERIOD_S`, look for new ones.
 
-        ``room``: this step's caps of through-lane vehicles making room for a merge (kept as the
-        lower); ``commanded()``: the vehicles a strategy commands now (never guarded);
-        ``excluded``: another controller's; ``let_go(veh)``: a creep stop ended (the strategy may
-        take the vehicle back).
+        ``commanded()``: the vehicles the strategy commands now (it caps them itself,
+        :meth:`cap_command`); ``excluded``: another controller's (never commanded here);
+        ``let_go(veh)``: a creep stop ended (the strategy may take the vehicle back).
         """
-        self._cap_approaches(sim, room, commanded())
+        self._cap_approaches(sim, commanded(), excluded)
         if now < self._next_s - 1e-9:
             return
         self._next_s = now + CREEP_PERIOD_S
@@ -113,12 +117,12 @@ class QueueGuard:
         (the strategy stops its own).
         """
         for veh in vehicles:
-            if veh in self.approaching:
-                continue
-            held = veh in self.creep_held
             if excluded(veh):  # another controller's (its commands stand)
                 self.creep_held.discard(veh)
                 continue
+            if veh in self.approaching:
+                continue
+            held = veh in self.creep_held
             speed = sim.speed_mps(veh)
             if not held and CREEP_MPS <= speed < APPROACH_MPS:
                 if self._queue_speed_mps(sim, veh, lookahead_s=CREEP_PERIOD_S) < speed:
@@ -147,24 +151,27 @@ class QueueGuard:
         gap = found[1] - p.cc0 - CREEP_GAP_M - max(0.0, v - lead_v) * lookahead_s
         return queue_speed_mps(gap, lead_v, p.cc1, COMMAND_DECEL_MPS2)
 
-    def _cap_approaches(self, sim: Facade, room: dict[str, float], commanded: set[str]) -> None:
-        """Command the vehicles capped behind a slow leader; let go of those whose leader left or sped up."""
-        self.approaching = {veh for veh in self.approaching if math.isfinite(sim.x_m(veh))}
+    def _cap_approaches(self, sim: Facade, commanded: set[str], excluded: Callable[[str], bool]) -> None:
+        """Command the vehicles capped behind a slow leader; let go of those whose leader left or sped up.
+
+        One another controller took over in the meantime is dropped without a command.
+        """
+        self.approaching = {v for v in self.approaching if math.isfinite(sim.x_m(v)) and not excluded(v)}
         for veh in list(self.approaching):
             target = self._queue_speed_mps(sim, veh)
             if target > sim.speed_mps(veh) + APPROACH_RELEASE_MPS:  # W99's own speed is the lower
                 self.approaching.discard(veh)
-                if veh not in room and veh not in commanded:
+                if veh not in commanded:
                     sim.set_speed(veh, None)
             elif veh not in commanded:  # (the strategy caps its own: cap_command)
-                sim.set_speed(veh, self._capped(sim, veh, target, room.get(veh, math.inf)))
+                sim.set_speed(veh, self._capped(sim, veh, target))
 
     def cap_command(self, sim: Facade, veh: str, speed_mps: float) -> float:
         """A strategy's command for ``veh``, capped if it is closing on a slow leader."""
         if veh not in self.approaching:
             return speed_mps
-        return min(speed_mps, self._capped(sim, veh, self._queue_speed_mps(sim, veh), math.inf))
+        return min(speed_mps, self._capped(sim, veh, self._queue_speed_mps(sim, veh)))
 
-    def _capped(self, sim: Facade, veh: str, target_mps: float, cap_mps: float) -> float:
-        """The lower of the queue speed and a cap, never braking harder than b for it (whatever the mode)."""
-        return max(min(target_mps, cap_mps), sim.speed_mps(veh) - self.params.b * self.dt_s)
+    def _capped(self, sim: Facade, veh: str, target_mps: float) -> float:
+        """The queue speed, never braking harder than b for it (whatever the speed mode)."""
+        return max(target_mps, sim.speed_mps(veh) - self.params.b * self.dt_s)

@@ -121,7 +121,8 @@ class SequenceController:
         """Forget who left, register who passed a control point, then command the sequence."""
         now = sim.time_s()
         for veh in sim.left():
-            self.guard.forget(veh)
+            self.guard.left(veh)
+            self._making_room.pop(veh, None)
             entry = self._known.get(veh)
             if entry is not None and not entry.done:
                 entry.done, entry.released_s = True, now
@@ -153,10 +154,13 @@ class SequenceController:
                 sim.set_speed(entry.veh, None)
                 entry.commanded = False
         for veh, cap in room.items():  # vehicles out of the sequence's hands
-            sim.set_speed(veh, cap)
+            sim.set_speed(veh, self.guard.cap_command(sim, veh, cap))
             self.guard.forget(veh)
-        commanded = lambda: {e.veh for e in self.order if e.commanded} | set(self._making_room)  # noqa: E731
-        self.guard.step(sim, now, room, commanded, self.excluded, lambda veh: self._let_go(sim, veh))
+
+        def commanded() -> set[str]:
+            return {e.veh for e in self.order if e.commanded} | set(self._making_room)
+
+        self.guard.step(sim, now, commanded, self.excluded, lambda veh: self._let_go(sim, veh))
         while self.order and self.order[0].done and self._may_forget(self.order[0]):
             self.order.pop(0)
 
@@ -221,9 +225,9 @@ class SequenceController:
     def _merge(self, sim: Facade, now: float, entry: Entry) -> None:
         """A ramp vehicle past MP: ask for its merge, for one step, whenever the through lane's gap is free.
 
-        Free by CoMC's rules for a late merger: the whole W99 following distance behind
-        (:func:`~comc_sim.controllers.comc.guards.merge_gap_m`) and ahead, closing speeds shed at b
-        (:func:`~comc_sim.controllers.comc.guards.merge_gap_ahead_m`). With half of it, W99
+        Free by CoMC's rules for a late merger: the whole W99 following distance ahead, closing
+        speed shed at b (:func:`~comc_sim.controllers.comc.guards.merge_gap_ahead_m`), and behind
+        (:meth:`_gap_behind_m`). With half of it, W99
         followers braked at 9 m/s^2 behind ramp vehicles that merged just ahead of them
         (fifo-optimal, 2C, seed 1, 1800 s); with SUMO's own gap rules (a standing request in the
         courteous mode) ramp vehicles waited beside the gaps made for them: 8 of 49 in 400 s reached
@@ -286,7 +290,7 @@ class SequenceController:
         for SUMO's teleport (fifo-optimal, 2C, seed 1, t = 1839-2147 s), and the ramp vehicles
         behind it queued.
         """
-        p, caps = self.params, {}
+        p, caps = self.params, dict[str, float]()
         wanted: dict[str, str] = {}
         for entry in self.order:
             ramp = entry.veh
@@ -294,7 +298,7 @@ class SequenceController:
             if not (math.isfinite(x) and x >= 0 and math.isnan(entry.merged_s)):
                 continue
             _, behind = sim.through_lane_neighbours(ramp)
-            if behind is None or self.excluded(behind[0]) or behind[0] in wanted:
+            if behind is None or self.excluded(behind[0]):
                 continue
             veh, gap = behind
             speed, lead_v = sim.speed_mps(veh), sim.speed_mps(ramp)
@@ -304,8 +308,9 @@ class SequenceController:
             )
             if target >= bounds.v_max_mps and veh not in self._making_room:
                 continue
-            wanted[veh] = ramp
-            caps[veh] = clamp_speed_mps(target, speed, self._dt_s, bounds)
+            cap = clamp_speed_mps(target, speed, self._dt_s, bounds)
+            if cap < caps.get(veh, math.inf):  # behind two of them: room for the nearer one too
+                wanted[veh], caps[veh] = ramp, cap
         for veh in set(self._making_room) - set(wanted):
             self._making_room.pop(veh)
             known = self._known.get(veh)

@@ -9,7 +9,7 @@ projection with the constant-time-gap law in speed form (:func:`.profile.follow_
 the acceleration bounds of one step; a vehicle whose neighbour in the mapping is of its own road
 follows it as its real leader, uncommanded. The ramp vehicle asks for its merge at MP; once it is on
 the through lane it is a real leader, and both are handed back to SUMO. Commands brake at most at
-:data:`.sequence.COMMAND_DECEL_MPS2`; a follower that cannot stay behind its projection and passes
+:data:`.guards.COMMAND_DECEL_MPS2`; a follower that cannot stay behind its projection and passes
 it swaps places with it in the mapping (the other then follows its projection), so nobody brakes
 hard or stops for a projection.
 """
