@@ -2,7 +2,7 @@
 
 Both replay the same ``sumo.sumocfg`` (same demand, seed and SUMO outputs); the ratio is the cost of
 the Python runner, its controller hook and the derived tables. Targets: the base case at
-most 1.15 on 7200 s and 1.3 on shorter runs, CoMC (``--controller comc``; the replay is the same
+most 1.15 on 7200 s and 1.3 on shorter runs, CoMC (``--controller comc-oracle``; the replay is the same
 uncontrolled demand) 1.3 on 7200 s; peak memory at most twice the bare ``sumo``'s. For reference it
 also times libsumo advancing the same configuration in one ``simulationStep`` call (no Python loop,
 no tables): the part of the ratio that is libsumo itself; and the same after importing pandas and

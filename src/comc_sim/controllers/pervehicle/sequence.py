@@ -258,9 +258,15 @@ class SequenceController:
         """Whether the through lane beside ``veh`` has CoMC's merge gaps ahead and behind."""
         ahead, behind = sim.through_lane_neighbours(veh)
         v = sim.speed_mps(veh)
-        if ahead is not None and ahead[1] < merge_gap_ahead_m(v, sim.speed_mps(ahead[0]), True, self.params):
+        if not self._free_ahead(sim, ahead, v):
             return False
         return behind is None or behind[1] >= self._gap_behind_m(sim.speed_mps(behind[0]), v)
+
+    def _free_ahead(self, sim: Facade, ahead: tuple[str, float] | None, veh_mps: float) -> bool:
+        """Whether the through-lane gap ahead of a ramp vehicle is CoMC's merge gap ahead."""
+        if ahead is None:
+            return True
+        return ahead[1] >= merge_gap_ahead_m(veh_mps, sim.speed_mps(ahead[0]), True, self.params)
 
     def _gap_behind_m(self, follower_mps: float, veh_mps: float) -> float:
         """The gap a merge needs behind: CoMC's late-merge gap, its closing speed shed by the follower alone.
@@ -288,7 +294,9 @@ class SequenceController:
         2C, seed 7, overall delay 115 s against 15 s, and a teleport). Without it a ramp vehicle that had
         missed its turn stopped at the lane's end beside a through lane at 30 m/s and waited there
         for SUMO's teleport (fifo-optimal, 2C, seed 1, t = 1839-2147 s), and the ramp vehicles
-        behind it queued.
+        behind it queued. Only while the gap ahead of the ramp vehicle is free: room behind one that
+        cannot merge for the vehicle ahead held through-lane vehicles each for the ramp vehicle beside
+        it, standing, until SUMO's teleport (virtual-platoon, 1B, seed 1, t = 4240-4543 s).
         """
         p, caps = self.params, dict[str, float]()
         wanted: dict[str, str] = {}
@@ -297,8 +305,10 @@ class SequenceController:
             x = sim.x_m(ramp) if entry.stream == "ramp" and not entry.done else math.nan
             if not (math.isfinite(x) and x >= 0 and math.isnan(entry.merged_s)):
                 continue
-            _, behind = sim.through_lane_neighbours(ramp)
+            ahead, behind = sim.through_lane_neighbours(ramp)
             if behind is None or self.excluded(behind[0]):
+                continue
+            if not self._free_ahead(sim, ahead, sim.speed_mps(ramp)):
                 continue
             veh, gap = behind
             speed, lead_v = sim.speed_mps(veh), sim.speed_mps(ramp)
