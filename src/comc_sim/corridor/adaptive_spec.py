@@ -89,7 +89,7 @@ class AdaptiveSpec:
     (docs/strategies.md), which needs a corridor of CAVs on one mainline lane, or ``base``, SUMO's
     own merging (set it for mixed traffic and more lanes). ``virtual-platoon`` by the measurements:
     on the paper's corridor it has the least delay of every strategy in all six scenarios
-    (results/strategies), where ``base`` has 41 % more in 1A and emergency brakes."""
+    (results/strategies), where ``base`` has 44 % more in 1A and emergency brakes."""
     compare_with: str = "off-mode"
     """What the activation rule's predicted benefit is over: ``off-mode``, the off mode's measured
     delay (the benefit table of ``off_mode``), or ``base``, uncontrolled merging's (the table of

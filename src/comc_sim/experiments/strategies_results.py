@@ -2,7 +2,7 @@
 
 Reads the runs of one or more batches (``experiments/strategies.toml`` and the others of the
 strategies step): every strategy in the six paper scenarios, the same seeds; a run made with a
-batch axis is labelled with it (``peak-compare_with=base``), so that it is a scenario of its own.
+batch axis is a scenario of its own (``peak-compare_with=base``, as the batch report labels it).
 Pure pandas over the runs' summaries (and, for adaptive CoMC, its plan trace and ``sumo.log``, to
 tell the emergency brakes while CoMC ran from those while its off mode did).
 """
@@ -57,8 +57,6 @@ def load_strategy_runs(batch: Path) -> pd.DataFrame:
     runs = load_runs(batch)
     if runs.empty:
         return runs
-    with_axes = runs["axes"].astype(str) != ""
-    runs.loc[with_axes, "scenario"] = runs.loc[with_axes, "scenario"] + "-" + runs.loc[with_axes, "axes"]
     on: list[float] = []
     off: list[float] = []
     for _, run in runs.iterrows():
