@@ -89,15 +89,15 @@ class SequenceController:
         self._count = 0
         self._dt_s = 0.1
         self.guard = QueueGuard(params, self._dt_s)
-        self._making_room: dict[str, str] = {}
-        """Through-lane vehicles slowed for a ramp vehicle past MP: follower -> ramp vehicle."""
+        self._making_room: set[str] = set()
+        """Through-lane vehicles slowed for a ramp vehicle past MP."""
         self.room_steps = 0
 
     # ---- set-up and the step ---------------------------------------------------------------------
     def start(self, sim: Facade) -> None:
         """One mainline lane only, and the control points on the corridor."""
         self._dt_s = max(sim.step_length_s(), self.decision_period_s)
-        self.guard = QueueGuard(self.params, self._dt_s)
+        self.guard.dt_s = self._dt_s
         geo = sim.geometry()
         if geo.multilane:
             raise ConfigError(
@@ -122,7 +122,7 @@ class SequenceController:
         now = sim.time_s()
         for veh in sim.left():
             self.guard.left(veh)
-            self._making_room.pop(veh, None)
+            self._making_room.discard(veh)
             entry = self._known.get(veh)
             if entry is not None and not entry.done:
                 entry.done, entry.released_s = True, now
@@ -158,7 +158,7 @@ class SequenceController:
             self.guard.forget(veh)
 
         def commanded() -> set[str]:
-            return {e.veh for e in self.order if e.commanded} | set(self._making_room)
+            return {e.veh for e in self.order if e.commanded} | self._making_room
 
         self.guard.step(sim, now, commanded, self.excluded, lambda veh: self._let_go(sim, veh))
         while self.order and self.order[0].done and self._may_forget(self.order[0]):
@@ -299,7 +299,6 @@ class SequenceController:
         it, standing, until SUMO's teleport (virtual-platoon, 1B, seed 1, t = 4240-4543 s).
         """
         p, caps = self.params, dict[str, float]()
-        wanted: dict[str, str] = {}
         for entry in self.order:
             ramp = entry.veh
             x = sim.x_m(ramp) if entry.stream == "ramp" and not entry.done else math.nan
@@ -320,18 +319,17 @@ class SequenceController:
                 continue
             cap = clamp_speed_mps(target, speed, self._dt_s, bounds)
             if cap < caps.get(veh, math.inf):  # behind two of them: room for the nearer one too
-                wanted[veh], caps[veh] = ramp, cap
-        for veh in set(self._making_room) - set(wanted):
-            self._making_room.pop(veh)
+                caps[veh] = cap
+        for veh in self._making_room - set(caps):
             known = self._known.get(veh)
             if math.isfinite(sim.x_m(veh)) and (known is None or known.done):
                 sim.set_speed(veh, None)
                 sim.set_safe_speed(veh, True)
-        for veh in set(wanted) - set(self._making_room):
+        for veh in set(caps) - self._making_room:
             known = self._known.get(veh)
             if known is None or known.done:
                 sim.cap_speed(veh)
-        self._making_room = wanted
+        self._making_room = set(caps)
         self.room_steps += len(caps)
         return caps
 
