@@ -182,6 +182,7 @@ class RunSummary(TypedDict, total=False):
     mapping_swaps: int
     creep_stops: int
     room_steps: int
+    stranded_rooms: int
     approach_stops: int
     off_mode: str
     off_mode_waits: int

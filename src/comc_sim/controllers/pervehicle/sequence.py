@@ -42,6 +42,10 @@ HAND_BACK_M = 80.0
 """A ramp vehicle still on the acceleration lane this far before its end is handed back to SUMO's own
 lane changing (counted as a late merge) (m): LC2013 then merges it as in the base case."""
 
+STRANDED_SEARCH_M = 500.0
+"""The through lane is searched this far behind a stranded ramp vehicle for one that can stop short of
+it braking at :data:`COMMAND_DECEL_MPS2` (m): from 30 m/s that takes 450 m."""
+
 
 @dataclass
 class Entry:
@@ -92,6 +96,12 @@ class SequenceController:
         self._making_room: set[str] = set()
         """Through-lane vehicles slowed for a ramp vehicle past MP."""
         self.room_steps = 0
+        self._late: list[str] = []
+        """Ramp vehicles handed back, while on the acceleration lane."""
+        self._stranded: tuple[str, str] | None = None
+        """(stranded ramp vehicle, the through-lane vehicle stopping for it)."""
+        self._asked_stranded: set[str] = set()
+        self.stranded_rooms = 0
 
     # ---- set-up and the step ---------------------------------------------------------------------
     def start(self, sim: Facade) -> None:
@@ -247,6 +257,7 @@ class SequenceController:
         if x >= sim.geometry().acc_lane_m - HAND_BACK_M:
             entry.late_merge = True
             self._release(sim, now, entry)
+            self._late.append(veh)
             return
         if self._gap_free(sim, veh):
             if not entry.asked_merge:
@@ -320,6 +331,7 @@ class SequenceController:
             cap = clamp_speed_mps(target, speed, self._dt_s, bounds)
             if cap < caps.get(veh, math.inf):  # behind two of them: room for the nearer one too
                 caps[veh] = cap
+        self._stranded_room(sim, caps)
         for veh in self._making_room - set(caps):
             known = self._known.get(veh)
             if math.isfinite(sim.x_m(veh)) and (known is None or known.done):
@@ -332,6 +344,62 @@ class SequenceController:
         self._making_room = set(caps)
         self.room_steps += len(caps)
         return caps
+
+    def _stranded_room(self, sim: Facade, caps: dict[str, float]) -> None:
+        """A stop for the handed-back ramp vehicle standing at the acceleration lane's end, and its merge.
+
+        LC2013's followers did not let it in beside a through lane flowing at 20 m/s: it stood there
+        until SUMO's teleport (fifo-optimal, 1C, seed 10, t = 6255-6562 s; 2C, seeds 1, 3, 5), and
+        the handed-back vehicles that stood at the lane's end in 2C stood there for 46-88 s (median of
+        a run). The nearest through-lane vehicle behind it that can stop short of it (W99's following
+        distance plus :data:`PROJECTION_MARGIN_M`) braking at :data:`COMMAND_DECEL_MPS2` is slowed to
+        stop there, and keeps slowing until the ramp vehicle has merged or it has passed; the vehicles
+        nearer, that cannot, drive by. The ramp vehicle is asked to merge whenever CoMC's merge rules
+        find its gaps free, as before hand-back; usually the follower has slowed enough before it
+        stops. Only the vehicle at the lane's end: the next one moves up after it has merged.
+        """
+        for veh in self._late:
+            if not (math.isfinite(sim.x_m(veh)) and sim.on_acceleration_lane(veh)):
+                if veh in self._asked_stranded and math.isfinite(sim.x_m(veh)):
+                    sim.set_lane_changes(veh, LaneChanges.DEFAULT)
+                self._asked_stranded.discard(veh)
+        self._late = [v for v in self._late if math.isfinite(sim.x_m(v)) and sim.on_acceleration_lane(v)]
+        front = max(self._late, key=sim.x_m, default=None)
+        held = self._stranded
+        if front is None or (held is not None and held[0] != front):
+            held = self._stranded = None
+        if front is None or (held is None and sim.speed_mps(front) >= CREEP_MPS):
+            return
+        if self._gap_free(sim, front):
+            if front not in self._asked_stranded:
+                sim.set_lane_changes(front, LaneChanges.COMMANDED)
+                self._asked_stranded.add(front)
+            sim.change_lane(front, 1, self._dt_s)
+        p, x = self.params, sim.x_m(front)
+        stand_m = p.cc0 + PROJECTION_MARGIN_M
+
+        def gap_m(veh: str) -> float:
+            return x - p.length - sim.x_m(veh)
+
+        maker = held[1] if held is not None and gap_m(held[1]) > 0 else None
+        if maker is None:
+            for veh in sim.lane_vehicles(0, x - STRANDED_SEARCH_M, x):
+                v = sim.speed_mps(veh)
+                room = gap_m(veh) - stand_m - p.cc1 * v
+                if room <= 0 or self.excluded(veh) or not sim.is_cav(veh):
+                    continue
+                if v**2 <= 2 * COMMAND_DECEL_MPS2 * room:
+                    maker = veh
+                    break
+        if maker is None:
+            self._stranded = None
+            return
+        if held is None:
+            self.stranded_rooms += 1
+        self._stranded = (front, maker)
+        speed, bounds = sim.speed_mps(maker), self.bounds(sim, maker)
+        target = follow_speed_mps(gap_m(maker), speed, 0.0, stand_m, p.cc1, ROOM_RELAX_S, COMMAND_DECEL_MPS2)
+        caps[maker] = min(caps.get(maker, math.inf), clamp_speed_mps(target, speed, self._dt_s, bounds))
 
     def _release(self, sim: Facade, now: float, entry: Entry) -> None:
         """Back to SUMO's own driving: no speed command, its own lane changes."""
@@ -362,5 +430,6 @@ class SequenceController:
             "sequence_merged": sum(not math.isnan(e.merged_s) for e in ramp),
             "creep_stops": self.guard.creep_stops,
             "room_steps": self.room_steps,
+            "stranded_rooms": self.stranded_rooms,
             "approach_stops": self.guard.approach_stops,
         }
