@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import pytest
 
@@ -245,3 +246,36 @@ def test_a_vehicle_another_controller_takes_over_is_no_longer_capped() -> None:
     sim.fleet["main.1"].command_mps = 2.5  # its command
     sim.advance(ctl, 0.1)
     assert "main.1" not in ctl.guard.approaching and sim.fleet["main.1"].command_mps == 2.5
+
+
+def test_a_handed_back_vehicle_standing_at_the_lane_end_gets_a_stop_from_one_that_can_make_it() -> None:
+    sim, ctl = FakeFacade(), fifo()
+    ctl.start(sim)
+    sim.add("ramp.1", "ramp", -300.0)
+    sim.refuse_changes.add("ramp.1")
+    sim.fleet["ramp.1"].hold_x_m = 239.0  # SUMO stops it at the lane's end
+    sim.advance(ctl, 60.0)
+    assert sim.fleet["ramp.1"].speed_mps == 0.0 and sim.on_acceleration_lane("ramp.1")
+    assert ctl.log[0].late_merge and ctl.summary()["stranded_rooms"] == 0  # no through lane yet
+    end = 239.0 - PARAMS.length
+    sim.add("main.near", "main", end - 20.0, speed_mps=10.0)  # cannot stop within 20 m at 1 m/s^2
+    sim.add("main.far", "main", end - 100.0, speed_mps=10.0)  # can: 50 m and W99's distance
+    for veh in ("main.near", "main.far"):
+        sim.fleet[veh].command_mps = 10.0  # W99's speed (the test holds it)
+    sim.advance(ctl, 0.1)
+    far = sim.fleet["main.far"].command_mps
+    assert sim.fleet["main.near"].command_mps == 10.0  # drives by
+    assert far is not None and far <= 10.0 + 0.1 * PARAMS.a_max + 1e-9 and sim.fleet["main.far"].capped
+    assert ctl.summary()["stranded_rooms"] == 1
+    speeds = []
+    for _ in range(400):  # the merge still refused: it stops short, braking at 1 m/s^2
+        speeds.append(sim.fleet["main.far"].speed_mps)
+        sim.advance(ctl, 0.1)
+    assert max(a - b for a, b in itertools.pairwise(speeds)) <= 0.1 * 1.0 + 1e-6 and speeds[-1] < 0.01
+    stood = sim.fleet["ramp.1"].x_m - PARAMS.length - sim.fleet["main.far"].x_m
+    assert PARAMS.cc0 + 3.0 - 0.5 <= stood <= PARAMS.cc0 + 3.0 + 0.5
+    sim.refuse_changes.discard("ramp.1")
+    sim.advance(ctl, 0.2)
+    assert not sim.on_acceleration_lane("ramp.1") and sim.fleet["ramp.1"].lane_changes is LaneChanges.DEFAULT
+    assert sim.fleet["main.far"].command_mps is None and sim.fleet["main.far"].safe_speed  # W99's again
+    assert ctl.summary()["stranded_rooms"] == 1

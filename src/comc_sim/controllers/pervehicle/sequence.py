@@ -8,7 +8,8 @@ only: W99 still follows the real leader and may brake harder than a command for 
 (:meth:`~comc_sim.controllers.base.Facade.cap_speed`). A ramp vehicle makes no lane change of its
 own before its merge; past MP it is asked to merge whenever CoMC's merge rules find the gap beside
 it free, the through-lane vehicle behind it makes room, and near the acceleration lane's end it is
-handed back to SUMO's own lane changing. Every uncommanded vehicle of the corridor in a queue is
+handed back to SUMO's own lane changing; one left standing at the lane's end gets a stop from the
+through lane. Every uncommanded vehicle of the corridor in a queue is
 kept off W99's last-moment braking and from creeping (:mod:`.guards`).
 """
 
@@ -351,12 +352,12 @@ class SequenceController:
         LC2013's followers did not let it in beside a through lane flowing at 20 m/s: it stood there
         until SUMO's teleport (fifo-optimal, 1C, seed 10, t = 6255-6562 s; 2C, seeds 1, 3, 5), and
         the handed-back vehicles that stood at the lane's end in 2C stood there for 46-88 s (median of
-        a run). The nearest through-lane vehicle behind it that can stop short of it (W99's following
-        distance plus :data:`PROJECTION_MARGIN_M`) braking at :data:`COMMAND_DECEL_MPS2` is slowed to
-        stop there, and keeps slowing until the ramp vehicle has merged or it has passed; the vehicles
-        nearer, that cannot, drive by. The ramp vehicle is asked to merge whenever CoMC's merge rules
-        find its gaps free, as before hand-back; usually the follower has slowed enough before it
-        stops. Only the vehicle at the lane's end: the next one moves up after it has merged.
+        a run). The nearest through-lane vehicle behind it that can still stop short of it (W99's
+        following distance plus :data:`PROJECTION_MARGIN_M`) braking at :data:`COMMAND_DECEL_MPS2` is
+        capped so that it can, until the ramp vehicle has merged or it has passed; the vehicles nearer,
+        that cannot, drive by, and the gap they leave is usually CoMC's merge gap before it has had to
+        brake. The ramp vehicle is asked to merge whenever CoMC's merge rules find its gaps free, as
+        before hand-back. Only the vehicle at the lane's end: the next one moves up after it.
         """
         for veh in self._late:
             if not (math.isfinite(sim.x_m(veh)) and sim.on_acceleration_lane(veh)):
