@@ -17,6 +17,7 @@ import pytest
 from comc_sim.experiments.batch import run_batch, run_on_processes
 from comc_sim.experiments.spec import BatchSpec, RunTask
 from comc_sim.experiments.worker_pool import WorkerDied, imap_unordered
+from comc_sim.sim.metrics import simulated
 
 COMC = str(Path(sys.executable).parent / "comc")
 
@@ -25,9 +26,7 @@ TABLES = ("vehicles.parquet", "trajectories.parquet", "cross_sections.parquet")
 
 
 def _summary(run: Path) -> dict[str, object]:
-    summary = json.loads((run / "summary.json").read_text())
-    summary.pop("wall_s")
-    return dict(summary)
+    return simulated(json.loads((run / "summary.json").read_text()))
 
 
 @pytest.mark.integration

@@ -17,15 +17,14 @@ from comc_sim.controllers.base import NO_NEEDS, Facade
 from comc_sim.corridor.demand import Arrival
 from comc_sim.corridor.scenario import load_scenario
 from comc_sim.planner.inputs import builtin_scenario_dir
+from comc_sim.sim.metrics import simulated
 from comc_sim.sim.runner import Backend, simulate, sumo_binary
 
 pytestmark = pytest.mark.integration
 
 
 def _summary_without_wall(run_dir: Path) -> dict[str, object]:
-    data = json.loads((run_dir / "summary.json").read_text())
-    data.pop("wall_s")
-    return data
+    return simulated(json.loads((run_dir / "summary.json").read_text()))
 
 
 def test_lone_vehicles_have_no_delay(tmp_path: Path) -> None:
@@ -193,6 +192,9 @@ def test_cli_run_and_plots(tmp_path: Path) -> None:
         "seed",
         "sumo_version",
         "wall_s",
+        "control_cpu_s",
+        "sumo_cpu_s",
+        "libsumo_calls",
     ):
         assert key in summary
     for cmd in (
@@ -203,3 +205,16 @@ def test_cli_run_and_plots(tmp_path: Path) -> None:
         assert plotted.exit_code == 0, plotted.output
     assert (tmp_path / "t.png").stat().st_size > 10_000
     assert (tmp_path / "c.png").stat().st_size > 10_000
+
+
+def test_every_run_reports_what_its_control_and_sumo_cost(tmp_path: Path) -> None:
+    from comc_sim.controllers import CONTROLLERS
+
+    sc = load_scenario("2C").with_duration(300.0)
+    comc = simulate(sc, CONTROLLERS["comc-oracle"](sc, 1), 1, tmp_path / "comc")
+    steps = round(300.0 / sc.run.step_length_s)
+    assert comc["libsumo_calls"] > steps  # a read of the time at least, every step
+    assert comc["control_cpu_s"] > 0 and 0 < comc["sumo_cpu_s"] < comc["wall_s"]
+    base = simulate(sc, BaseController(), 1, tmp_path / "base")  # the plain binary alone
+    assert base["libsumo_calls"] == 0 and base["control_cpu_s"] == 0.0
+    assert 0 < base["sumo_cpu_s"] < 2 * base["wall_s"]

@@ -16,6 +16,7 @@ import pytest
 from comc_sim.controllers import CONTROLLERS, BaseController
 from comc_sim.corridor.network import sumo_tool
 from comc_sim.corridor.scenario import load_scenario
+from comc_sim.sim.metrics import simulated
 from comc_sim.sim.runner import Backend, Simulation, simulate
 from comc_sim.sim.sumo_process import SumoError, SumoProcess
 
@@ -26,9 +27,7 @@ TABLES = ("vehicles", "trajectories", "cross_sections")
 
 
 def _summary_without_wall(run_dir: Path) -> dict[str, object]:
-    data = json.loads((run_dir / "summary.json").read_text())
-    data.pop("wall_s")
-    return data
+    return simulated(json.loads((run_dir / "summary.json").read_text()))
 
 
 def _started_via_libsumo(run_dir: Path) -> bool:

@@ -20,7 +20,7 @@ from comc_sim.controllers.base import Controller, Facade, Role
 from comc_sim.corridor.scenario import load_scenario
 from comc_sim.sim import runner as sim
 from comc_sim.sim.facade import ROLE_COLOURS
-from comc_sim.sim.metrics import RunSummary
+from comc_sim.sim.metrics import RunSummary, simulated
 from comc_sim.sim.runner import GUI_VIEW, Backend, simulate
 
 pytestmark = pytest.mark.integration
@@ -48,7 +48,7 @@ def test_traci_and_libsumo_runs_of_2c_comc_are_identical(tmp_path: Path) -> None
     for backend in (Backend.LIBSUMO, Backend.TRACI):
         controller = CONTROLLERS["comc-oracle"](scenario, 1)
         summary = simulate(scenario, controller, 1, tmp_path / backend.value, backend=backend)
-        summaries[backend] = {k: v for k, v in summary.items() if k != "wall_s"}
+        summaries[backend] = simulated(summary)
     assert summaries[Backend.LIBSUMO]["cycles"] > 0  # the controller did act
     assert summaries[Backend.TRACI] == summaries[Backend.LIBSUMO]
     for table in ("vehicles", "cycles", "trajectories"):
@@ -153,9 +153,7 @@ def test_the_gui_run_is_the_same_run(
         scenario, CONTROLLERS["comc-oracle"](scenario, 1), 1, tmp_path, backend=Backend.LIBSUMO
     )
     gui, _ = gui_run
-    assert {k: v for k, v in gui.items() if k != "wall_s"} == {
-        k: v for k, v in libsumo.items() if k != "wall_s"
-    }
+    assert simulated(gui) == simulated(libsumo)
 
 
 @needs_display

@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any, TypedDict
 
 import numpy as np
@@ -66,6 +67,17 @@ COMC_METRICS = (
 """The numeric figures the CoMC controller adds to ``summary.json`` (reported per scenario)."""
 
 
+COST_KEYS = ("wall_s", "control_cpu_s", "sumo_cpu_s", "libsumo_calls")
+"""Keys of a run's summary that measure what the run cost, not what it simulated: two runs of one
+simulation differ in them (times), or on two backends (the plain binary makes no libsumo call,
+TraCI's SUMO is another process with no ``sumo_cpu_s``)."""
+
+
+def simulated(summary: Mapping[str, object]) -> dict[str, object]:
+    """A run's summary without :data:`COST_KEYS`: what two runs of one simulation share."""
+    return {k: v for k, v in summary.items() if k not in COST_KEYS}
+
+
 class RunSummary(TypedDict, total=False):
     """``summary.json``: the run's measurements (:func:`summary`), the controller's keys, wall time."""
 
@@ -112,6 +124,9 @@ class RunSummary(TypedDict, total=False):
     sumo_version: str
     sumo_warnings: dict[str, int]
     wall_s: float
+    control_cpu_s: float
+    sumo_cpu_s: float
+    libsumo_calls: int
     cav_share: float
     realised_cav_share: float
     controller: str

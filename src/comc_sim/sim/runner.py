@@ -20,6 +20,7 @@ import functools
 import importlib
 import importlib.metadata
 import io
+import math
 import re
 import shutil
 import subprocess
@@ -28,7 +29,7 @@ import time
 from enum import Enum
 from pathlib import Path
 from types import ModuleType, TracebackType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 from tqdm import tqdm
 
@@ -37,6 +38,7 @@ from comc_sim.corridor.demand import Arrival, routes_xml, write_routes
 from comc_sim.corridor.network import network_for, sumo_tool
 from comc_sim.corridor.scenario import RunScenario
 from comc_sim.sim import run_folder, sumo_log
+from comc_sim.sim.call_count import CallCounter
 from comc_sim.sim.facade import SumoFacade
 from comc_sim.sim.sumo_process import SumoProcess
 
@@ -146,6 +148,12 @@ class Simulation(SumoFacade):
         self.realised_cav_share = 1.0
         """Share of CAVs among the run's demanded vehicles."""
         self._wall_start_s = 0.0
+        self._calls: CallCounter | None = None
+        self.control_cpu_s = 0.0
+        """CPU time of the controller's steps, and of the runner's own work between SUMO's steps (s)."""
+        self.sumo_cpu_s = math.nan
+        """CPU time of SUMO's steps (s): libsumo's in this process, or the binary's alone; NaN through
+        TraCI (SUMO is another process)."""
         self._dt_s = scenario.run.step_length_s
         self._steps_per_update = max(1, round(PROGRESS_EVERY_S / self._dt_s))
         """Simulation steps between two progress-bar updates."""
@@ -197,12 +205,14 @@ class Simulation(SumoFacade):
             self._alone = SumoProcess(sumo_binary(), cfg, self._steps_per_update)
             return
         if self.backend is Backend.LIBSUMO:
-            self._sumo = _libsumo()
+            self._calls = CallCounter(_libsumo())
+            self._sumo = cast(ModuleType, self._calls)
             self._sumo.start(["sumo", "-c", str(cfg)])
             return
         import traci
 
-        self._sumo = traci
+        self._calls = CallCounter(traci)
+        self._sumo = cast(ModuleType, self._calls)
         if self.backend is Backend.TRACI:
             command = [sumo_binary(), "-c", str(cfg)]
         else:
@@ -259,6 +269,7 @@ class Simulation(SumoFacade):
                 # the table libraries load while SUMO runs (read_run and write_outputs need them)
                 importlib.import_module("comc_sim.sim.metrics")
                 self._alone.follow(lambda time_s: bar.update(int(time_s) - bar.n))
+                self.sumo_cpu_s = self._alone.cpu_s
                 bar.update(bar.total - bar.n)
             else:
                 self._step_to_the_end(bar)
@@ -273,18 +284,30 @@ class Simulation(SumoFacade):
         dt = self._dt_s
         total_steps = round(self.scenario.run.duration_s / dt)
         per_decision = max(1, round(self.controller.decision_period_s / dt))
+        clock = time.process_time
+        started = clock()
         self.controller.start(self)
         step = 0
         shown = 0
+        sumo_s = 0.0
         while step < total_steps:
             step = min(step + per_decision, total_steps)
+            before = clock()
             self._sumo.simulationStep(round(step * dt, 6))
+            sumo_s += clock() - before
             self._fresh()
             self._hand_back_teleported()
             self.controller.step(self)
             if step - shown >= self._steps_per_update or step == total_steps:
                 bar.update(int(step * dt) - bar.n)
                 shown = step
+        self.control_cpu_s = clock() - started - sumo_s
+        self.sumo_cpu_s = sumo_s if self.backend is Backend.LIBSUMO else math.nan
+
+    @property
+    def libsumo_calls(self) -> int:
+        """Calls into SUMO's domains while the controller ran (:mod:`comc_sim.sim.call_count`)."""
+        return 0 if self._calls is None else self._calls.calls
 
 
 def simulate(
@@ -303,4 +326,7 @@ def simulate(
         rec = sim.run(progress=progress)
     mix: dict[str, object] = {"cav_share": scenario.demand.cav_share}
     mix["realised_cav_share"] = sim.realised_cav_share
+    mix["control_cpu_s"] = round(sim.control_cpu_s, 3)
+    mix["sumo_cpu_s"] = round(sim.sumo_cpu_s, 3)
+    mix["libsumo_calls"] = sim.libsumo_calls
     return run_folder.write_outputs(rec, controller, wall_start_s, mix)

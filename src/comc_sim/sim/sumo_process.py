@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import math
 import os
 import re
 import signal
@@ -43,6 +44,16 @@ def _die_with_parent() -> None:
         ctypes.CDLL(libc_name).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
+def _children_cpu_s() -> float:
+    """User and system CPU time of this process's finished children (s); NaN where POSIX's is missing."""
+    try:
+        import resource
+    except ImportError:
+        return math.nan
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 class SumoProcess:
     """``sumo -c CFG`` in a child process; :meth:`follow` waits for it, reporting the time it reached."""
 
@@ -53,6 +64,9 @@ class SumoProcess:
         console, :func:`comc_sim.sim.sumo_log.sumo_console_quiet`); its log holds them all.
         """
         self.cfg = cfg
+        self.cpu_s = math.nan
+        """SUMO's CPU time (s), once :meth:`follow` has seen it finish."""
+        self._children_cpu_s = _children_cpu_s()
         command = [binary, "-c", str(cfg)]
         if progress_steps > 0:  # the step log only: it changes nothing in the simulation
             command += ["--no-step-log", "false", "--step-log.period", str(progress_steps)]
@@ -74,6 +88,7 @@ class SumoProcess:
                     reached(float(found.group(1)))
             stdout.close()
         status = self._process.wait()
+        self.cpu_s = _children_cpu_s() - self._children_cpu_s  # this process starts no other meanwhile
         if status != 0:
             raise SumoError(f"sumo -c {self.cfg} exited with status {status}: {self._error()}")
 
