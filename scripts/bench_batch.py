@@ -23,6 +23,9 @@ over their replays' when each run is run again *beside* its replay: the runs aga
 alternate in one pool of ``--jobs`` workers, so both spread over the same stretch of time. The
 sequential replays are then not run (the plain ratio is printed against the paired replays).
 
+Per controller it also prints the median (and largest) over its runs of the control CPU over SUMO's
+stepping CPU (``control_cpu_s / sumo_cpu_s`` of each run's summary; target at most 0.25).
+
     .venv/bin/python scripts/bench_batch.py [--spec SPEC] [--seeds K] [--controllers base,comc]
                                             [--duration S] [--jobs N] [--jobs1] [--twice | --paired]
 """
@@ -35,6 +38,7 @@ import json
 import os
 import resource
 import shutil
+import statistics
 import subprocess
 import tempfile
 import time
@@ -48,6 +52,8 @@ from comc_sim.experiments.worker_pool import WorkerDied, imap_unordered
 
 TARGET_RATIO = 1.15
 """Target of the batch's wall time over its physical limit."""
+TARGET_CONTROL_SHARE = 0.25
+"""Target of a controller's control CPU over SUMO's stepping CPU, the median over its runs."""
 
 
 def replay(run_dir: Path, scratch: Path) -> tuple[float, float]:
@@ -114,16 +120,26 @@ def by_controller(batches: list[list[Path]], replays_s: list[float]) -> dict[str
     the grid, each controller's ratio is also given over the base runs' (``ratio_over_base``): the
     base run is the ``sumo`` binary's own run plus a fixed 0.3-0.5 s, so its ratio moves only with
     the machine's speed between the batch and its replays, and the quotient is what the
-    controller costs beyond the base case, free of that drift.
+    controller costs beyond the base case, free of that drift. ``control_share_median`` (and
+    ``_max``): its runs' control CPU over their SUMO stepping CPU (:func:`control_share`; target at
+    most :data:`TARGET_CONTROL_SHARE` as the median); 0 for the base, which has no control.
     """
     sums: dict[str, list[float]] = {}
+    shares: dict[str, list[float]] = {}
     for *run_dirs, replay_s in zip(*batches, replays_s, strict=True):
         controller = json.loads((run_dirs[0] / "task.json").read_text())["controller"]
         pair = sums.setdefault(controller, [0.0, 0.0])
         pair[0] += own_s(run_dirs) / len(run_dirs)
         pair[1] += replay_s
-    out = {
-        name: {"runs_wall_s": round(own, 2), "replays_wall_s": round(bare, 2), "ratio": round(own / bare, 3)}
+        shares.setdefault(controller, []).extend(control_share(d) for d in run_dirs)
+    out: dict[str, dict[str, float]] = {
+        name: {
+            "runs_wall_s": round(own, 2),
+            "replays_wall_s": round(bare, 2),
+            "ratio": round(own / bare, 3),
+            "control_share_median": round(statistics.median(shares[name]), 3),
+            "control_share_max": round(max(shares[name]), 3),
+        }
         for name, (own, bare) in sorted(sums.items())
     }
     if "base" in sums:  # the base run is the binary plus a fixed cost: a control for the machine's drift
@@ -131,6 +147,12 @@ def by_controller(batches: list[list[Path]], replays_s: list[float]) -> dict[str
         for name, (own, bare) in sums.items():
             out[name]["ratio_over_base"] = round((own / bare) / (base_own / base_bare), 3)
     return out
+
+
+def control_share(run_dir: Path) -> float:
+    """A run's control CPU over its SUMO stepping CPU (``control_cpu_s / sumo_cpu_s`` of its summary)."""
+    summary = json.loads((run_dir / "summary.json").read_text())
+    return float(summary["control_cpu_s"]) / float(summary["sumo_cpu_s"])
 
 
 def cpu_s() -> float:
@@ -199,6 +221,7 @@ def main() -> None:
                 "ratio_to_limit_paired": round(overhead * rerun_over_replay, 3),
                 "ratio_to_limit_plain": round(first_s / (sum(paired_replays_s) / args.jobs), 3),
                 "target_ratio": TARGET_RATIO,
+                "target_control_share": TARGET_CONTROL_SHARE,
                 "by_controller_paired": by_controller([paired_dirs], paired_replays_s),
                 "cores": os.cpu_count(),
             }
