@@ -67,3 +67,20 @@ def test_planner_plots_write_images(tmp_path: Path) -> None:
         result = RUNNER.invoke(app, [*args, "-o", str(out)])
         assert result.exit_code == 0, result.output
         assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
+
+
+def test_plan_says_where_the_ramps_storage_binds_and_what_it_costs() -> None:
+    binds = RUNNER.invoke(app, ["plan", "--main", "2200", "--ramp", "400"])
+    assert binds.exit_code == 0 and "f: ramp storage" in binds.stdout
+    said = "ramp storage (f) binds: the optimum without it, n = 14, needs 28 places and the ramp has 26.3"
+    assert said in binds.stdout
+    assert "(+187 veh s/h, +0.4 %)" in binds.stdout
+    as_json = json.loads(RUNNER.invoke(app, ["plan", "--main", "2200", "--ramp", "400", "--json"]).stdout)
+    assert as_json["without_storage"]["delay_veh_s_per_h"] < as_json["delay_veh_s_per_h"]
+    stall = RUNNER.invoke(app, ["plan", "--main", "2000", "--ramp", "500"])
+    assert stall.exit_code == 2 and "does not fit on the 700 m ramp" in stall.stdout
+    assert RUNNER.invoke(app, ["plan", "--main", "2000", "--ramp", "500", "--no-storage"]).exit_code == 0
+    longer = RUNNER.invoke(app, ["plan", "--main", "2000", "--ramp", "500", "--ramp-m", "1200"])
+    assert longer.exit_code == 0 and "ramp storage" not in longer.stdout.split("binding constraints")[1]
+    bad = RUNNER.invoke(app, ["plan", "--main", "2000", "--ramp", "500", "--ramp-m", "0"])
+    assert bad.exit_code == 2 and "--ramp-m 0: allowed (0, 10000] m" in bad.output

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import pytest
@@ -9,11 +10,13 @@ from typer.testing import CliRunner
 
 from comc_sim.cli import app
 from comc_sim.cli.plan_cmds import format_plan
+from comc_sim.corridor.network import CorridorGeometry
 from comc_sim.planner.inputs import load_paper
 from comc_sim.planner.model import plan_for
 
 RUNNER = CliRunner()
-PARAMS = load_paper().params
+PARAMS = dataclasses.replace(load_paper().params, ramp_m=CorridorGeometry().ramp_m)
+"""Table III on the built-in corridor's ramp, as ``comc plan`` plans by default (constraint f)."""
 
 
 @pytest.mark.parametrize(
@@ -38,8 +41,13 @@ def test_one_lane_output_is_byte_identical(args: list[str]) -> None:
 
 
 def test_two_lanes_make_an_infeasible_demand_feasible() -> None:
-    """3600 veh/h on 2 lanes, ramp 700: one lane at 1800 cannot serve it; moving 609 veh/h left can."""
-    result = RUNNER.invoke(app, ["plan", "--lanes", "2", "--main", "3600", "--ramp", "700"])
+    """3600 veh/h on 2 lanes, ramp 700: one lane at 1800 cannot serve it; moving 609 veh/h left can.
+
+    Not on the 700 m ramp, though: the merge lane's plan needs n = 23, a queue of 46 places.
+    """
+    stored = RUNNER.invoke(app, ["plan", "--lanes", "2", "--main", "3600", "--ramp", "700"])
+    assert stored.exit_code == 2 and "does not fit on the 700 m ramp" in stored.stdout
+    result = RUNNER.invoke(app, ["plan", "--lanes", "2", "--main", "3600", "--ramp", "700", "--no-storage"])
     assert result.exit_code == 0, result.output
     text = result.stdout
     assert text.startswith("CoMC plan for 2 mainline lanes, ramp 700 veh/h (tabulated)")
@@ -52,7 +60,9 @@ def test_two_lanes_make_an_infeasible_demand_feasible() -> None:
     ):
         assert needle in text
     assert "  CoMC plan for mainline 1191 veh/h" in text and "platoon size n" in text
-    off = RUNNER.invoke(app, ["plan", "--lanes", "2", "--main", "3600", "--ramp", "700", "--no-courtesy"])
+    off = RUNNER.invoke(
+        app, ["plan", "--lanes", "2", "--main", "3600", "--ramp", "700", "--no-courtesy", "--no-storage"]
+    )
     assert off.exit_code == 2 and "infeasible: ramp demand 700 veh/h" in off.stdout
 
 

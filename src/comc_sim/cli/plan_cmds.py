@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -11,11 +13,17 @@ import typer
 from comc_sim.cli.app import app, fail, plot_app
 from comc_sim.cli.checks import check_finite, check_image
 from comc_sim.config import ConfigError, read_toml
+from comc_sim.corridor.network import CorridorGeometry
 from comc_sim.planner.inputs import PlannerParams, load_paper, mps_to_kmh, parse_params
 from comc_sim.planner.plan import VARIANTS, Plan, Variant
 
 if TYPE_CHECKING:
     from comc_sim.planner.multilane import LanePlan
+
+RAMP_M_DEFAULT = CorridorGeometry().ramp_m
+"""The built-in corridor's ramp (m): constraint f's default."""
+RAMP_M_MAX = 10000.0
+"""The longest ``--ramp-m`` (m)."""
 
 ParamsOption = Annotated[
     Path | None,
@@ -34,6 +42,46 @@ def load_params(path: Path | None) -> PlannerParams:
     if path is None:
         return load_paper().params
     return parse_params(read_toml(path), str(path))
+
+
+RampOption = Annotated[
+    float,
+    typer.Option(
+        "--ramp-m",
+        help="The ramp's length from its entry to MP (m), the queue's room: constraint f (default: the "
+        "built-in corridor's).",
+    ),
+]
+NoStorageOption = Annotated[
+    bool, typer.Option("--no-storage", help="Leave out constraint f, the ramp's storage (the paper's model).")
+]
+
+
+def with_storage(params: PlannerParams, ramp_m: float, no_storage: bool) -> PlannerParams:
+    """``params`` with constraint f on a ramp of ``ramp_m`` (checked), or without it."""
+    check_finite("--ramp-m", ramp_m)
+    if no_storage:
+        return dataclasses.replace(params, ramp_m=None)
+    if not 0 < ramp_m <= RAMP_M_MAX:
+        raise fail(f"--ramp-m {ramp_m:g}: allowed (0, {RAMP_M_MAX:g}] m")
+    return dataclasses.replace(params, ramp_m=ramp_m)
+
+
+def storage_text(plan: Plan, free: Plan, params: PlannerParams) -> str:
+    """What constraint f, the ramp's storage, does to ``plan``: ``free`` is the plan without it."""
+    ramp_m = params.ramp_m
+    if ramp_m is None or not free.feasible or (plan.feasible and "f: ramp storage" not in plan.binding):
+        return ""
+    has = (ramp_m - free.braking_distance_m - free.wait_position_m) / params.standstill_spacing_m
+    need = f"the optimum without it, n = {free.n}, needs {2 * free.n} places and the ramp has {has:.1f}"
+    if not plan.feasible:
+        return f"  ramp storage (f): no plan fits the ramp; {need} (D = {free.delay_veh_s_per_h:.0f} veh s/h)"
+    extra = plan.delay_veh_s_per_h - free.delay_veh_s_per_h
+    return (
+        f"  ramp storage (f) binds: {need}; with f, D = {plan.delay_veh_s_per_h:.0f} veh s/h against "
+        f"{free.delay_veh_s_per_h:.0f} without it ({extra:+.0f} veh s/h, "
+        f"{100 * extra / free.delay_veh_s_per_h:+.1f} %)"
+    )
 
 
 def check_variant(variant: str) -> Variant:
@@ -57,6 +105,9 @@ def format_plan(plan: Plan) -> str:
         ("speed-change distance d (SC -> MP)", f"{plan.d_m:.1f}", "m"),
         ("waiting position S (WP -> MP), eq. 17", f"{plan.wait_position_m:.1f}", "m"),
         ("ramp braking distance S_BR, eq. 13", f"{plan.braking_distance_m:.1f}", "m"),
+        ("queue places WP -> S_BR from the entry (f)", f"{plan.queue_places:.1f}", "veh")
+        if math.isfinite(plan.queue_places)
+        else ("queue places (f)", "no limit", ""),
         ("platoon acceleration a, eq. 16", f"{plan.a_mps2:.3f}", "m/s^2"),
         ("acceleration time t_ACC, eq. 15", f"{plan.t_acc_s:.2f}", "s"),
         ("state C headway h_C", f"{plan.h_c_s:.3f}", "s"),
@@ -155,6 +206,8 @@ def lanes_plan(
     variant: Variant,
     courtesy: bool,
     params_path: Path | None,
+    ramp_m: float = math.inf,
+    no_storage: bool = True,
 ) -> LanePlan:
     """``comc plan --lanes N``: the lane flows from the options, checked, and the multi-lane plan."""
     from comc_sim.planner.multilane import DEFAULT_COURTESY, check_lane_flows, plan_lanes
@@ -164,17 +217,19 @@ def lanes_plan(
     if ramp is None:
         raise fail("give --ramp VPH")
     check_finite("--ramp", ramp)
-    params = load_params(params_path)
+    params = with_storage(load_params(params_path), ramp_m, no_storage)
     check_lane_flows(params, flows, where)
     return plan_lanes(params, flows, ramp, variant, DEFAULT_COURTESY if courtesy else None)
 
 
-def table4_text(variant: Variant, params_path: Path | None) -> str:
+def table4_text(
+    variant: Variant, params_path: Path | None, ramp_m: float = math.inf, no_storage: bool = True
+) -> str:
     """Our plans for the six scenarios of Table IV beside the paper's, with the differences."""
     from comc_sim.planner.model import plan_for
 
     spec = load_paper()
-    params = load_params(params_path)
+    params = with_storage(load_params(params_path), ramp_m, no_storage)
     header = (
         f"Table IV reproduction ({variant} gap constraint)\n"
         f"{'':4}{'q_main':>7}{'q_ramp':>7} | {'n':>3}{'paper':>6} | {'v_C km/h':>9}{'paper':>8}{'diff':>7}"
@@ -221,10 +276,14 @@ def plan(
         bool, typer.Option("--table4", help="Our six plans beside the paper's Table IV.")
     ] = False,
     params: ParamsOption = None,
+    ramp_m: RampOption = RAMP_M_DEFAULT,
+    no_storage: NoStorageOption = False,
 ) -> None:
     """Compute the optimal CoMC plan (n, v_C, d) for a demand pair; exit 2 if none is feasible.
 
-    With --lanes N > 1 the planner also picks the courtesy flow c moved from lane 0 to lane 1.
+    With --lanes N > 1 the planner also picks the courtesy flow c moved from lane 0 to lane 1. The
+    plan keeps 2 n standstill places on the ramp (constraint f, docs/planner.md); where that binds,
+    it says what the plan without it would be and cost.
     """
     from comc_sim.planner.model import plan_for
     from comc_sim.planner.multilane import MAX_LANES
@@ -237,10 +296,11 @@ def plan(
         if table4:
             if lanes != 1 or lane_flows is not None:
                 raise fail("--table4 is the single-lane Table IV; drop --lanes and --lane-flows")
-            typer.echo(table4_text(chosen, params))
+            typer.echo(table4_text(chosen, params, ramp_m, no_storage))
             return
         if lanes > 1:
-            result = lanes_plan(main, lane_flows, lanes, ramp, chosen, not no_courtesy, params)
+            courtesy = not no_courtesy
+            result = lanes_plan(main, lane_flows, lanes, ramp, chosen, courtesy, params, ramp_m, no_storage)
         else:
             if lane_flows is not None:  # one lane: the same as --main, and the same output
                 main = lane_flows_from(main, lane_flows, 1)[0][0]
@@ -248,13 +308,21 @@ def plan(
                 raise fail("give --main VPH and --ramp VPH (or --table4)")
             check_finite("--main", main)
             check_finite("--ramp", ramp)
-            result = plan_for(load_params(params), main, ramp, chosen)
+            stored = with_storage(load_params(params), ramp_m, no_storage)
+            result = plan_for(stored, main, ramp, chosen)
+            free = plan_for(dataclasses.replace(stored, ramp_m=None), main, ramp, chosen)
     except ConfigError as err:
         raise fail(str(err)) from err
+    storage = storage_text(result, free, stored) if isinstance(result, Plan) else ""
     if as_json:
-        typer.echo(json.dumps(result.as_json(), indent=2))
+        data = result.as_json()
+        if storage:
+            data["without_storage"] = free.as_json()
+        typer.echo(json.dumps(data, indent=2))
     else:
         typer.echo(format_plan(result) if isinstance(result, Plan) else format_lanes(result))
+        if storage:
+            typer.echo(storage)
     if not result.feasible:
         raise typer.Exit(2)
 

@@ -23,7 +23,7 @@ def solve_bruteforce(model: Model, speed_step_mps: float = BRUTE_SPEED_STEP_MPS)
     """Independent global search: a fine grid over v_C, every n, and the exact best d for each.
 
     It shares only the delay sums (27) with :func:`solve`: the bounds on d come from evaluating the
-    constraint definitions (8), (16), (23)-(24) directly, and the best d from a parabola through
+    constraint definitions (8), (16), (23)-(24) and WP's (17) directly, and the best d from a parabola through
     three values of the objective, so it checks the breakpoint reasoning and eqs. (28)-(30).
     """
     v_lo, v_hi = model.speed_range()
@@ -38,6 +38,9 @@ def solve_bruteforce(model: Model, speed_step_mps: float = BRUTE_SPEED_STEP_MPS)
         d_sw = (n / model.lam - t0) / (model.t_sw(1.0, v) - t0)
         lo = np.maximum(np.maximum(d_gap, d_acc), 0.0)
         hi = np.where(model.omega(v) > 0, d_sw, -np.inf)
+        if model.params.ramp_m is not None:  # constraint f: WP(d) = v t_ACC(d) / 2 (eqs. 15, 17), affine
+            wp0, wp1 = (v * (x / v - n * model.h_c(v)) / 2 for x in (0.0, 1.0))
+            hi = np.minimum(hi, (model.params.ramp_m - model.queue_room_m(n) - wp0) / (wp1 - wp0))
         feasible = lo <= hi
         lo, hi = np.where(feasible, lo, 0.0), np.where(feasible, hi, 1.0)
         mid = 0.5 * (lo + hi)

@@ -98,10 +98,21 @@ class PlannerParams:
     """Ramp weight in (1)."""
     max_platoon_size: int = 60
     """Largest n searched."""
+    ramp_m: float | None = field(default=None, metadata={"range": (0.0, 10000.0), "open": "lo", "unit": "m"})
+    """The ramp's length from its entry to MP, where the platoon's queue stands (m): constraint f,
+    the ramp's storage (:meth:`comc_sim.planner.model.Model.d_storage_bound`). None: no such
+    constraint, as in the paper's model."""
+
+    @property
+    def standstill_spacing_m(self) -> float:
+        """Front-to-front spacing of vehicles standing in a queue, L + CC0 (m)."""
+        return self.length + self.cc0
 
     @classmethod
-    def from_specs(cls, planner: PlannerSpec, vehicle: VehicleSpec) -> PlannerParams:
-        """Convert the TOML-facing specs to SI planner parameters."""
+    def from_specs(
+        cls, planner: PlannerSpec, vehicle: VehicleSpec, ramp_m: float | None = None
+    ) -> PlannerParams:
+        """Convert the TOML-facing specs to SI planner parameters (``ramp_m``: constraint f's ramp)."""
         return cls(
             v_o=kmh_to_mps(planner.v_o_kmh),
             v_r=kmh_to_mps(planner.v_r_kmh),
@@ -115,6 +126,7 @@ class PlannerParams:
             w_m=planner.w_m,
             w_r=planner.w_r,
             max_platoon_size=planner.max_platoon_size,
+            ramp_m=ramp_m,
         )
 
 

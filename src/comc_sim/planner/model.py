@@ -10,6 +10,7 @@ cites its equation. Two readings of the gap constraint a are offered:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -217,12 +218,35 @@ class Model:
         """Smallest d meeting constraint d, a <= a_max (second line of eq. (29)) (m)."""
         return v_c**2 / self.params.a_max + n * self.h_c(v_c) * v_c
 
+    def queue_room_m(self, n: Num) -> Num:
+        """Ramp length the queue of constraint f needs upstream of WP: 2 n standstill spacings plus S_BR (m).
+
+        The platoon's n, and the n that arrive on average during one cycle I = n / lambda (eq. 21)
+        while it waits and is released, each L + CC0; behind them a vehicle entering the ramp at v_R
+        must still stop at b, in S_BR (eq. 13).
+        """
+        p = self.params
+        return 2 * n * p.standstill_spacing_m + p.v_r**2 / (2 * p.b)
+
+    def d_storage_bound(self, n: Num, v_c: Num) -> Num:
+        """Largest d meeting constraint f, the ramp's storage: S + :meth:`queue_room_m` <= the ramp (m).
+
+        S = v_C t_ACC / 2 with t_ACC = d / v_C - n h_C (eqs. 15, 17), so S <= R - room is
+        d <= 2 (R - room) + n h_C v_C. Infinite without a ramp length (``params.ramp_m`` None).
+        """
+        ramp_m = self.params.ramp_m
+        if ramp_m is None:
+            return 0.0 * n * v_c + math.inf
+        return 2 * (ramp_m - self.queue_room_m(n)) + n * self.h_c(v_c) * v_c
+
     def d_bounds(self, n: Num, v_c: Num) -> tuple[Num, Num]:
-        """Feasible range [d_lb, d_ub] of eq. (29); d_ub from constraint b (-inf where omega <= 0)."""
+        """Feasible range [d_lb, d_ub] of eq. (29); d_ub from constraints b and f (-inf where omega <= 0)."""
         lb = np.maximum(np.maximum(self.d_gap_bound(n, v_c), self.d_accel_bound(n, v_c)), 0.0)
         omega = self.omega(v_c)
         with np.errstate(invalid="ignore"):
             ub = np.where(omega > 0, n * omega / self.lam - self.params.d_prime, -np.inf)
+        if self.params.ramp_m is not None:
+            ub = np.minimum(ub, self.d_storage_bound(n, v_c))
         return lb, ub
 
     def feasibility_margin(self, n: Num, v_c: Num) -> Num:
@@ -284,6 +308,9 @@ def make_plan(model: Model, n: int, d: float, v_c: float) -> Plan:
         binding.append("c: v_crit")
     if abs(a - p.a_max) <= BINDING_TOLERANCE * p.a_max:
         binding.append("d: a_max")
+    storage_m = float(model.d_storage_bound(n, v_c))
+    if math.isfinite(storage_m) and abs(d - storage_m) <= BINDING_TOLERANCE * d:
+        binding.append("f: ramp storage")
     m_rel = float(model.m_relaxed(d, v_c))
     return Plan(
         feasible=True,
@@ -308,6 +335,9 @@ def make_plan(model: Model, n: int, d: float, v_c: float) -> Plan:
         a_mps2=a,
         wait_position_m=v_c * t_acc / 2,  # eq. (17)
         braking_distance_m=p.v_r**2 / (2 * p.b),  # eq. (13)
+        queue_places=math.inf
+        if p.ramp_m is None
+        else (p.ramp_m - p.v_r**2 / (2 * p.b) - v_c * t_acc / 2) / p.standstill_spacing_m,
         g_create_s=g_create,
         g_require_s=g_require,
         sum_main_delay_veh_s=float(model.sum_main_delay(d, v_c, m_rel)),
@@ -395,6 +425,14 @@ def why_infeasible(model: Model) -> str:
             f"no cooperative speed in [{mps_to_kmh(v_lo):.1f}, {mps_to_kmh(model.v_o):.1f}) km/h compresses "
             f"{main:.0f} veh/h into a denser state C (shockwave speed <= 0)"
         )
+    if model.params.ramp_m is not None:
+        free = dataclasses.replace(model, params=dataclasses.replace(model.params, ramp_m=None))
+        if len(breakpoints(free)[0]) > 0:
+            return (
+                f"ramp demand {ramp:.0f} veh/h at mainline {main:.0f} veh/h needs platoons whose queue "
+                f"(2 n places of {model.params.standstill_spacing_m:.2f} m, constraint f) does not fit on "
+                f"the {model.params.ramp_m:g} m ramp"
+            )
     return (
         f"ramp demand {ramp:.0f} veh/h is more than CoMC can serve at mainline {main:.0f} veh/h "
         f"with n <= {model.params.max_platoon_size}: for every n and v_C the gap and acceleration "

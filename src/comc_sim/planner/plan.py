@@ -42,6 +42,9 @@ class Plan:
     a_mps2: float = math.nan
     wait_position_m: float = math.nan
     braking_distance_m: float = math.nan
+    queue_places: float = math.nan
+    """Standstill places (L + CC0) between WP and S_BR from the ramp's entry; constraint f keeps
+    it >= 2 n (infinite without a ramp length; None in :meth:`as_json`)."""
     g_create_s: float = math.nan
     g_require_s: float = math.nan
     sum_main_delay_veh_s: float = math.nan
@@ -81,6 +84,7 @@ class Plan:
             a_mps2=self.a_mps2,
             wait_position_m=self.wait_position_m,
             braking_distance_m=self.braking_distance_m,
+            queue_places=self.queue_places if math.isfinite(self.queue_places) else None,
             g_create_s=self.g_create_s,
             g_require_s=self.g_require_s,
             sum_main_delay_veh_s=self.sum_main_delay_veh_s,
