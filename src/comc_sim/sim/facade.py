@@ -2,7 +2,9 @@
 
 What a controller may read and command (:class:`comc_sim.controllers.base.Facade`): a mixin over
 the SUMO handle the simulation holds. It imports neither libsumo nor traci, so the runner alone
-chooses which drives the run. Reads are kept until SUMO steps or a command may change them.
+chooses which drives the run. Reads are kept until SUMO steps, or until a stop command may change
+what it reports (a resumed vehicle is no longer stopped at once); speed, mode and lane-change
+commands take effect in SUMO's next step and change no read before it.
 """
 
 from __future__ import annotations
@@ -80,6 +82,8 @@ class SumoFacade(LoopReadings):
         """What the facade read of a vehicle since SUMO last stepped or was last commanded
         (:meth:`_fresh`): a controller reads the same vehicle several times in one decision (stop
         states about 2 times in 3, positions and speeds 1 in 8-14; leaders never, so not kept)."""
+        self._now_s: float | None = None
+        """The time SUMO last stepped to (s); None before its first step."""
         self._min_gap: dict[str, float] = {}
         """Each vehicle's minGap, read once: half the reads of a leader were of this constant."""
 
@@ -90,8 +94,19 @@ class SumoFacade(LoopReadings):
         self._stopped.clear()
 
     def time_s(self) -> float:
-        """Current simulation time (s)."""
-        return float(self._sumo.simulation.getTime())
+        """Current simulation time (s), as SUMO reports it (kept by the runner, :meth:`_stepped`)."""
+        if self._now_s is None:
+            return float(self._sumo.simulation.getTime())
+        return self._now_s
+
+    def _stepped(self, time_s: float) -> None:
+        """SUMO has stepped to ``time_s`` (s): forget every vehicle read, and keep the time as SUMO has it.
+
+        SUMO counts time in whole milliseconds (``TIME2STEPS``: x * 1000 + 0.5, truncated) and reports
+        ms / 1000 (``STEPS2TIME``), so the time need not be read.
+        """
+        self._fresh()
+        self._now_s = math.floor(time_s * 1000.0 + 0.5) / 1000.0
 
     def step_length_s(self) -> float:
         """Simulation step (s)."""
@@ -303,37 +318,30 @@ class SumoFacade(LoopReadings):
 
     def set_speed(self, veh: str, speed_mps: float | None) -> None:
         """Command a speed; None hands the vehicle back to the model."""
-        self._fresh()
         self._sumo.vehicle.setSpeed(veh, -1.0 if speed_mps is None else speed_mps)
 
     def slow_down(self, veh: str, speed_mps: float, duration_s: float) -> None:
         """Linear speed change over ``duration_s``, then normal driving."""
-        self._fresh()
         self._sumo.vehicle.slowDown(veh, speed_mps, duration_s)
 
     def set_acceleration(self, veh: str, accel_mps2: float, duration_s: float) -> None:
         """Constant acceleration for ``duration_s``."""
-        self._fresh()
         self._sumo.vehicle.setAcceleration(veh, accel_mps2, duration_s)
 
     def set_safe_speed(self, veh: str, on: bool) -> None:
         """Speed mode 31 (all checks) or 30 (all but the car-following safe speed, bit 0)."""
-        self._fresh()
         self._sumo.vehicle.setSpeedMode(veh, SPEED_MODE_SAFE if on else SPEED_MODE_UNCAPPED)
 
     def cap_speed(self, veh: str) -> None:
         """Speed mode 27 (:data:`SPEED_MODE_CAP`): commands cap the model's speed, braking unlimited."""
-        self._fresh()
         self._sumo.vehicle.setSpeedMode(veh, SPEED_MODE_CAP)
 
     def set_lane_changes(self, veh: str, changes: LaneChanges) -> None:
         """The SUMO lane-change mode for ``changes`` (:data:`LANE_CHANGE_MODES`)."""
-        self._fresh()
         self._sumo.vehicle.setLaneChangeMode(veh, LANE_CHANGE_MODES[changes])
 
     def change_lane(self, veh: str, lane: int, duration_s: float) -> None:
         """Request a change to SUMO lane index ``lane`` of the vehicle's edge for ``duration_s``."""
-        self._fresh()
         self._sumo.vehicle.changeLane(veh, lane, duration_s)
 
     def geometry(self) -> CorridorGeometry:

@@ -293,9 +293,10 @@ class Simulation(SumoFacade):
         while step < total_steps:
             step = min(step + per_decision, total_steps)
             before = clock()
-            self._sumo.simulationStep(round(step * dt, 6))
+            target_s = round(step * dt, 6)
+            self._sumo.simulationStep(target_s)
             sumo_s += clock() - before
-            self._fresh()
+            self._stepped(target_s)
             self._hand_back_teleported()
             self.controller.step(self)
             if step - shown >= self._steps_per_update or step == total_steps:
