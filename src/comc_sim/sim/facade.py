@@ -152,9 +152,10 @@ class SumoFacade(LoopReadings):
         SUMO keeps a lane's vehicles in the order of their positions, upstream first (the order
         ``lane.getLastStepVehicleIDs`` returns; ``tests/test_multilane_corridor.py`` checks it on a
         real run), so the range's ends are found by bisection: a few positions read per edge, not
-        every vehicle's. Only the edges that overlap the range are read.
+        every vehicle's, and kept as what :meth:`x_m` reads. Only the edges that overlap the range are
+        read.
         """
-        geo, out = self._geometry, []
+        geo, out, cache = self._geometry, [], self._x
         lane_position = self._sumo.vehicle.getLanePosition
         for edge in self._main_edges_down_first:
             start = self._edge_start[edge]
@@ -164,7 +165,10 @@ class SumoFacade(LoopReadings):
             on_lane = self._sumo.lane.getLastStepVehicleIDs(f"{edge}_{index}")
 
             def x_of(veh: str, start: float = start) -> float:
-                return start + float(lane_position(veh))  # what _read_x_m reads
+                known = cache.get(veh)
+                if known is None:
+                    known = cache[veh] = start + float(lane_position(veh))  # what _read_x_m reads
+                return known
 
             first = bisect.bisect_left(on_lane, from_x_m, key=x_of)
             after = bisect.bisect_right(on_lane, to_x_m, lo=first, key=x_of)

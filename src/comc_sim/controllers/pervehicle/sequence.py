@@ -227,7 +227,7 @@ class SequenceController:
     def _candidates(self, sim: Facade) -> list[tuple[str, str]]:
         """(stream, vehicle) between each road's control point and MP."""
         out = [("main", veh) for veh in sim.lane_vehicles(0, -self.main_zone_m, 0.0)]
-        for veh in sim.vehicles("ramp"):
+        for veh in sim.approaching("ramp"):
             x = sim.x_m(veh)
             if -self.zone_m <= x < 0:
                 out.append(("ramp", veh))
