@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 from comc_sim.cli import app
 from comc_sim.controllers import BaseController
-from comc_sim.controllers.base import NO_NEEDS, Facade
+from comc_sim.controllers.base import NO_NEEDS, Facade, LaneChanges
 from comc_sim.corridor.demand import Arrival
 from comc_sim.corridor.scenario import load_scenario
 from comc_sim.planner.inputs import builtin_scenario_dir
@@ -218,3 +218,45 @@ def test_every_run_reports_what_its_control_and_sumo_cost(tmp_path: Path) -> Non
     base = simulate(sc, BaseController(), 1, tmp_path / "base")  # the plain binary alone
     assert base["libsumo_calls"] == 0 and base["control_cpu_s"] == 0.0
     assert 0 < base["sumo_cpu_s"] < 2 * base["wall_s"]
+
+
+class CommandProbe:
+    """Commands every vehicle each step and checks the kept reads against SUMO's own after each command."""
+
+    name = "command-probe"
+    decision_period_s = 0.1
+    needs = NO_NEEDS
+
+    def __init__(self) -> None:
+        self.checked = 0
+        self.mismatches = 0
+
+    def start(self, sim: Facade) -> None:
+        pass
+
+    def step(self, sim: Facade) -> None:
+        raw = sim._sumo  # type: ignore[attr-defined]  # the run's libsumo, to check the facade
+        if sim.time_s() != raw.simulation.getTime():
+            self.mismatches += 1
+        for veh in sim.vehicles("main") + sim.vehicles("ramp"):
+            before = (sim.x_m(veh), sim.speed_mps(veh))
+            sim.set_speed(veh, max(0.0, before[1] - 0.5))
+            sim.cap_speed(veh)
+            sim.set_lane_changes(veh, LaneChanges.COMMANDED)
+            x = raw.vehicle.getLanePosition(veh) + sim.geometry().edge_start_x_m(raw.vehicle.getRoadID(veh))
+            if (sim.x_m(veh), sim.speed_mps(veh)) != before or before != (x, raw.vehicle.getSpeed(veh)):
+                self.mismatches += 1
+            self.checked += 1
+
+    def summary(self) -> dict[str, object]:
+        return {}
+
+    def tables(self) -> dict[str, pd.DataFrame]:
+        return {}
+
+
+def test_commands_change_no_read_before_sumo_steps(tmp_path: Path) -> None:
+    """The facade keeps a step's reads through speed, mode and lane-change commands: SUMO agrees."""
+    probe = CommandProbe()
+    simulate(load_scenario("2C").with_duration(120.0), probe, 1, tmp_path)
+    assert probe.checked > 1000 and probe.mismatches == 0
