@@ -347,7 +347,7 @@ def _served(runs: pd.DataFrame) -> float:
 def feasibility_curve(mains: list[float]) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]:
     """The planner's maximum ramp flow (Fig. 6) over a fine grid spanning ``mains``."""
     from comc_sim.corridor.scenario import load_scenario
-    from comc_sim.planner.model import max_ramp_flow
+    from comc_sim.planner.curves import max_ramp_flow
 
     params = load_scenario("1A").planner_params()
     x = np.linspace(min(mains) - 100.0, max(mains) + 100.0, 49)

@@ -22,7 +22,7 @@ from comc_sim.planner.fundamental import FundamentalDiagram, W99Diagram
 from comc_sim.planner.inputs import SECONDS_PER_HOUR, PlannerParams, check_params, mps_to_kmh
 from comc_sim.planner.plan import VARIANTS, Plan, Variant
 
-__all__ = ["VARIANTS", "Model", "Plan", "Variant", "max_ramp_flow", "plan_for", "solve", "vc_curve"]
+__all__ = ["VARIANTS", "Model", "Plan", "Variant", "plan_for", "solve"]
 
 FloatArray = NDArray[np.float64]
 Num = float | FloatArray
@@ -440,29 +440,7 @@ def why_infeasible(model: Model) -> str:
     )
 
 
-def vc_curve(model: Model, speeds: FloatArray) -> tuple[FloatArray, NDArray[np.int64]]:
-    """D_opt | v_C and n_opt | v_C over ``speeds`` (Fig. 5); inf and 0 where infeasible."""
-    n_best, d_best = model.best_over_n(speeds)
-    return d_best, n_best
-
-
 def plan_for(params: PlannerParams, main_vph: float, ramp_vph: float, variant: Variant = "tabulated") -> Plan:
     """Plan for a demand pair in veh/h (the usual entry point)."""
     model = Model(params, main_vph / SECONDS_PER_HOUR, ramp_vph / SECONDS_PER_HOUR, variant)
     return solve(model)
-
-
-def max_ramp_flow(
-    params: PlannerParams, main_vph: float, variant: Variant = "tabulated", tol_vph: float = 0.5
-) -> float:
-    """Largest ramp flow (veh/h) for which a feasible plan exists at ``main_vph`` (Fig. 6)."""
-    lo, hi = 1.0, 4000.0
-    if not plan_for(params, main_vph, lo, variant).feasible:
-        return 0.0
-    while hi - lo > tol_vph:
-        mid = 0.5 * (lo + hi)
-        if plan_for(params, main_vph, mid, variant).feasible:
-            lo = mid
-        else:
-            hi = mid
-    return lo

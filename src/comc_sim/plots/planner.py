@@ -12,8 +12,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from comc_sim.planner.curves import max_ramp_flow, vc_curve
 from comc_sim.planner.inputs import KMH_PER_MPS, SECONDS_PER_HOUR, PlannerParams, Table4Row, mps_to_kmh
-from comc_sim.planner.model import VARIANTS, Model, Variant, max_ramp_flow, solve, vc_curve
+from comc_sim.planner.model import VARIANTS, Model, Variant, solve
 
 PAPER_RC: Any = {
     "font.family": "serif",
