@@ -35,6 +35,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import os
 import resource
 import shutil
@@ -152,7 +153,10 @@ def by_controller(batches: list[list[Path]], replays_s: list[float]) -> dict[str
 def control_share(run_dir: Path) -> float:
     """A run's control CPU over its SUMO stepping CPU (``control_cpu_s / sumo_cpu_s`` of its summary)."""
     summary = json.loads((run_dir / "summary.json").read_text())
-    return float(summary["control_cpu_s"]) / float(summary["sumo_cpu_s"])
+    control, sumo = summary.get("control_cpu_s"), summary.get("sumo_cpu_s")
+    if control is None or not sumo:  # through TraCI SUMO's CPU is not known; a base run may round to 0
+        return 0.0 if control == 0 else math.nan
+    return float(control) / float(sumo)
 
 
 def cpu_s() -> float:

@@ -58,10 +58,10 @@ NoStorageOption = Annotated[
 
 
 def with_storage(params: PlannerParams, ramp_m: float, no_storage: bool) -> PlannerParams:
-    """``params`` with constraint f on a ramp of ``ramp_m`` (checked), or without it."""
-    check_finite("--ramp-m", ramp_m)
+    """``params`` with constraint f on a ramp of ``ramp_m`` metres (checked), or without it."""
     if no_storage:
         return dataclasses.replace(params, ramp_m=None)
+    check_finite("--ramp-m", ramp_m)
     if not 0 < ramp_m <= RAMP_M_MAX:
         raise fail(f"--ramp-m {ramp_m:g}: allowed (0, {RAMP_M_MAX:g}] m")
     return dataclasses.replace(params, ramp_m=ramp_m)
@@ -309,11 +309,12 @@ def plan(
             check_finite("--main", main)
             check_finite("--ramp", ramp)
             stored = with_storage(load_params(params), ramp_m, no_storage)
-            result = plan_for(stored, main, ramp, chosen)
-            free = plan_for(dataclasses.replace(stored, ramp_m=None), main, ramp, chosen)
+            result = free = plan_for(stored, main, ramp, chosen)
+            if stored.ramp_m is not None and (not result.feasible or "f: ramp storage" in result.binding):
+                free = plan_for(dataclasses.replace(stored, ramp_m=None), main, ramp, chosen)
     except ConfigError as err:
         raise fail(str(err)) from err
-    storage = storage_text(result, free, stored) if isinstance(result, Plan) else ""
+    storage = storage_text(result, free, stored) if isinstance(result, Plan) and free is not result else ""
     if as_json:
         data = result.as_json()
         if storage:

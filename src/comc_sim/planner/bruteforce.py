@@ -22,9 +22,10 @@ BRUTE_SPEED_STEP_MPS = 0.002
 def solve_bruteforce(model: Model, speed_step_mps: float = BRUTE_SPEED_STEP_MPS) -> Plan:
     """Independent global search: a fine grid over v_C, every n, and the exact best d for each.
 
-    It shares only the delay sums (27) with :func:`solve`: the bounds on d come from evaluating the
-    constraint definitions (8), (16), (23)-(24) and WP's (17) directly, and the best d from a parabola through
-    three values of the objective, so it checks the breakpoint reasoning and eqs. (28)-(30).
+    It shares only the delay sums (27) and constraint f's queue length with :func:`solve`: the
+    bounds on d come from evaluating the constraint definitions (8), (16), (23)-(24) and WP's (17)
+    directly, and the best d from a parabola through three values of the objective, so it checks
+    the breakpoint reasoning and eqs. (28)-(30).
     """
     v_lo, v_hi = model.speed_range()
     v = np.arange(v_lo, v_hi, speed_step_mps)[None, :]

@@ -23,6 +23,8 @@ class CallCounter:
 
     def __getattr__(self, name: str) -> Any:
         """A domain, counted (kept after its first use); anything else of the module as it is."""
+        if name.startswith("_"):  # copy and pickle look for these before __init__ has run
+            raise AttributeError(name)
         found = getattr(self._module, name)
         if name.islower() and hasattr(found, "subscribe"):  # libsumo's classes, traci's objects
             found = _CountedDomain(found, self)
@@ -38,6 +40,8 @@ class _CountedDomain:
         self._counter = counter
 
     def __getattr__(self, name: str) -> Any:
+        if name.startswith("_"):
+            raise AttributeError(name)
         found = getattr(self._domain, name)
         if not callable(found):
             return found

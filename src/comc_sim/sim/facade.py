@@ -103,10 +103,12 @@ class SumoFacade(LoopReadings):
         """SUMO has stepped to ``time_s`` (s): forget every vehicle read, and keep the time as SUMO has it.
 
         SUMO counts time in whole milliseconds (``TIME2STEPS``: x * 1000 + 0.5, truncated) and reports
-        ms / 1000 (``STEPS2TIME``), so the time need not be read.
+        ms / 1000 (``STEPS2TIME``), so the time need not be read; with a step that is not a whole
+        number of milliseconds SUMO steps past the target, and the time is read.
         """
         self._fresh()
-        self._now_s = math.floor(time_s * 1000.0 + 0.5) / 1000.0
+        whole_ms = abs(self._dt_s * 1000.0 - round(self._dt_s * 1000.0)) < 1e-9
+        self._now_s = math.floor(time_s * 1000.0 + 0.5) / 1000.0 if whole_ms else None
 
     def step_length_s(self) -> float:
         """Simulation step (s)."""

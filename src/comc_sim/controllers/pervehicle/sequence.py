@@ -9,8 +9,8 @@ only: W99 still follows the real leader and may brake harder than a command for 
 own before its merge; past MP it is asked to merge whenever CoMC's merge rules find the gap beside
 it free, the through-lane vehicle behind it makes room, and near the acceleration lane's end it is
 handed back to SUMO's own lane changing; one left standing at the lane's end gets a stop from the
-through lane. Every uncommanded vehicle of the corridor in a queue is
-kept off W99's last-moment braking and from creeping (:mod:`.guards`).
+through lane. Every uncommanded vehicle of the corridor in a queue is kept off W99's last-moment
+braking and from creeping (:mod:`.guards`).
 """
 
 from __future__ import annotations
@@ -102,7 +102,9 @@ class SequenceController:
         self._stranded: tuple[str, str] | None = None
         """(stranded ramp vehicle, the through-lane vehicle stopping for it)."""
         self._asked_stranded: set[str] = set()
+        """Handed-back ramp vehicles asked to merge from the lane's end (lane changes on request only)."""
         self.stranded_rooms = 0
+        """Stops given: each time a through-lane vehicle is chosen to stop for a stranded ramp vehicle."""
 
     # ---- set-up and the step ---------------------------------------------------------------------
     def start(self, sim: Facade) -> None:
@@ -125,7 +127,9 @@ class SequenceController:
 
     @property
     def idle(self) -> bool:
-        """No vehicle in the strategy's hands."""
+        """No vehicle in the strategy's hands (a through-lane vehicle stopping for a stranded one too)."""
+        if self._stranded is not None:
+            return False
         return not any(e.commanded or (e.stream == "ramp" and not e.done) for e in self.order)
 
     def step(self, sim: Facade) -> None:
@@ -366,6 +370,9 @@ class SequenceController:
                 self._asked_stranded.discard(veh)
         self._late = [v for v in self._late if math.isfinite(sim.x_m(v)) and sim.on_acceleration_lane(v)]
         front = max(self._late, key=sim.x_m, default=None)
+        for veh in self._late:  # one asked before makes no change of its own: asked while its gaps are free
+            if veh != front and veh in self._asked_stranded and self._gap_free(sim, veh):
+                sim.change_lane(veh, 1, self._dt_s)
         held = self._stranded
         if front is None or (held is not None and held[0] != front):
             held = self._stranded = None
@@ -382,7 +389,8 @@ class SequenceController:
         def gap_m(veh: str) -> float:
             return x - p.length - sim.x_m(veh)
 
-        maker = held[1] if held is not None and gap_m(held[1]) > 0 else None
+        kept = held is not None and gap_m(held[1]) > 0 and not self.excluded(held[1])
+        maker = held[1] if held is not None and kept else None
         if maker is None:
             for veh in sim.lane_vehicles(0, x - STRANDED_SEARCH_M, x):
                 v = sim.speed_mps(veh)
