@@ -147,8 +147,12 @@ class RunScenario:
     """Keys set over the file and its profile (``--set``, a batch's ``[set]`` and axes), in order."""
 
     def planner_params(self) -> PlannerParams:
-        """The planner's SI parameters from this scenario's ``[planner]`` and ``[vehicle]`` tables."""
-        return PlannerParams.from_specs(self.planner, self.vehicle)
+        """The planner's SI parameters from this scenario's ``[planner]`` and ``[vehicle]`` tables.
+
+        With ``[planner] ramp_storage`` the plan keeps its queue on the scenario's ramp (constraint f).
+        """
+        ramp_m = self.network.ramp_m if self.planner.ramp_storage else None
+        return PlannerParams.from_specs(self.planner, self.vehicle, ramp_m)
 
     def with_duration(self, duration_s: float) -> RunScenario:
         """A copy with another horizon."""

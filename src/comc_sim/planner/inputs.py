@@ -58,6 +58,9 @@ class PlannerSpec:
     """Weight of ramp delay in the objective (1)."""
     max_platoon_size: int = field(default=60, metadata={"range": (1, 500), "unit": "veh"})
     """Largest n the solvers consider."""
+    ramp_storage: bool = False
+    """Plan runs with constraint f, the ramp's storage, on the scenario's ``[network] ramp_m``
+    (docs/planner.md); off, the paper's model. ``comc plan`` has its own ``--ramp-m``."""
 
     def validate(self) -> None:
         """Cross-field checks: the critical speed must lie below the original speed."""
