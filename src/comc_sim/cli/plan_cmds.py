@@ -67,12 +67,22 @@ def with_storage(params: PlannerParams, ramp_m: float, no_storage: bool) -> Plan
     return dataclasses.replace(params, ramp_m=ramp_m)
 
 
+def without_storage(
+    stored: PlannerParams, plan: Plan, main: float, ramp: float, variant: Variant
+) -> Plan | None:
+    """The plan without constraint f where f binds in ``plan`` or leaves none; None where f changes none."""
+    from comc_sim.planner.model import plan_for
+
+    if stored.ramp_m is None or (plan.feasible and "f: ramp storage" not in plan.binding):
+        return None
+    return plan_for(dataclasses.replace(stored, ramp_m=None), main, ramp, variant)
+
+
 def storage_text(plan: Plan, free: Plan, params: PlannerParams) -> str:
     """What constraint f, the ramp's storage, does to ``plan``: ``free`` is the plan without it."""
-    ramp_m = params.ramp_m
-    if ramp_m is None or not free.feasible or (plan.feasible and "f: ramp storage" not in plan.binding):
+    if not free.feasible:
         return ""
-    has = (ramp_m - free.braking_distance_m - free.wait_position_m) / params.standstill_spacing_m
+    has = params.queue_places(free.wait_position_m)
     need = f"the optimum without it, n = {free.n}, needs {2 * free.n} places and the ramp has {has:.1f}"
     if not plan.feasible:
         return f"  ramp storage (f): no plan fits the ramp; {need} (D = {free.delay_veh_s_per_h:.0f} veh s/h)"
@@ -292,6 +302,7 @@ def plan(
     if not 1 <= lanes <= MAX_LANES:
         raise fail(f"--lanes {lanes}: allowed whole numbers 1-{MAX_LANES}")
     result: Plan | LanePlan
+    free: Plan | None = None
     try:
         if table4:
             if lanes != 1 or lane_flows is not None:
@@ -309,15 +320,14 @@ def plan(
             check_finite("--main", main)
             check_finite("--ramp", ramp)
             stored = with_storage(load_params(params), ramp_m, no_storage)
-            result = free = plan_for(stored, main, ramp, chosen)
-            if stored.ramp_m is not None and (not result.feasible or "f: ramp storage" in result.binding):
-                free = plan_for(dataclasses.replace(stored, ramp_m=None), main, ramp, chosen)
+            result = plan_for(stored, main, ramp, chosen)
+            free = without_storage(stored, result, main, ramp, chosen)
     except ConfigError as err:
         raise fail(str(err)) from err
-    storage = storage_text(result, free, stored) if isinstance(result, Plan) and free is not result else ""
+    storage = storage_text(result, free, stored) if free is not None and isinstance(result, Plan) else ""
     if as_json:
         data = result.as_json()
-        if storage:
+        if free is not None and storage:
             data["without_storage"] = free.as_json()
         typer.echo(json.dumps(data, indent=2))
     else:

@@ -6,6 +6,7 @@ All values are stored in SI units (m, s, m/s, veh/s); TOML files use the units i
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -110,6 +111,15 @@ class PlannerParams:
     def standstill_spacing_m(self) -> float:
         """Front-to-front spacing of vehicles standing in a queue, L + CC0 (m)."""
         return self.length + self.cc0
+
+    def queue_places(self, wait_position_m: float) -> float:
+        """Standstill places between a WP ``wait_position_m`` (m) upstream of MP and S_BR from the entry.
+
+        Constraint f keeps them >= 2 n; infinite without a ramp length (``ramp_m`` None).
+        """
+        if self.ramp_m is None:
+            return math.inf
+        return (self.ramp_m - self.v_r**2 / (2 * self.b) - wait_position_m) / self.standstill_spacing_m
 
     @classmethod
     def from_specs(

@@ -335,9 +335,7 @@ def make_plan(model: Model, n: int, d: float, v_c: float) -> Plan:
         a_mps2=a,
         wait_position_m=v_c * t_acc / 2,  # eq. (17)
         braking_distance_m=p.v_r**2 / (2 * p.b),  # eq. (13)
-        queue_places=math.inf
-        if p.ramp_m is None
-        else (p.ramp_m - p.v_r**2 / (2 * p.b) - v_c * t_acc / 2) / p.standstill_spacing_m,
+        queue_places=p.queue_places(v_c * t_acc / 2),
         g_create_s=g_create,
         g_require_s=g_require,
         sum_main_delay_veh_s=float(model.sum_main_delay(d, v_c, m_rel)),

@@ -79,11 +79,13 @@ class SumoFacade(LoopReadings):
         self._x: dict[str, float] = {}
         self._speed: dict[str, float] = {}
         self._stopped: dict[str, bool] = {}
-        """What the facade read of a vehicle since SUMO last stepped or was last commanded
+        """What the facade read of a vehicle since SUMO last stepped or a stop command was given
         (:meth:`_fresh`): a controller reads the same vehicle several times in one decision (stop
         states about 2 times in 3, positions and speeds 1 in 8-14; leaders never, so not kept)."""
         self._now_s: float | None = None
         """The time SUMO last stepped to (s); None before its first step."""
+        self._whole_ms_steps = abs(self._dt_s * 1000.0 - round(self._dt_s * 1000.0)) < 1e-9
+        """Whether the step is a whole number of milliseconds, so that the time can be kept, not read."""
         self._min_gap: dict[str, float] = {}
         """Each vehicle's minGap, read once: half the reads of a leader were of this constant."""
 
@@ -107,8 +109,7 @@ class SumoFacade(LoopReadings):
         number of milliseconds SUMO steps past the target, and the time is read.
         """
         self._fresh()
-        whole_ms = abs(self._dt_s * 1000.0 - round(self._dt_s * 1000.0)) < 1e-9
-        self._now_s = math.floor(time_s * 1000.0 + 0.5) / 1000.0 if whole_ms else None
+        self._now_s = math.floor(time_s * 1000.0 + 0.5) / 1000.0 if self._whole_ms_steps else None
 
     def step_length_s(self) -> float:
         """Simulation step (s)."""

@@ -363,16 +363,17 @@ class SequenceController:
         brake. The ramp vehicle is asked to merge whenever CoMC's merge rules find its gaps free, as
         before hand-back. Only the vehicle at the lane's end: the next one moves up after it.
         """
+        still: list[str] = []
         for veh in self._late:
-            if not (math.isfinite(sim.x_m(veh)) and sim.on_acceleration_lane(veh)):
-                if veh in self._asked_stranded and math.isfinite(sim.x_m(veh)):
-                    sim.set_lane_changes(veh, LaneChanges.DEFAULT)
-                self._asked_stranded.discard(veh)
-        self._late = [v for v in self._late if math.isfinite(sim.x_m(v)) and sim.on_acceleration_lane(v)]
+            if math.isfinite(sim.x_m(veh)) and sim.on_acceleration_lane(veh):
+                still.append(veh)
+                continue
+            if veh in self._asked_stranded and math.isfinite(sim.x_m(veh)):
+                sim.set_lane_changes(veh, LaneChanges.DEFAULT)  # merged
+            self._asked_stranded.discard(veh)
+        self._late = still
+        # only the front one is ever asked: on one lane the front changes only when it has merged or left
         front = max(self._late, key=sim.x_m, default=None)
-        for veh in self._late:  # one asked before makes no change of its own: asked while its gaps are free
-            if veh != front and veh in self._asked_stranded and self._gap_free(sim, veh):
-                sim.change_lane(veh, 1, self._dt_s)
         held = self._stranded
         if front is None or (held is not None and held[0] != front):
             held = self._stranded = None
@@ -389,8 +390,9 @@ class SequenceController:
         def gap_m(veh: str) -> float:
             return x - p.length - sim.x_m(veh)
 
-        kept = held is not None and gap_m(held[1]) > 0 and not self.excluded(held[1])
-        maker = held[1] if held is not None and kept else None
+        maker = held[1] if held is not None else None
+        if maker is not None and (gap_m(maker) <= 0 or self.excluded(maker)):
+            maker = None  # it has passed, or another controller has taken it
         if maker is None:
             for veh in sim.lane_vehicles(0, x - STRANDED_SEARCH_M, x):
                 v = sim.speed_mps(veh)
