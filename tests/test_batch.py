@@ -113,6 +113,7 @@ def test_a_failing_run_is_recorded_and_the_batch_goes_on(tmp_path: Path) -> None
     scenario.write_text(
         f'extends = "{defaults}"\n[network]\nramp_m = 300.0\n[control]\nmax_hold_distance_m = 100.0\n'
         "[demand]\nmain_vph = 1800.0\nramp_vph = 500.0\n"
+        "[planner]\nramp_storage = false\n"  # the paper's model plans a WP the 300 m ramp cannot hold
     )
     spec = write_spec(
         tmp_path / "s.toml",

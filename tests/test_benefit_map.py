@@ -37,11 +37,29 @@ def test_grid_cells_and_batch(tmp_path: Path) -> None:
     assert len(cells) == 49 and cells[0].stem == cell_name(1200.0, 200.0) == "m1200-r200"
     sc = load_scenario(cells[-1])
     assert (sc.demand.main_vph, sc.demand.ramp_vph) == (2400.0, 800.0) and sc.run.step_length_s == 0.1
-    # Fig. 6: 14 of the 49 cells lie above the largest ramp flow a plan serves (1400: 800; 2400: 500-800)
+    # Fig. 6: 14 of the 49 cells lie above the largest ramp flow a plan serves (1400: 800; 2400: 500-800);
+    # the ramp's storage (constraint f) leaves 9 more without a plan, 2000 + 500 among them
     _feasible, infeasible = split_cells(cells)
-    assert len(infeasible) == 14 and cell_name(2400.0, 500.0) in [c.stem for c in infeasible]
+    stems = [c.stem for c in infeasible]
+    assert len(infeasible) == 23 and {cell_name(2400.0, 500.0), cell_name(2000.0, 500.0)} <= set(stems)
     tasks = [t for b in map_batches(spec, cells) for t in b.tasks()]
-    assert len(tasks) == 35 * 2 * 2 * 3 + 14 * 2 * 3 + 1  # infeasible cells: base only, plus one check
+    assert len(tasks) == 26 * 2 * 2 * 3 + 23 * 2 * 3 + 1  # infeasible cells: base only, plus one check
+
+
+def test_a_maps_set_keys_reach_its_plans_and_runs(tmp_path: Path) -> None:
+    """``[set]`` in a map spec is set in every cell: the paper's model (no constraint f) plans 2000 + 500."""
+    body = GRID + 'seeds = [1]\n\n[set]\n"planner.ramp_storage" = false\n'
+    spec = load_map_spec(write(tmp_path / "m.toml", body))
+    assert spec.overrides == (("planner.ramp_storage", False),)
+    cells = write_cell_scenarios(spec, tmp_path / "map")
+    _feasible, infeasible = split_cells(cells, spec.courtesy, spec.overrides)
+    assert len(infeasible) == 14 and cell_name(2000.0, 500.0) not in [c.stem for c in infeasible]
+    tasks = [t for b in map_batches(spec, cells) for t in b.tasks()]
+    assert all(("planner.ramp_storage", False) in t.overrides for t in tasks)
+    with pytest.raises(ConfigError, match=r"m\.toml \[set\]: 'plan\.x': unknown table 'plan'"):
+        load_map_spec(write(tmp_path / "m.toml", GRID + '[set]\n"plan.x" = 1\n'))
+    with pytest.raises(ConfigError, match=r"m\.toml \[set\]: .*ramp_storage.*true or false"):
+        load_map_spec(write(tmp_path / "m.toml", GRID + '[set]\n"planner.ramp_storage" = 2\n'))
 
 
 @pytest.mark.parametrize(
@@ -125,14 +143,19 @@ def test_a_two_lane_map_runs_comc_with_and_without_courtesy_against_one_base(tmp
     cells = write_cell_scenarios(spec, tmp_path / "map")
     sc = load_scenario(cells[0])
     assert sc.network.main_lanes == 2 and sc.demand.depart_speed == "desired"  # 2L-2C's keys
-    # 4400 + 700: no merge-lane plan with or without courtesy; 3600 + 700 only with courtesy
+    # the ramp's storage (constraint f) leaves only 3600 + 500 a merge-lane plan
     feasible, infeasible = split_cells(cells, spec.courtesy)
-    assert [c.stem for c in infeasible] == ["m4400-r700"] and "m3600-r700" in [c.stem for c in feasible]
+    assert [c.stem for c in feasible] == ["m3600-r500"] and len(infeasible) == 3
     keys = [t.key for b in map_batches(spec, cells) for t in b.tasks()]
     assert "m3600-r500-calibrated-base-s1" in keys
     for courtesy in ("true", "false"):
         assert f"m3600-r500-courtesy={courtesy}-calibrated-comc-oracle-s1" in keys
-    assert len(keys) == 4 + 3 * 2 + 1  # base everywhere, CoMC twice in the feasible cells, one check run
+    assert len(keys) == 4 + 1 * 2 + 1  # base everywhere, CoMC twice in the feasible cell, one check run
+    # the paper's model: 4400 + 700 has no plan with or without courtesy; 3600 + 700 only with courtesy
+    paper = TWO_LANE_GRID + 'courtesy = [true, false]\n[set]\n"planner.ramp_storage" = false\n'
+    spec = load_map_spec(write(tmp_path / "m.toml", paper))
+    feasible, infeasible = split_cells(cells, spec.courtesy, spec.overrides)
+    assert [c.stem for c in infeasible] == ["m4400-r700"] and "m3600-r700" in [c.stem for c in feasible]
 
 
 @pytest.mark.parametrize(

@@ -80,16 +80,15 @@ def test_storage_bound_is_the_d_where_wp_meets_the_queue() -> None:
     np.testing.assert_allclose(wp + model.queue_room_m(n), RAMP_M)
 
 
-def test_runs_plan_with_f_on_the_scenarios_ramp_only_when_asked() -> None:
+def test_runs_plan_with_f_on_the_scenarios_ramp_unless_told_not_to() -> None:
     from comc_sim.controllers import CONTROLLERS
     from comc_sim.corridor.scenario import load_scenario
 
     demand = (("demand.main_vph", 2000.0), ("demand.ramp_vph", 500.0))
-    paper = load_scenario("2C", overrides=demand)
-    assert paper.planner_params().ramp_m is None  # the paper's model by default
-    on = (("planner.ramp_storage", True), ("network.ramp_m", 650.0))
-    stored = load_scenario("2C", overrides=(*demand, *on))
-    assert stored.planner_params().ramp_m == 650.0
+    stored = load_scenario("2C", overrides=(*demand, ("network.ramp_m", 650.0)))
+    assert stored.planner_params().ramp_m == 650.0  # constraint f by default, on the scenario's ramp
+    paper = load_scenario("2C", overrides=(*demand, ("planner.ramp_storage", False)))
+    assert paper.planner_params().ramp_m is None  # the paper's model when asked
     assert CONTROLLERS["comc-oracle"](paper, 1).active  # type: ignore[attr-defined]
     ctl = CONTROLLERS["comc-oracle"](stored, 1)
     assert not ctl.active and "does not fit on the 650 m ramp" in ctl.inactive_reason  # type: ignore[attr-defined]

@@ -19,6 +19,7 @@ and the cell is marked.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass, field
@@ -32,7 +33,7 @@ from comc_sim.config import ConfigError, from_mapping, read_toml
 from comc_sim.controllers.names import PAPER_COMC
 from comc_sim.corridor.scenario import Override
 from comc_sim.experiments.batch import run_batch
-from comc_sim.experiments.spec import BatchSpec
+from comc_sim.experiments.spec import BatchSpec, fixed_keys
 from comc_sim.planner.inputs import builtin_scenario_dir
 
 MAP_CSV = "map.csv"
@@ -66,6 +67,8 @@ class MapSpec:
     courtesy: tuple[bool, ...] = (True,)
     """``[comc] courtesy`` values CoMC runs with in every cell, each a map of its own against the
     same base runs (on more than one mainline lane only: on one there is no lane to move to)."""
+    overrides: tuple[Override, ...] = ()
+    """Scenario keys set in every cell, as a batch's ``[set]`` (the plan each cell gets sees them)."""
 
     def validate(self) -> None:
         """Ranges are [first, last, step] with step > 0 and last >= first."""
@@ -102,19 +105,24 @@ def load_map_spec(path: Path) -> MapSpec:
     base = data.get("base_scenario", "defaults.toml")
     if isinstance(base, str) and base.endswith(".toml") and not (builtin_scenario_dir() / base).exists():
         data["base_scenario"] = str((path.parent / base).resolve())
-    spec = from_mapping(MapSpec, data, where)
+    fixed = fixed_keys(data.pop("set", {}), where)
+    spec = dataclasses.replace(from_mapping(MapSpec, data, where), overrides=fixed)
     for name in spec.behaviours:
         try:
             load_behaviour(name)
         except ConfigError as err:
             raise ConfigError(f"{where}: behaviours: {err}") from err
+    try:  # the keys set in every cell, checked on the base scenario before any cell is written
+        lanes = _base_lanes(spec)
+    except ConfigError as err:
+        raise ConfigError(f"{where} [set]: {err}" if fixed else str(err)) from err
     if not spec.seeds or len(set(spec.seeds)) != len(spec.seeds):
         raise ConfigError(f"{where}: seeds = {list(spec.seeds)}; allowed a non-empty list without repeats")
     if not spec.courtesy or len(set(spec.courtesy)) != len(spec.courtesy):
         raise ConfigError(
             f"{where}: courtesy = {list(spec.courtesy)}; allowed [true], [false] or [true, false]"
         )
-    if spec.courtesy != (True,) and _base_lanes(spec) == 1:
+    if spec.courtesy != (True,) and lanes == 1:
         raise ConfigError(
             f"{where}: courtesy = {[str(c).lower() for c in spec.courtesy]} with the one-lane base scenario "
             f"{spec.base_scenario!r}: courtesy changes need more than one mainline lane; "
@@ -127,10 +135,14 @@ def _base_lanes(spec: MapSpec) -> int:
     """Mainline lanes of the map's base scenario."""
     from comc_sim.corridor.scenario import load_scenario
 
-    base = Path(spec.base_scenario)
-    path = base if base.is_absolute() else builtin_scenario_dir() / base
     demand = [("demand.main_vph", spec.mains[0]), ("demand.ramp_vph", spec.ramps[0])]  # as a cell's
-    return load_scenario(path, overrides=demand).network.main_lanes
+    return load_scenario(base_path(spec), overrides=(*demand, *spec.overrides)).network.main_lanes
+
+
+def base_path(spec: MapSpec) -> Path:
+    """The scenario file every cell extends (a built-in name or an absolute path)."""
+    base = Path(spec.base_scenario)
+    return base if base.is_absolute() else builtin_scenario_dir() / base
 
 
 def cell_name(main_vph: float, ramp_vph: float) -> str:
@@ -142,8 +154,7 @@ def write_cell_scenarios(spec: MapSpec, out: Path) -> list[Path]:
     """One scenario file per cell in ``OUT/scenarios`` (extending the base scenario)."""
     folder = out / "scenarios"
     folder.mkdir(parents=True, exist_ok=True)
-    base = Path(spec.base_scenario)
-    parent = base if base.is_absolute() else builtin_scenario_dir() / base
+    parent = base_path(spec)
     paths = []
     for main in spec.mains:
         for ramp in spec.ramps:
@@ -160,8 +171,12 @@ def write_cell_scenarios(spec: MapSpec, out: Path) -> list[Path]:
     return paths
 
 
-def split_cells(cells: list[Path], courtesy: tuple[bool, ...] = (True,)) -> tuple[list[Path], list[Path]]:
+def split_cells(
+    cells: list[Path], courtesy: tuple[bool, ...] = (True,), overrides: tuple[Override, ...] = ()
+) -> tuple[list[Path], list[Path]]:
     """Cells with a feasible CoMC plan, and cells without one (where CoMC runs as the base case).
+
+    ``overrides`` are the map's ``[set]`` keys, which the runs get too.
 
     On more than one lane a cell is feasible when the merge lane's plan is, for any of the
     ``courtesy`` values the map runs (a variant without a plan then runs as the base case).
@@ -173,7 +188,7 @@ def split_cells(cells: list[Path], courtesy: tuple[bool, ...] = (True,)) -> tupl
     feasible: list[Path] = []
     infeasible: list[Path] = []
     for cell in cells:
-        sc = load_scenario(cell)
+        sc = load_scenario(cell, overrides=overrides)
         if sc.network.main_lanes > 1:
             ok = any(lane_plan(sc, allowed).feasible for allowed in courtesy)
         else:
@@ -192,30 +207,31 @@ def map_batches(spec: MapSpec, cells: list[Path]) -> list[BatchSpec]:
     deterministic and chunked stepping equals one-shot stepping); one such CoMC run is made anyway,
     as a check (:func:`fallback_check`).
     """
-    feasible, infeasible = split_cells(cells, spec.courtesy)
+    feasible, infeasible = split_cells(cells, spec.courtesy, spec.overrides)
     batches = []
     if feasible and len(spec.courtesy) == 1:
         batches.append(
             BatchSpec(tuple(str(p) for p in feasible), ("base", PAPER_COMC), spec.seeds, spec.duration_s,
-                      behaviours=spec.behaviours, overrides=_courtesy_set(spec))
+                      behaviours=spec.behaviours, overrides=(*spec.overrides, *_courtesy_set(spec)))
         )  # fmt: skip
     elif feasible:
         batches.append(
             BatchSpec(tuple(str(p) for p in feasible), ("base",), spec.seeds, spec.duration_s,
-                      behaviours=spec.behaviours)
+                      behaviours=spec.behaviours, overrides=spec.overrides)
         )  # fmt: skip
         batches.append(
             BatchSpec(tuple(str(p) for p in feasible), (PAPER_COMC,), spec.seeds, spec.duration_s,
-                      behaviours=spec.behaviours, axes=((COURTESY_KEY, spec.courtesy),))
+                      behaviours=spec.behaviours, axes=((COURTESY_KEY, spec.courtesy),),
+                      overrides=spec.overrides)
         )  # fmt: skip
     if infeasible:
         batches.append(
             BatchSpec(tuple(str(p) for p in infeasible), ("base",), spec.seeds, spec.duration_s,
-                      behaviours=spec.behaviours)
+                      behaviours=spec.behaviours, overrides=spec.overrides)
         )  # fmt: skip
         batches.append(
             BatchSpec((str(infeasible[0]),), (PAPER_COMC,), spec.seeds[:1], spec.duration_s,
-                      behaviours=spec.behaviours[:1])
+                      behaviours=spec.behaviours[:1], overrides=spec.overrides)
         )  # fmt: skip
     return batches
 
@@ -385,7 +401,7 @@ def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True, run:
     cell = pd.Series(stems, index=runs.index)
     runs = runs[cell.isin([c.stem for c in cells]) & runs["behaviour"].isin(spec.behaviours)]
     check = fallback_check(runs)
-    first = load_scenario(cells[0])
+    first = load_scenario(cells[0], overrides=spec.overrides)
     planner = first.planner
     parts = []
     for label, part in variant_runs(runs):

@@ -162,7 +162,7 @@ def load_spec(path_or_name: Path | str) -> BatchSpec:
     data["scenarios"] = [_scenario_ref(s, path.parent) for s in data["scenarios"]]
     data["behaviours"] = [_behaviour_ref(b, path.parent, where) for b in data.get("behaviours", [])]
     axes = _axes(data.pop("axes", {}), where)
-    fixed = _fixed(data.pop("set", {}), where)
+    fixed = fixed_keys(data.pop("set", {}), where)
     spec = replace(from_mapping(BatchSpec, data, where), axes=axes, overrides=fixed)
     check_keys(spec, f"{where} [set]")
     from comc_sim.controllers import CONTROLLERS
@@ -204,7 +204,7 @@ def _axes(table: object, where: str) -> tuple[tuple[str, tuple[Any, ...]], ...]:
     return tuple(axes)
 
 
-def _fixed(table: object, where: str) -> tuple[Override, ...]:
+def fixed_keys(table: object, where: str) -> tuple[Override, ...]:
     """``[set]``: scenario keys set for every run."""
     if not isinstance(table, dict):
         raise ConfigError(f'{where}: set: expected a table of "section.key" = value')
