@@ -49,6 +49,8 @@ def test_counts_match_demand_and_conservation(tmp_path: Path) -> None:
     vehicles = pd.read_parquet(tmp_path / "vehicles.parquet")
     inserted = int(vehicles["inserted"].sum())
     assert inserted + int(result["insertion_backlog"]) == len(vehicles)
+    main_waiting = int((~vehicles.loc[vehicles["stream"] == "main", "inserted"].astype(bool)).sum())
+    assert main_waiting + int(result["insertion_backlog_ramp"]) == int(result["insertion_backlog"])
     arrived = int(vehicles["arrival_s"].notna().sum())
     assert inserted == arrived + int(result["running_at_end"])
     done = vehicles[vehicles["completed"]]

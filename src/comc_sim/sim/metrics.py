@@ -103,6 +103,7 @@ class RunSummary(TypedDict, total=False):
     vehicles_completed_main: int
     vehicles_completed_ramp: int
     insertion_backlog: int
+    insertion_backlog_ramp: int
     mean_insertion_delay_s: float
     mean_insertion_delay_main_s: float
     mean_insertion_delay_ramp_s: float
@@ -300,6 +301,11 @@ def energy(vehicles: pd.DataFrame) -> dict[str, float]:
     return out
 
 
+def _waiting(vehicles: pd.DataFrame, stream: str) -> int:
+    """Vehicles of ``stream`` demanded but not inserted by the end (waiting at their entry)."""
+    return int((~vehicles["inserted"].astype(bool) & (vehicles["stream"] == stream)).sum())
+
+
 def summary(rec: RunRecords, vehicles: pd.DataFrame) -> dict[str, Any]:
     """The run's ``summary.json`` (means over vehicles that completed the measured section)."""
     done = vehicles[vehicles["completed"]]
@@ -338,6 +344,7 @@ def summary(rec: RunRecords, vehicles: pd.DataFrame) -> dict[str, Any]:
         "vehicles_completed_main": len(main),
         "vehicles_completed_ramp": len(ramp),
         "insertion_backlog": int(stats["waiting"]),
+        "insertion_backlog_ramp": _waiting(vehicles, "ramp"),
         "mean_insertion_delay_s": _mean(vehicles["insertion_delay_s"]),
         "mean_insertion_delay_main_s": _mean(vehicles.loc[vehicles["stream"] == "main", "insertion_delay_s"]),
         "mean_insertion_delay_ramp_s": _mean(vehicles.loc[vehicles["stream"] == "ramp", "insertion_delay_s"]),
