@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from pathlib import Path
 
 import pandas as pd
@@ -10,7 +12,6 @@ import pytest
 from comc_sim.config import ConfigError
 from comc_sim.corridor.scenario import load_scenario
 from comc_sim.experiments.benefit_map import (
-    aggregate_map,
     cell_name,
     load_map_spec,
     map_batches,
@@ -19,6 +20,8 @@ from comc_sim.experiments.benefit_map import (
     with_fallback_runs,
     write_cell_scenarios,
 )
+from comc_sim.experiments.map_table import aggregate_map, cell_marks, storage_mark
+from comc_sim.planner.model import plan_for
 
 GRID = "main_vph = [1200.0, 2400.0, 200.0]\nramp_vph = [200.0, 800.0, 100.0]\n"
 
@@ -114,10 +117,28 @@ def test_aggregation_by_hand() -> None:
     assert not bool(row["comc_stalls"])
     stalled = aggregate_map(runs.assign(vehicles_completed_ramp=0), v_o_kmh=120.0, v_crit_kmh=75.0).iloc[0]
     assert bool(stalled["comc_stalls"])
+    assert math.isnan(row["comc_ramp_backlog_pct"])  # runs made before the ramp's backlog was counted
+    waiting = runs.assign(insertion_backlog_ramp=[0, 1, 0, 4, 6])  # CoMC: 10 of 200 still waiting at the end
+    row = aggregate_map(waiting, v_o_kmh=120.0, v_crit_kmh=75.0).iloc[0]
+    assert row["comc_ramp_backlog_pct"] == pytest.approx(5.0)
+    assert row["base_ramp_backlog_pct"] == pytest.approx(0.5)
+    assert cell_marks(row) == "bq"  # base breaks down; CoMC leaves 5 % waiting
+    row["comc_ramp_backlog_pct"], row["storage"] = 4.9, "binds"
+    assert cell_marks(row) == "bf"
     fast = runs.assign(mainline_section_travel_time_s=100.0, comc_active=[None, None, None, False, True])
     row = aggregate_map(fast, v_o_kmh=120.0, v_crit_kmh=75.0).iloc[0]
     assert row["base_mainline_speed_kmh"] == pytest.approx(91.44) and not bool(row["base_breakdown"])
     assert not bool(row["plan_feasible"])  # one CoMC run fell back to base
+
+
+def test_the_ramps_storage_is_marked_where_it_binds_or_leaves_no_plan() -> None:
+    from comc_sim.planner.inputs import default_params
+
+    stored = dataclasses.replace(default_params(), ramp_m=700.0)
+    assert storage_mark(plan_for(stored, 2200.0, 400.0)) == "binds"  # n = 14 with a shorter d
+    assert storage_mark(plan_for(stored, 2000.0, 500.0)) == "no plan"  # n = 21 needs 42 places
+    assert storage_mark(plan_for(stored, 1800.0, 500.0)) == ""  # 2C: 34.4 places for 30
+    assert storage_mark(plan_for(stored, 2400.0, 800.0)) == ""  # above Fig. 6's curve without f too
 
 
 def test_infeasible_cells_take_the_base_run_as_comc() -> None:
@@ -185,3 +206,23 @@ def test_each_courtesy_variant_is_its_own_map_against_the_same_base_runs() -> No
     off = aggregate_map(parts["courtesy=false"], v_o_kmh=120.0, v_crit_kmh=75.0)
     assert on.iloc[0]["change_overall_delay_s"] == 10.0 and off.iloc[0]["change_overall_delay_s"] == 20.0
     assert dict(variant_runs(runs.iloc[:2].assign(axes="")))[""].shape[0] == 2  # a one-variant map
+
+
+def test_the_map_figure_draws_its_marks(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from matplotlib.axes import Axes
+
+    from comc_sim.plots.benefit_map import plot_benefit_map
+
+    drawn: list[str] = []
+    text = Axes.text
+
+    def recorded(ax: Axes, x: float, y: float, s: str, *args: object, **kwargs: object) -> object:
+        drawn.append(s)
+        return text(ax, x, y, s, *args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Axes, "text", recorded)
+    runs = pd.DataFrame([_run("base", 1, 100.0, 152.4), _run("comc-oracle", 1, 20.0, 80.0)])
+    row = aggregate_map(runs.assign(insertion_backlog_ramp=[0, 9]), v_o_kmh=120.0, v_crit_kmh=75.0)
+    table = pd.concat([row, row.assign(ramp_vph=600.0, comc_ramp_backlog_pct=0.0)], ignore_index=True)
+    out = plot_benefit_map(table.assign(panel="p", storage=["binds", ""]), None, tmp_path / "map.png")
+    assert out.stat().st_size > 10_000 and drawn.count("-80") == 2 and drawn.count("fq") == 1

@@ -15,7 +15,7 @@ from comc_sim.cli.checks import check_finite, check_image
 from comc_sim.config import ConfigError, read_toml
 from comc_sim.corridor.network import CorridorGeometry
 from comc_sim.planner.inputs import PlannerParams, load_paper, mps_to_kmh, parse_params
-from comc_sim.planner.plan import VARIANTS, Plan, Variant
+from comc_sim.planner.plan import STORAGE_BINDING, VARIANTS, Plan, Variant
 
 if TYPE_CHECKING:
     from comc_sim.planner.multilane import LanePlan
@@ -73,7 +73,7 @@ def without_storage(
     """The plan without constraint f where f binds in ``plan`` or leaves none; None where f changes none."""
     from comc_sim.planner.model import plan_for
 
-    if stored.ramp_m is None or (plan.feasible and "f: ramp storage" not in plan.binding):
+    if stored.ramp_m is None or (plan.feasible and STORAGE_BINDING not in plan.binding):
         return None
     return plan_for(dataclasses.replace(stored, ramp_m=None), main, ramp, variant)
 

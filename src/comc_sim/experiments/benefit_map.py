@@ -33,6 +33,7 @@ from comc_sim.config import ConfigError, from_mapping, read_toml
 from comc_sim.controllers.names import PAPER_COMC
 from comc_sim.corridor.scenario import Override
 from comc_sim.experiments.batch import run_batch
+from comc_sim.experiments.map_table import aggregate_map, map_markdown, storage_mark
 from comc_sim.experiments.spec import BatchSpec, fixed_keys
 from comc_sim.planner.inputs import builtin_scenario_dir
 
@@ -44,12 +45,6 @@ MAP_FIGURE = "map.png"
 
 COURTESY_KEY = "comc.courtesy"
 """The scenario key of CoMC's courtesy lane changes (:attr:`MapSpec.courtesy`)."""
-
-STALL_SERVED_SHARE = 0.5
-"""CoMC "stalls" in a cell when fewer than this share of the demanded ramp vehicles complete the
-section: the means then describe the mainline alone and the change in overall delay is no benefit
-(seen where the plan's n exceeds the places the ramp queue has between S and the ramp entry)."""
-
 
 @dataclass(frozen=True)
 class MapSpec:
@@ -305,59 +300,23 @@ def fallback_check(runs: pd.DataFrame) -> str:
     )
 
 
-def aggregate_map(runs: pd.DataFrame, v_o_kmh: float, v_crit_kmh: float) -> pd.DataFrame:
-    """One row per profile and cell from run rows (behaviour, controller, seed, main_vph, ramp_vph, ...).
+def _storage_marks(spec: MapSpec, cells: list[Path], label: str) -> dict[tuple[float, float], str]:
+    """Each cell's :func:`.map_table.storage_mark` for the CoMC variant ``label`` (its courtesy value)."""
+    from comc_sim.controllers import lane_plan
+    from comc_sim.corridor.scenario import load_scenario
+    from comc_sim.planner.model import plan_for
 
-    Needs per run: ``overall_delay_s``, ``mainline_delay_s``, ``ramp_delay_s``,
-    ``mainline_section_travel_time_s``, ``mainline_ideal_time_s``, ``throughput_vph``, the safety
-    counts, and for CoMC ``comc_active``. Only seeds run by both controllers are compared.
-    """
-    rows = []
-    for (behaviour, main, ramp), cell in runs.groupby(["behaviour", "main_vph", "ramp_vph"], sort=True):
-        base = cell[cell["controller"] == "base"].set_index("seed")
-        comc = cell[cell["controller"] == PAPER_COMC].set_index("seed")
-        seeds = sorted(set(base.index) & set(comc.index))
-        if not seeds:
-            continue
-        base, comc = base.loc[seeds], comc.loc[seeds]
-        b_overall, c_overall = float(base["overall_delay_s"].mean()), float(comc["overall_delay_s"].mean())
-        ideal = float(base["mainline_ideal_time_s"].mean())
-        speed_kmh = v_o_kmh * ideal / float(base["mainline_section_travel_time_s"].mean())
-        row: dict[str, Any] = {
-            "behaviour": behaviour,
-            "main_vph": float(main),  # type: ignore[arg-type]
-            "ramp_vph": float(ramp),  # type: ignore[arg-type]
-            "seeds": len(seeds),
-            "base_mainline_delay_s": float(base["mainline_delay_s"].mean()),
-            "base_ramp_delay_s": float(base["ramp_delay_s"].mean()),
-            "base_overall_delay_s": b_overall,
-            "comc_mainline_delay_s": float(comc["mainline_delay_s"].mean()),
-            "comc_ramp_delay_s": float(comc["ramp_delay_s"].mean()),
-            "comc_overall_delay_s": c_overall,
-            "change_overall_delay_s": c_overall - b_overall,
-            "change_overall_delay_pct": 100.0 * (c_overall - b_overall) / b_overall
-            if b_overall
-            else math.nan,
-            "base_mainline_speed_kmh": speed_kmh,
-            "base_breakdown": bool(speed_kmh < v_crit_kmh),
-            "base_throughput_vph": float(base["throughput_vph"].mean()),
-            "comc_throughput_vph": float(comc["throughput_vph"].mean()),
-            "plan_feasible": bool(comc["comc_active"].astype(bool).all()),
-            "comc_ramp_served": _served(comc),
-            "base_ramp_served": _served(base),
-            "comc_stalls": bool(_served(comc) < STALL_SERVED_SHARE),
-        }
-        for who, frame in (("base", base), ("comc", comc)):  # the column prefix of map.csv
-            for col in ("collisions", "teleports", "emergency_brakes"):
-                row[f"{who}_{col}"] = int(frame[col].sum())
-        rows.append(row)
-    return pd.DataFrame(rows)
-
-
-def _served(runs: pd.DataFrame) -> float:
-    """Share of the demanded ramp vehicles that completed the measured section (over the seeds)."""
-    demanded = float(runs["vehicles_demanded_ramp"].sum())
-    return float(runs["vehicles_completed_ramp"].sum()) / demanded if demanded else math.nan
+    courtesy = label.endswith("=true") if label else spec.courtesy[0]  # labels are "courtesy=true", ...
+    marks = {}
+    for cell in cells:
+        sc = load_scenario(cell, overrides=spec.overrides)
+        d = sc.demand
+        if sc.network.main_lanes > 1:
+            plan = lane_plan(sc, courtesy).merge
+        else:
+            plan = plan_for(sc.planner_params(), d.main_vph, d.ramp_vph, sc.comc.variant)  # type: ignore[arg-type]
+        marks[(d.main_vph, d.ramp_vph)] = storage_mark(plan)
+    return marks
 
 
 def feasibility_curve(mains: list[float]) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]:
@@ -407,6 +366,8 @@ def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True, run:
     for label, part in variant_runs(runs):
         table = aggregate_map(with_fallback_runs(part), planner.v_o_kmh, planner.v_crit_kmh)
         table.insert(1, "variant", label)
+        marks = _storage_marks(spec, cells, label)
+        table["storage"] = [marks[(m, r)] for m, r in zip(table["main_vph"], table["ramp_vph"], strict=True)]
         table.insert(2, "panel", [f"{b}, {label}" if label else b for b in table["behaviour"]])
         parts.append(table)
     table = pd.concat(parts, ignore_index=True)
@@ -422,41 +383,3 @@ def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True, run:
     )
     (out / "map.md").write_text(map_markdown(spec, table) + "\n" + check + "\n\n" + note + "\n")
     return [out / MAP_CSV, out / "map.md", figure]
-
-
-def map_markdown(spec: MapSpec, table: pd.DataFrame) -> str:
-    """Per profile and CoMC variant, the change in overall delay (%) as a grid.
-
-    Marks: b = base breaks down, i = plan infeasible, s = CoMC stalls.
-    """
-    parts = [
-        "# Benefit map: change in overall delay with CoMC against base (%)",
-        "",
-        f"Seeds {list(spec.seeds)}, {spec.duration_s:g} s each, base and CoMC on the same seeds; delay = "
-        "section + insertion wait. Marks: `b` base breaks down (mean mainline section speed < v_crit), "
-        "`i` no feasible plan, or one the corridor cannot hold (CoMC runs as base), `s` CoMC stalls "
-        f"(under {STALL_SERVED_SHARE:.0%} of the ramp demand completes the section: no benefit).",
-    ]
-    for panel, frame in table.groupby("panel", sort=True):
-        ramps = sorted(frame["ramp_vph"].unique(), reverse=True)
-        mains = sorted(frame["main_vph"].unique())
-        parts += [
-            "",
-            f"## {panel}",
-            "",
-            "| ramp \\ main | " + " | ".join(f"{m:.0f}" for m in mains) + " |",
-        ]
-        parts.append("|---|" + "---|" * len(mains))
-        by = {(r["main_vph"], r["ramp_vph"]): r for _, r in frame.iterrows()}
-        for ramp in ramps:
-            cells = []
-            for main in mains:
-                r = by.get((main, ramp))
-                if r is None:
-                    cells.append("")
-                    continue
-                marks = ("b" if r["base_breakdown"] else "") + ("" if r["plan_feasible"] else "i")
-                marks += "s" if r["comc_stalls"] else ""
-                cells.append(f"{r['change_overall_delay_pct']:+.0f}{' ' + marks if marks else ''}")
-            parts.append(f"| {ramp:.0f} | " + " | ".join(cells) + " |")
-    return "\n".join(parts) + "\n"

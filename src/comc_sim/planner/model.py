@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from comc_sim.config import ConfigError
 from comc_sim.planner.fundamental import FundamentalDiagram, W99Diagram
 from comc_sim.planner.inputs import SECONDS_PER_HOUR, PlannerParams, check_params, mps_to_kmh
-from comc_sim.planner.plan import VARIANTS, Plan, Variant
+from comc_sim.planner.plan import STORAGE_BINDING, VARIANTS, Plan, Variant
 
 __all__ = ["VARIANTS", "Model", "Plan", "Variant", "plan_for", "solve"]
 
@@ -310,7 +310,7 @@ def make_plan(model: Model, n: int, d: float, v_c: float) -> Plan:
         binding.append("d: a_max")
     storage_m = float(model.d_storage_bound(n, v_c))
     if math.isfinite(storage_m) and abs(d - storage_m) <= BINDING_TOLERANCE * d:
-        binding.append("f: ramp storage")
+        binding.append(STORAGE_BINDING)
     m_rel = float(model.m_relaxed(d, v_c))
     return Plan(
         feasible=True,

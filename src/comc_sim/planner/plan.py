@@ -15,6 +15,9 @@ Variant = Literal["tabulated", "printed"]
 VARIANTS: tuple[Variant, ...] = ("tabulated", "printed")
 """The two readings of gap constraint a."""
 
+STORAGE_BINDING = "f: ramp storage"
+"""Constraint f, the ramp's storage, among a plan's :attr:`Plan.binding` constraints."""
+
 
 @dataclass(frozen=True)
 class Plan:

@@ -14,6 +14,7 @@ import pandas as pd
 from matplotlib.colors import TwoSlopeNorm
 from matplotlib.patches import Rectangle
 
+from comc_sim.experiments.map_table import BACKLOG_SHARE, cell_marks
 from comc_sim.plots.planner import PAPER_RC
 
 
@@ -62,6 +63,10 @@ def plot_benefit_map(
                     )
                 if not r["plan_feasible"]:
                     ax.plot(x, y - step_r * 0.3, "kx", ms=3, mew=0.6, zorder=4)
+                flags = "".join(m for m in cell_marks(r) if m in "fq")  # storage binds; a ramp backlog
+                if flags:
+                    ax.text(x + step_m * 0.42, y + step_r * 0.42, flags, ha="right", va="top", fontsize=4,
+                            zorder=4)  # fmt: skip
                 if r["comc_stalls"]:  # no benefit to colour: the ramp is not served
                     ax.text(x, y, "stall", ha="center", va="center", fontsize=5, color="0.3", zorder=4)
                     continue
@@ -94,7 +99,9 @@ def plot_benefit_map(
             0.01, -0.02,
             f"hatched: base breaks down (mean mainline speed < {v_crit_kmh:g} km/h); "
             "x: no feasible plan, or one the corridor cannot hold (CoMC runs as base); "
-            "stall: CoMC serves under half of the ramp demand (grey, not a benefit)",
+            "stall: CoMC serves under half of the ramp demand (grey, not a benefit);\n"
+            "f: the ramp's storage (constraint f) binds or leaves no plan; "
+            f"q: CoMC leaves {BACKLOG_SHARE:.0%} or more of the ramp demand waiting to enter",
             fontsize=6,
         )  # fmt: skip
         fig.savefig(out)
