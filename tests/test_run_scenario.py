@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -33,7 +34,8 @@ def test_builtin_scenarios_carry_table_iv_demand(name: str, flows: tuple[int, in
 def test_planner_tables_agree_with_paper_toml() -> None:
     data = read_toml(builtin_scenario_dir() / "defaults.toml")
     assert parse_params(data, "defaults.toml") == load_paper().params
-    assert load_scenario("2C").planner_params() == load_paper().params
+    paper = load_paper().params  # Table III; runs add the scenario's ramp for constraint f
+    assert load_scenario("2C").planner_params() == dataclasses.replace(paper, ramp_m=700.0)
 
 
 def _write(tmp_path: Path, body: str) -> Path:

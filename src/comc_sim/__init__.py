@@ -49,7 +49,8 @@ def make_plan(
 ) -> Plan:
     """The planner's optimal CoMC plan (a ``comc_sim.planner.plan.Plan``) for a demand, as ``comc plan``.
 
-    Without ``scenario`` the planner uses Table III of the paper and both flows (veh/h) are needed.
+    Without ``scenario`` the planner uses Table III of the paper on the built-in corridor's 700 m
+    ramp (constraint f, the ramp's storage, as runs plan) and both flows (veh/h) are needed.
     With a scenario (a built-in name such as ``"2C"`` or a TOML path) it uses that file's ``[planner]``
     and ``[vehicle]`` tables, its ``[comc] variant`` and, for a flow not given, its nominal demand:
     the plan the ``comc-oracle`` controller executes. ``variant`` is "tabulated" (the reading that
@@ -66,12 +67,15 @@ def make_plan(
     15
 
     """
+    import dataclasses
+
     from comc_sim.config import ConfigError
+    from comc_sim.corridor.network import CorridorGeometry
     from comc_sim.planner.inputs import load_paper
     from comc_sim.planner.model import plan_for
     from comc_sim.planner.plan import VARIANTS
 
-    params = load_paper().params
+    params = dataclasses.replace(load_paper().params, ramp_m=CorridorGeometry().ramp_m)
     name = variant or "tabulated"
     if scenario is not None:
         from comc_sim.corridor.scenario import load_scenario

@@ -16,6 +16,7 @@ from types import ModuleType
 from comc_sim.controllers.base import LaneChanges, Role, Signal
 from comc_sim.corridor.demand import stream_of
 from comc_sim.corridor.network import ACC, MAIN_DOWN, MAIN_ROUTE, METER_NODE, CorridorGeometry
+from comc_sim.sim.command_log import CommandLog
 from comc_sim.sim.loops import (
     LANE_CHANGE_MODES,
     SPEED_MODE_CAP,
@@ -88,6 +89,8 @@ class SumoFacade(LoopReadings):
         """Whether the step is a whole number of milliseconds, so that the time can be kept, not read."""
         self._min_gap: dict[str, float] = {}
         """Each vehicle's minGap, read once: half the reads of a leader were of this constant."""
+        self.commands = CommandLog()
+        """What each vehicle was commanded, for the collisions (:mod:`comc_sim.sim.command_log`)."""
 
     def _fresh(self) -> None:
         """Forget every vehicle read: SUMO has stepped, or a command may have changed what it reports."""
@@ -293,6 +296,7 @@ class SumoFacade(LoopReadings):
             self._sumo.vehicle.setStop(veh, edge, pos=pos, laneIndex=0, duration=HOLD_DURATION_S)
         except self._sumo.TraCIException:
             return False
+        self.commands.note(veh, self.time_s(), "hold", held=True)
         return True
 
     def move_hold(self, veh: str, x_m: float) -> bool:
@@ -306,6 +310,7 @@ class SumoFacade(LoopReadings):
             self._sumo.vehicle.replaceStop(veh, 0, edge, pos=pos, laneIndex=0, duration=HOLD_DURATION_S)
         except self._sumo.TraCIException:
             return False
+        self.commands.note(veh, self.time_s(), "move_hold", held=True)
         return True
 
     def release(self, veh: str) -> None:
@@ -315,6 +320,7 @@ class SumoFacade(LoopReadings):
             self._sumo.vehicle.resume(veh)
         elif self._sumo.vehicle.getStops(veh, 1):
             self._sumo.vehicle.replaceStop(veh, 0, "")
+        self.commands.note(veh, self.time_s(), "release", held=False)
 
     def is_stopped(self, veh: str) -> bool:
         """True while the vehicle stands at its stop."""
@@ -326,30 +332,38 @@ class SumoFacade(LoopReadings):
     def set_speed(self, veh: str, speed_mps: float | None) -> None:
         """Command a speed; None hands the vehicle back to the model."""
         self._sumo.vehicle.setSpeed(veh, -1.0 if speed_mps is None else speed_mps)
+        self.commands.note(veh, self.time_s(), "set_speed", speed=speed_mps is not None)
 
     def slow_down(self, veh: str, speed_mps: float, duration_s: float) -> None:
         """Linear speed change over ``duration_s``, then normal driving."""
         self._sumo.vehicle.slowDown(veh, speed_mps, duration_s)
+        self.commands.note(veh, self.time_s(), "slow_down", duration_s=duration_s)
 
     def set_acceleration(self, veh: str, accel_mps2: float, duration_s: float) -> None:
         """Constant acceleration for ``duration_s``."""
         self._sumo.vehicle.setAcceleration(veh, accel_mps2, duration_s)
+        self.commands.note(veh, self.time_s(), "set_acceleration", duration_s=duration_s)
 
     def set_safe_speed(self, veh: str, on: bool) -> None:
         """Speed mode 31 (all checks) or 30 (all but the car-following safe speed, bit 0)."""
         self._sumo.vehicle.setSpeedMode(veh, SPEED_MODE_SAFE if on else SPEED_MODE_UNCAPPED)
+        self.commands.note(veh, self.time_s(), "set_safe_speed", own_speed_mode=on)
 
     def cap_speed(self, veh: str) -> None:
         """Speed mode 27 (:data:`SPEED_MODE_CAP`): commands cap the model's speed, braking unlimited."""
         self._sumo.vehicle.setSpeedMode(veh, SPEED_MODE_CAP)
+        self.commands.note(veh, self.time_s(), "cap_speed", own_speed_mode=False)
 
     def set_lane_changes(self, veh: str, changes: LaneChanges) -> None:
         """The SUMO lane-change mode for ``changes`` (:data:`LANE_CHANGE_MODES`)."""
         self._sumo.vehicle.setLaneChangeMode(veh, LANE_CHANGE_MODES[changes])
+        own = changes is LaneChanges.DEFAULT
+        self.commands.note(veh, self.time_s(), f"lane_changes {changes.value}", own_lane_changes=own)
 
     def change_lane(self, veh: str, lane: int, duration_s: float) -> None:
         """Request a change to SUMO lane index ``lane`` of the vehicle's edge for ``duration_s``."""
         self._sumo.vehicle.changeLane(veh, lane, duration_s)
+        self.commands.note(veh, self.time_s(), "change_lane", duration_s=duration_s)
 
     def geometry(self) -> CorridorGeometry:
         """The corridor's lengths and design speeds."""

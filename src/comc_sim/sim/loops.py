@@ -11,6 +11,7 @@ from types import ModuleType
 
 from comc_sim.controllers.base import LaneChanges
 from comc_sim.corridor.demand import stream_of
+from comc_sim.sim.command_log import CommandLog
 
 SPEED_MODE_SAFE = 31
 """SUMO's default speed mode: every check, the car-following safe speed (bit 0) included."""
@@ -39,6 +40,8 @@ class LoopReadings:
     """Counts and mean speeds of E1 loops over their last completed interval (the facade's loop reads)."""
 
     _sumo: ModuleType
+    commands: CommandLog
+    """What each vehicle was commanded (set by the facade)."""
     _teleporting: tuple[str, ...] = ()
     """The vehicles SUMO began to teleport in the last step (read once a step by the hand-back)."""
 
@@ -66,6 +69,10 @@ class LoopReadings:
             self._sumo.vehicle.setSpeed(veh, -1.0)
             self._sumo.vehicle.setSpeedMode(veh, SPEED_MODE_SAFE)
             self._sumo.vehicle.setLaneChangeMode(veh, LANE_CHANGE_MODES[LaneChanges.DEFAULT])
+            now_s = float(self._sumo.simulation.getTime())  # teleports are rare: read, not kept
+            self.commands.note(
+                veh, now_s, "teleport", speed=False, held=False, own_speed_mode=True, own_lane_changes=True
+            )
 
     def loop_vehicles(self, loop_id: str) -> int:
         """Vehicles that passed the loop in its last completed interval."""

@@ -109,6 +109,7 @@ class RunSummary(TypedDict, total=False):
     mean_insertion_delay_ramp_s: float
     collisions: int
     collision_steps: int
+    collisions_near_control: int
     teleports: int
     emergency_brakes: int
     mainline_fuel_l_per_100km: float

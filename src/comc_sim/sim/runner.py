@@ -39,6 +39,7 @@ from comc_sim.corridor.network import network_for, sumo_tool
 from comc_sim.corridor.scenario import RunScenario
 from comc_sim.sim import run_folder, sumo_log
 from comc_sim.sim.call_count import CallCounter
+from comc_sim.sim.command_log import COLLISION_CONTROL, CollisionControl
 from comc_sim.sim.facade import SumoFacade
 from comc_sim.sim.sumo_process import SumoProcess
 
@@ -159,6 +160,8 @@ class Simulation(SumoFacade):
         """Simulation steps between two progress-bar updates."""
         self._colour_roles = backend is Backend.GUI
         self._init_facade()
+        self.collision_control = CollisionControl()
+        """Each colliding pair's command states (``collision_control.csv``; none for the binary alone)."""
 
     # --- set-up and tear-down -------------------------------------------------------------------
     def prepare(self) -> Path:
@@ -297,6 +300,7 @@ class Simulation(SumoFacade):
             self._sumo.simulationStep(target_s)
             sumo_s += clock() - before
             self._stepped(target_s)
+            self._keep_collisions(target_s)
             self._hand_back_teleported()
             self.controller.step(self)
             if step - shown >= self._steps_per_update or step == total_steps:
@@ -304,6 +308,11 @@ class Simulation(SumoFacade):
                 shown = step
         self.control_cpu_s = clock() - started - sumo_s
         self.sumo_cpu_s = sumo_s if self.backend is Backend.LIBSUMO else math.nan
+
+    def _keep_collisions(self, now_s: float) -> None:
+        """Both vehicles' command states at the first step of each pair's contact (before control acts)."""
+        for hit in self._sumo.simulation.getCollisions():
+            self.collision_control.add(self.commands, now_s, hit.collider, hit.victim, hit.type)
 
     @property
     def libsumo_calls(self) -> int:
@@ -330,4 +339,7 @@ def simulate(
     mix["control_cpu_s"] = round(sim.control_cpu_s, 3)
     mix["sumo_cpu_s"] = round(sim.sumo_cpu_s, 3)
     mix["libsumo_calls"] = sim.libsumo_calls
+    table = sim.collision_control.frame()
+    table.to_csv(out_dir / COLLISION_CONTROL, index=False)
+    mix["collisions_near_control"] = int(table["near_control"].sum())
     return run_folder.write_outputs(rec, controller, wall_start_s, mix)

@@ -1,0 +1,139 @@
+"""Whether a vehicle was under a controller's command when it collided, and since when it was not.
+
+The facade notes every command it passes to SUMO (:class:`CommandLog`); the runner asks SUMO for
+the step's collisions and keeps, for the first step of each pair's contact, both vehicles' states
+(:meth:`CommandLog.state`), written to ``collision_control.csv``. A vehicle is *under control*
+while any command is in force: a speed (``setSpeed``), a timed speed or lane change
+(``slowDown``, ``setAcceleration``, ``changeLane``) before its end, a hold, or a speed or
+lane-change mode other than SUMO's own. It is *handed back* from the moment the last of them
+ended. A collision *near control* involves a vehicle under control or handed back within
+:data:`HANDED_BACK_WINDOW_S`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+COLLISION_CONTROL = "collision_control.csv"
+"""The run folder's table of colliding pairs with both vehicles' command states."""
+
+HANDED_BACK_WINDOW_S = 10.0
+"""A vehicle handed back this recently still counts as the controller's in a collision (s)."""
+
+UNDER_CONTROL = "under control"
+HANDED_BACK = "handed back"
+NEVER = "never commanded"
+
+
+@dataclass
+class Commanded:
+    """What is in force on one vehicle, and its last command."""
+
+    speed: bool = False
+    """A ``setSpeed`` value (not -1) is in force."""
+    timed_until_s: float = -math.inf
+    """A ``slowDown``, ``setAcceleration`` or ``changeLane`` is in force until then."""
+    held: bool = False
+    own_speed_mode: bool = True
+    own_lane_changes: bool = True
+    last: str = ""
+    last_s: float = math.nan
+    free_since_s: float = math.nan
+    """When every command had last ended (NaN while one is in force)."""
+
+    def in_force(self, now_s: float) -> bool:
+        """Whether a command holds the vehicle at ``now_s``."""
+        return (
+            self.speed or self.held or not self.own_speed_mode or not self.own_lane_changes
+            or now_s < self.timed_until_s
+        )  # fmt: skip
+
+
+class CommandLog:
+    """The commands given to each vehicle, as far as they decide whether it is under control."""
+
+    def __init__(self) -> None:
+        self._vehicles: dict[str, Commanded] = {}
+
+    def note(
+        self,
+        veh: str,
+        now_s: float,
+        command: str,
+        *,
+        speed: bool | None = None,
+        held: bool | None = None,
+        own_speed_mode: bool | None = None,
+        own_lane_changes: bool | None = None,
+        duration_s: float = 0.0,
+    ) -> None:
+        """Record ``command`` given to ``veh`` at ``now_s``, with what it sets (None: unchanged)."""
+        rec = self._vehicles.get(veh)
+        if rec is None:
+            rec = self._vehicles[veh] = Commanded()
+        was = rec.in_force(now_s)
+        if speed is not None:
+            rec.speed = speed
+        if held is not None:
+            rec.held = held
+        if own_speed_mode is not None:
+            rec.own_speed_mode = own_speed_mode
+        if own_lane_changes is not None:
+            rec.own_lane_changes = own_lane_changes
+        if duration_s > 0.0:
+            rec.timed_until_s = max(rec.timed_until_s, now_s + duration_s)
+        rec.last, rec.last_s = command, now_s
+        if rec.in_force(now_s):
+            rec.free_since_s = math.nan
+        elif was or math.isnan(rec.free_since_s):
+            rec.free_since_s = now_s
+
+    def state(self, veh: str, now_s: float) -> tuple[str, str, float]:
+        """(state, last command, seconds since handed back; NaN unless handed back) at ``now_s``."""
+        rec = self._vehicles.get(veh)
+        if rec is None:
+            return NEVER, "", math.nan
+        if rec.in_force(now_s):
+            return UNDER_CONTROL, rec.last, math.nan
+        ends = [t for t in (rec.free_since_s, rec.timed_until_s) if math.isfinite(t)]
+        return HANDED_BACK, rec.last, now_s - (max(ends) if ends else rec.last_s)
+
+
+def near_control(state: str, since_s: float) -> bool:
+    """Whether a vehicle in ``state`` counts as the controller's in a collision."""
+    return state == UNDER_CONTROL or (state == HANDED_BACK and since_s <= HANDED_BACK_WINDOW_S)
+
+
+@dataclass
+class CollisionControl:
+    """Both vehicles' states at the first step of each colliding pair's contact."""
+
+    rows: list[dict[str, object]] = field(default_factory=list)
+
+    def add(self, log: CommandLog, now_s: float, collider: str, victim: str, kind: str) -> None:
+        """Keep a new pair's states (a pair in contact over several steps is kept once)."""
+        if any(r["collider"] == collider and r["victim"] == victim for r in self.rows):
+            return
+        row: dict[str, object] = {"time_s": now_s, "collider": collider, "victim": victim, "type": kind}
+        for role, veh in (("collider", collider), ("victim", victim)):
+            state, last, since_s = log.state(veh, now_s)
+            row |= {f"{role}_state": state, f"{role}_last_command": last, f"{role}_handed_back_s": since_s}
+        row["near_control"] = any(
+            near_control(str(row[f"{r}_state"]), float(row[f"{r}_handed_back_s"]))  # type: ignore[arg-type]
+            for r in ("collider", "victim")
+        )
+        self.rows.append(row)
+
+    def frame(self) -> pd.DataFrame:
+        """One row per pair (``collision_control.csv``)."""
+        import pandas as pd
+
+        columns = ["time_s", "collider", "victim", "type"]
+        for role in ("collider", "victim"):
+            columns += [f"{role}_state", f"{role}_last_command", f"{role}_handed_back_s"]
+        return pd.DataFrame(self.rows, columns=[*columns, "near_control"])
