@@ -1,9 +1,11 @@
-"""Who collided with whom in a penetration sweep's CoMC runs: controlled vehicles, CAVs, humans.
+"""Who collided with whom in a penetration sweep's CoMC runs, and what each had last been told.
 
-For every CoMC run of a batch folder, each collision of ``collisions.csv`` is classed by its two
-vehicles: *controlled* (F of a cycle, or a platoon member CoMC steered: a CAV before the platoon's
-first human-driven member, ``cycles.parquet``), CAV or human-driven (``routes.rou.xml`` vTypes).
-Prints one row per scenario (share) and writes ``mixed_safety.csv`` into the batch folder:
+For every CoMC run of a batch folder, each colliding pair of ``collision_control.csv`` (the run's
+record of both vehicles' command states at the first step of contact, comc_sim.sim.command_log) is
+classed: *near control* when either vehicle was under a command or had been handed back within
+10 s; *under control* when either was under a command; CAV or human-driven (``routes.rou.xml``
+vTypes). Prints one row per scenario (share) and writes ``mixed_safety.csv`` (the totals) and
+``mixed_collisions.csv`` (every pair with both states and last commands) into the batch folder:
 
     .venv/bin/python scripts/mixed_safety.py runs/final-mixed
 """
@@ -18,38 +20,42 @@ from pathlib import Path
 import pandas as pd
 
 from comc_sim.controllers.names import PAPER_COMC
+from comc_sim.sim.command_log import COLLISION_CONTROL, UNDER_CONTROL
 
 HDV_TYPES = {"main_hdv", "ramp_hdv"}
 """The vTypes of human-driven vehicles (comc_sim.corridor.demand)."""
 
 
-def controlled_vehicles(cycles: pd.DataFrame) -> set[str]:
-    """F of every cycle and the members steered by CoMC (those before the self-driving part)."""
-    out: set[str] = set(cycles["facilitator"].dropna())
-    for members, self_driving in zip(cycles["members"], cycles["self_driving_members"], strict=True):
-        names = [m for m in str(members or "").split(",") if m]
-        out.update(names[: len(names) - int(self_driving or 0)])
-    return out
-
-
-def classify(run: Path) -> dict[str, object]:
-    """Collision counts of one CoMC run by the kind of vehicles involved."""
+def collisions(run: Path) -> pd.DataFrame:
+    """One CoMC run's colliding pairs with both vehicles' command states and kinds (CAV or human)."""
     summary = json.loads((run / "summary.json").read_text())
     humans = {
         v.get("id", "")
         for v in ET.parse(run / "routes.rou.xml").getroot().iter("vehicle")
         if v.get("type") in HDV_TYPES
     }
-    controlled = controlled_vehicles(pd.read_parquet(run / "cycles.parquet"))
-    collisions = pd.read_csv(run / "collisions.csv")
-    pairs = list(zip(collisions["collider"], collisions["victim"], strict=True))
+    pairs = pd.read_csv(run / COLLISION_CONTROL)
+    return pairs.assign(
+        scenario=summary["scenario"],
+        seed=summary["seed"],
+        run=run.name,
+        both_cav=~pairs["collider"].isin(humans) & ~pairs["victim"].isin(humans),
+        under_control=pairs["collider_state"].str.startswith(UNDER_CONTROL)
+        | pairs["victim_state"].str.startswith(UNDER_CONTROL),
+    )
+
+
+def classify(run: Path) -> dict[str, object]:
+    """Collision counts of one CoMC run by the vehicles involved and their command states."""
+    summary = json.loads((run / "summary.json").read_text())
+    pairs = collisions(run)
     return {
         "scenario": summary["scenario"],
         "seed": summary["seed"],
         "collisions": len(pairs),
-        "both_controlled": sum(a in controlled and b in controlled for a, b in pairs),
-        "both_cav": sum(a not in humans and b not in humans for a, b in pairs),
-        "any_controlled": sum(a in controlled or b in controlled for a, b in pairs),
+        "near_control": int(pairs["near_control"].sum()),
+        "under_control": int(pairs["under_control"].sum()),
+        "both_cav": int(pairs["both_cav"].sum()),
         "teleports": summary["teleports"],
     }
 
@@ -61,6 +67,8 @@ def main(batch_dir: Path) -> None:
     table = pd.DataFrame(rows).groupby("scenario").sum(numeric_only=True).drop(columns="seed")
     table.insert(0, "runs", pd.DataFrame(rows).groupby("scenario").size())
     table.to_csv(batch_dir / "mixed_safety.csv")
+    pairs = [collisions(run) for run in runs if (run / "summary.json").is_file()]
+    pd.concat(pairs, ignore_index=True).to_csv(batch_dir / "mixed_collisions.csv", index=False)
     print(table.to_string())
 
 

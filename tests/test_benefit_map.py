@@ -224,5 +224,5 @@ def test_the_map_figure_draws_its_marks(tmp_path: Path, monkeypatch: pytest.Monk
     runs = pd.DataFrame([_run("base", 1, 100.0, 152.4), _run("comc-oracle", 1, 20.0, 80.0)])
     row = aggregate_map(runs.assign(insertion_backlog_ramp=[0, 9]), v_o_kmh=120.0, v_crit_kmh=75.0)
     table = pd.concat([row, row.assign(ramp_vph=600.0, comc_ramp_backlog_pct=0.0)], ignore_index=True)
-    out = plot_benefit_map(table.assign(panel="p", storage=["binds", ""]), None, tmp_path / "map.png")
+    out = plot_benefit_map(table.assign(panel="p", marks=["bfq", "b"]), None, tmp_path / "map.png")
     assert out.stat().st_size > 10_000 and drawn.count("-80") == 2 and drawn.count("fq") == 1

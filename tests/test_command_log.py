@@ -28,15 +28,15 @@ def test_a_vehicle_is_under_control_while_any_command_is_in_force() -> None:
     log.note("a", 10.0, "set_speed", speed=True)
     log.note("a", 11.0, "set_lane_changes", own_lane_changes=False)
     log.note("a", 12.0, "set_speed", speed=False)  # the speed is given back, the lane changes are not
-    assert log.state("a", 13.0)[0] == UNDER_CONTROL
+    assert log.state("a", 13.0)[0] == f"{UNDER_CONTROL}: lane changes"
     log.note("a", 14.0, "set_lane_changes", own_lane_changes=True)
     assert log.state("a", 20.0) == (HANDED_BACK, "set_lane_changes", 6.0)
     log.note("b", 30.0, "slow_down", duration_s=5.0)  # timed: in force to its end, then free
-    assert log.state("b", 34.0)[0] == UNDER_CONTROL
+    assert log.state("b", 34.0)[0] == f"{UNDER_CONTROL}: timed"
     assert log.state("b", 47.0) == (HANDED_BACK, "slow_down", 12.0)
     log.note("c", 1.0, "set_safe_speed", own_speed_mode=True)  # a command that holds nothing
     assert log.state("c", 2.0) == (HANDED_BACK, "set_safe_speed", 1.0)
-    assert near_control(UNDER_CONTROL, math.nan) and near_control(HANDED_BACK, 10.0)
+    assert near_control(f"{UNDER_CONTROL}: speed", math.nan) and near_control(HANDED_BACK, 10.0)
     assert not near_control(HANDED_BACK, 10.5) and not near_control(NEVER, math.nan)
 
 
@@ -47,7 +47,8 @@ def test_a_pair_in_contact_over_several_steps_is_kept_once() -> None:
     kept.add(log, 5.1, "f", "g", "collision")
     table = kept.frame()
     assert len(table) == 1 and bool(table["near_control"].iloc[0])
-    assert table.iloc[0]["victim_state"] == NEVER and table.iloc[0]["collider_state"] == UNDER_CONTROL
+    row = table.iloc[0]
+    assert row["victim_state"] == NEVER and row["collider_state"] == f"{UNDER_CONTROL}: speed"
 
 
 class RearEnd:
@@ -87,5 +88,22 @@ def test_a_collision_between_commanded_vehicles_is_counted_near_control(tmp_path
     assert summary["collisions"] == 1 and summary["collisions_near_control"] == 1 == len(table)
     row = table.iloc[0]
     assert (row["collider"], row["victim"]) == ("main.1", "main.0") and 20.0 < row["time_s"] < 60.0
-    assert row["collider_state"] == row["victim_state"] == UNDER_CONTROL
-    assert row["collider_last_command"] == "set_speed"
+    assert row["collider_state"] == f"{UNDER_CONTROL}: speed+speed mode"
+    assert row["victim_state"] == f"{UNDER_CONTROL}: speed" and row["collider_last_command"] == "set_speed"
+
+
+@pytest.mark.integration
+def test_the_sweeps_safety_script_classes_each_pair_by_its_command_states(tmp_path: Path) -> None:
+    from script_loader import load_script
+
+    run = tmp_path / "batch" / "runs" / "2B-cav_share=0.8-comc-oracle-s1"
+    demand = [Arrival("main.0", "main", 0.0), Arrival("main.1", "main", 4.0, cav=False)]
+    simulate(load_scenario("1A").with_duration(90.0), RearEnd(), 1, run, arrivals=demand)  # type: ignore[arg-type]
+    script = load_script("mixed_safety")
+    script.main(tmp_path / "batch")
+    totals = pd.read_csv(tmp_path / "batch" / "mixed_safety.csv")
+    assert totals[["runs", "collisions", "near_control", "under_control", "both_cav"]].values.tolist() == [
+        [1, 1, 1, 1, 0]  # main.1 is human-driven: not a pair of CAVs
+    ]
+    pairs = pd.read_csv(tmp_path / "batch" / "mixed_collisions.csv")
+    assert pairs["collider"].tolist() == ["main.1"] and pairs["run"].tolist() == [run.name]

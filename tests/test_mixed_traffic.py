@@ -21,6 +21,10 @@ PARAMS = default_params()
 PLAN = plan_for(PARAMS, 1600, 300)  # 1A: n = 4
 
 
+ANY_SHARE = (("comc.min_cav_share", 0.0),)
+"""CoMC at any CAV share (by default the base case below 100 %), to test its mixed-traffic rules."""
+
+
 def test_the_cav_share_leaves_the_arrivals_unchanged() -> None:
     sc = load_scenario("2C").with_duration(3600.0)
     full = arrivals(sc, 5)
@@ -68,7 +72,7 @@ def test_a_human_at_the_queue_head_is_let_go_alone_and_only_cavs_facilitate() ->
 @pytest.mark.integration
 def test_comc_at_half_penetration_on_the_real_sumo(tmp_path: Path) -> None:
     """2C, 900 s, half the vehicles human-driven: CAV leaders and F; no collision among the CAVs."""
-    sc = load_scenario("2C").with_duration(900.0).with_cav_share(0.5)
+    sc = load_scenario("2C", overrides=ANY_SHARE).with_duration(900.0).with_cav_share(0.5)
     summary = simulate(sc, CONTROLLERS["comc-oracle"](sc, 2), 2, tmp_path)
     demand = arrivals(sc, 2)
     humans = {a.veh_id for a in demand if not a.cav}
@@ -106,7 +110,7 @@ def test_the_sweeps_collisions_among_cavs_are_gone(
 
     Uncontrolled merging while CoMC is off: the per-vehicle strategies need a corridor of CAVs.
     """
-    uncontrolled = [("adaptive.off_mode", "base")]
+    uncontrolled = [("adaptive.off_mode", "base"), *ANY_SHARE]
     sc = load_scenario(scenario, overrides=uncontrolled).with_duration(duration_s).with_cav_share(share)
     summary = simulate(sc, CONTROLLERS["comc"](sc, seed), seed, tmp_path)
     humans = {a.veh_id for a in arrivals(sc, seed) if not a.cav}
@@ -114,3 +118,16 @@ def test_the_sweeps_collisions_among_cavs_are_gone(
     cavs = collisions[~collisions["collider"].isin(humans) & ~collisions["victim"].isin(humans)]
     assert len(cavs) == 0, cavs
     assert summary["collisions"] == 0 and summary["teleports"] == 0
+
+
+def test_below_its_least_cav_share_comc_runs_as_the_base_case_and_says_why(tmp_path: Path) -> None:
+    sc = load_scenario("2C", overrides=[("adaptive.off_mode", "base")]).with_cav_share(0.95)
+    for name in ("comc-oracle", "comc"):
+        ctl = CONTROLLERS[name](sc, 1)
+        assert not ctl.active and "min_cav_share = 1: with human drivers" in ctl.inactive_reason  # type: ignore[attr-defined]
+        assert not ctl.needs.acts  # the base case: SUMO runs alone
+    assert CONTROLLERS["comc-oracle"](load_scenario("2C", overrides=ANY_SHARE).with_cav_share(0.95), 1).active  # type: ignore[attr-defined]
+    assert CONTROLLERS["comc-oracle"](load_scenario("2C"), 1).active  # type: ignore[attr-defined]
+    short = sc.with_duration(60.0)
+    summary = simulate(short, CONTROLLERS["comc-oracle"](short, 1), 1, tmp_path)
+    assert summary["comc_active"] is False and "min_cav_share" in str(summary["comc_inactive_reason"])

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from comc_sim.config import ConfigError
-from comc_sim.controllers.base import BaseController, Controller, Facade, LaneChanges, Role
+from comc_sim.controllers.base import NEVER_ACTS, BaseController, Controller, Facade, LaneChanges, Role
 from comc_sim.corridor.scenario import RunScenario
 from comc_sim.planner.plan import Variant
 
@@ -59,6 +59,8 @@ def _comc_oracle(scenario: RunScenario, seed: int) -> Controller:
     from comc_sim.controllers.comc.lanes import MultiLane
     from comc_sim.planner.model import plan_for
 
+    if scenario.demand.cav_share < scenario.comc.min_cav_share:
+        return _below_min_share(scenario, seed)
     params = scenario.planner_params()
     spec, demand, lanes = scenario.comc, scenario.demand, scenario.network.main_lanes
     if lanes == 1:
@@ -80,11 +82,13 @@ def _comc(scenario: RunScenario, seed: int) -> Controller:
         main = mean_flow_vph(d.main_profile, d.main_vph, t0, t1)
         return main, mean_flow_vph(d.ramp_profile, d.ramp_vph, t0, t1)
 
+    off_mode = _off_mode(scenario, seed)  # refused in mixed traffic, as it would be while CoMC is off
+    if d.cav_share < scenario.comc.min_cav_share:
+        return _below_min_share(scenario, seed)
     params = scenario.planner_params()
     return AdaptiveCoMCController(
         params, seed, scenario.comc, scenario.adaptive, _variant(scenario), scenario.run.border_m, demanded,
-        main_lanes=scenario.network.main_lanes, upstream_m=scenario.network.upstream_m,
-        off_mode=_off_mode(scenario, seed),
+        main_lanes=scenario.network.main_lanes, upstream_m=scenario.network.upstream_m, off_mode=off_mode,
     )  # fmt: skip
 
 
@@ -176,6 +180,23 @@ def _cavs_on_lanes(name: str, factory: ControllerFactory) -> ControllerFactory:
 
     build.__doc__ = factory.__doc__
     return build
+
+
+def _below_min_share(scenario: RunScenario, seed: int) -> Controller:
+    """CoMC that does nothing (the base case) and says why: the CAV share is below ``min_cav_share``."""
+    from comc_sim.controllers.comc import CoMCController
+    from comc_sim.corridor.scenario import RAMP_WAIT_LIMIT_S
+    from comc_sim.planner.plan import Plan
+
+    share, least, d = scenario.demand.cav_share, scenario.comc.min_cav_share, scenario.demand
+    reason = (
+        f"[demand] cav_share = {share:g} is below [comc] min_cav_share = {least:g}: with human drivers "
+        f"CoMC cannot serve the ramp within the {RAMP_WAIT_LIMIT_S:g} s wait limit; it runs as the base case"
+    )
+    plan = Plan(False, reason, _variant(scenario), d.main_vph, d.ramp_vph)
+    ctl = CoMCController(plan, scenario.planner_params(), seed, scenario.comc, border_m=scenario.run.border_m)
+    ctl.inactive_reason, ctl.needs = reason, NEVER_ACTS  # SUMO runs alone, as for the base case
+    return ctl
 
 
 CONTROLLERS: dict[str, ControllerFactory] = {

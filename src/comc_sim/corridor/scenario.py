@@ -55,6 +55,13 @@ SHOCKWAVE_GAP_POLICIES = ("strict", "paper", "off")
 """Run-time readings of constraint b (``[comc] shockwave_gap``), docs/controller.md."""
 
 
+RAMP_WAIT_LIMIT_S = 240.0
+"""The longest wait a road operator accepts per ramp vehicle (s): MnDOT meters its ramps so that "wait
+times are no longer than four minutes per vehicle on local ramps" (two on freeway-to-freeway ramps),
+the policy it adopted after the Twin Cities ramp-meter shut-down study of 2000-2001. Held against each
+ramp vehicle's delay, which holds its wait to enter, at the hold and in the merge (docs/mixed-traffic.md)."""
+
+
 @dataclass(frozen=True)
 class CoMCSpec:
     """How the CoMC controller executes its plan: the choices the paper leaves open."""
@@ -97,6 +104,11 @@ class CoMCSpec:
     plan_lane_shares: tuple[float, ...] = ()
     """More than one lane: each lane's share of the mainline flow the plan is made for, merge lane
     first; empty: the demand's ``main_lane_shares`` (the lanes' flows where they enter)."""
+    min_cav_share: float = field(default=1.0, metadata={"range": (0.0, 1.0)})
+    """The lowest ``[demand] cav_share`` CoMC runs at; below it the controller runs as the base case
+    and says so. With human drivers the self-driving part of each platoon jams the acceleration lane
+    and cycles are called off: at 80-95 % CAVs the ramp waits 530-870 s on average, beyond the
+    operator's 240 s limit (docs/mixed-traffic.md). 0 runs CoMC at any share."""
 
     def validate(self) -> None:
         """Known variants and constraint-b policies only; lane shares in [0, 1] adding up to 1."""

@@ -33,7 +33,13 @@ from comc_sim.config import ConfigError, from_mapping, read_toml
 from comc_sim.controllers.names import PAPER_COMC
 from comc_sim.corridor.scenario import Override
 from comc_sim.experiments.batch import run_batch
-from comc_sim.experiments.map_table import aggregate_map, map_markdown, storage_mark
+from comc_sim.experiments.map_table import (
+    BACKLOG_SHARE,
+    aggregate_map,
+    cell_marks,
+    map_markdown,
+    storage_mark,
+)
 from comc_sim.experiments.spec import BatchSpec, fixed_keys
 from comc_sim.planner.inputs import builtin_scenario_dir
 
@@ -368,18 +374,20 @@ def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True, run:
         table.insert(1, "variant", label)
         marks = _storage_marks(spec, cells, label)
         table["storage"] = [marks[(m, r)] for m, r in zip(table["main_vph"], table["ramp_vph"], strict=True)]
+        table["marks"] = [cell_marks(r) for _, r in table.iterrows()]
         table.insert(2, "panel", [f"{b}, {label}" if label else b for b in table["behaviour"]])
         parts.append(table)
     table = pd.concat(parts, ignore_index=True)
     table.to_csv(out / MAP_CSV, index=False)
     # the planner's largest ramp flow (Fig. 6) is the one-lane model's; on more lanes it is not drawn
     curve = feasibility_curve(spec.mains) if first.network.main_lanes == 1 else None
-    figure = plot_benefit_map(table, curve, out / MAP_FIGURE, v_crit_kmh=planner.v_crit_kmh)
+    figure = plot_benefit_map(table, curve, out / MAP_FIGURE, planner.v_crit_kmh, BACKLOG_SHARE)
     note = (
         f"{len(unfit)} CoMC runs could not start because the plan does not fit the corridor "
         f"(marked as infeasible): {', '.join(sorted(unfit))}"
         if unfit
         else "every feasible plan fits the corridor"
     )
-    (out / "map.md").write_text(map_markdown(spec, table) + "\n" + check + "\n\n" + note + "\n")
+    text = map_markdown(table, spec.seeds, spec.duration_s)
+    (out / "map.md").write_text(text + "\n" + check + "\n\n" + note + "\n")
     return [out / MAP_CSV, out / "map.md", figure]

@@ -6,15 +6,12 @@ Made from the runs by :func:`comc_sim.experiments.benefit_map.run_map`.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import pandas as pd
 
 from comc_sim.controllers.names import PAPER_COMC
 from comc_sim.planner.plan import STORAGE_BINDING, Plan
-
-if TYPE_CHECKING:
-    from comc_sim.experiments.benefit_map import MapSpec
 
 STALL_SERVED_SHARE = 0.5
 """CoMC "stalls" in a cell when fewer than this share of the demanded ramp vehicles complete the
@@ -109,12 +106,12 @@ def cell_marks(r: pd.Series) -> str:
     return marks + ("q" if r["comc_ramp_backlog_pct"] >= 100.0 * BACKLOG_SHARE else "")
 
 
-def map_markdown(spec: MapSpec, table: pd.DataFrame) -> str:
+def map_markdown(table: pd.DataFrame, seeds: tuple[int, ...], duration_s: float) -> str:
     """Per profile and CoMC variant, the change in overall delay (%) as a grid (marks: :func:`cell_marks`)."""
     parts = [
         "# Benefit map: change in overall delay with CoMC against base (%)",
         "",
-        f"Seeds {list(spec.seeds)}, {spec.duration_s:g} s each, base and CoMC on the same seeds; delay = "
+        f"Seeds {list(seeds)}, {duration_s:g} s each, base and CoMC on the same seeds; delay = "
         "section + insertion wait. Marks: `b` base breaks down (mean mainline section speed < v_crit), "
         "`i` no feasible plan, or one the corridor cannot hold (CoMC runs as base), `f` the ramp's "
         "storage (constraint f) binds or leaves no plan, `s` CoMC stalls "

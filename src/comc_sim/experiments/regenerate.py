@@ -54,6 +54,9 @@ def _map(spec: str, work: str, target: str) -> tuple[Action, ...]:
     )
 
 
+MIXED_SAFETY = ("mixed_safety.csv", "mixed_collisions.csv")
+"""scripts/mixed_safety.py's tables."""
+
 PAPER_SCENARIOS = ("1A", "1B", "1C", "2A", "2B", "2C")
 """Table IV's scenarios."""
 
@@ -138,20 +141,28 @@ STEPS: tuple[Step, ...] = (
     ),
     Step(
         "mixed",
-        "The penetration sweep: 2B and 2C at 20-100 % CAVs, base, ALINEA and CoMC (experiments/mixed.toml), "
-        "and CoMC's collisions by the vehicles involved.",
+        "The penetration sweep: 2B and 2C at 20-100 % CAVs, base, ALINEA and CoMC as it ships "
+        "(experiments/mixed.toml), CoMC at every share (mixed-any-share.toml), and CoMC's collisions "
+        "by the vehicles involved and their command states.",
         (
             *_batch("mixed"),
             ("python", "scripts/mixed_safety.py", "{work}/mixed"),
-            Publish("mixed", "mixed", ("mixed_safety.csv",)),
+            Publish("mixed", "mixed", MIXED_SAFETY),
+            ("comc", "batch", "mixed-any-share", "--out", "{work}/mixed-any-share", "--jobs", "{jobs}",
+             "--no-progress"),
+            ("comc", "report", "{work}/mixed-any-share"),
+            ("python", "scripts/mixed_safety.py", "{work}/mixed-any-share"),
+            Publish("mixed-any-share", "mixed/any-share"),
         ),
         after=("calibration",),
         notes=(
-            "- `penetration.csv`, `fig_penetration.png`: delays (means with the 95 % CI over seeds) and",
-            "  safety sums against the CAV share, per demand and controller; docs/mixed-traffic.md.",
-            "- `mixed_safety.csv`: CoMC's collisions by the vehicles involved (both controlled, both CAVs,",
-            "  any controlled), per scenario.",
+            "- `penetration.csv`, `fig_penetration.png`: delays (means with the 95 % CI over seeds), the",
+            "  ramp's 95th-percentile delay against the 240 s wait limit and safety sums against the CAV",
+            "  share, per demand and controller; docs/mixed-traffic.md.",
+            "- `mixed_safety.csv`, `mixed_collisions.csv`: CoMC's collisions by the vehicles involved and",
+            "  their command states at contact (near control: under a command or handed back within 10 s).",
             "- The batch's report (Tables V and VI, Figs. 7-9, safety) with a row per demand and share.",
+            "- `any-share/`: the same for CoMC at every share (`[comc] min_cav_share = 0`) against base.",
         ),
     ),
     Step(

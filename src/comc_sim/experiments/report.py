@@ -17,6 +17,7 @@ import pandas as pd
 
 from comc_sim.config import read_toml
 from comc_sim.controllers.names import ADAPTIVE_COMC, PAPER_COMC, paper_key
+from comc_sim.corridor.scenario import RAMP_WAIT_LIMIT_S
 from comc_sim.experiments.batch import FAILED_DIR, RUNS_DIR
 from comc_sim.experiments.energy import ENERGY_COLUMNS, energy_section, energy_table
 from comc_sim.experiments.spec import axis_label
@@ -284,19 +285,17 @@ def alinea_table(runs: pd.DataFrame) -> pd.DataFrame:
 
 def penetration_section(batch_dir: Path, runs: pd.DataFrame, figures: bool) -> list[str]:
     """The penetration sweep of a batch with several CAV shares: table, break-even shares, figure."""
-    from comc_sim.experiments.penetration import break_even, penetration_table
+    from comc_sim.experiments.penetration import break_even, from_share, penetration_table
 
     table = penetration_table(runs)
     table.to_csv(batch_dir / "penetration.csv", index=False)
-    even = break_even(table)
+    even, served = break_even(table), break_even(table, wait_limit_s=RAMP_WAIT_LIMIT_S)
     lines = ["## Mixed traffic: delay against the CAV share", "", markdown_frame(table, digits=2), ""]
     for demand, share in even.items():
-        said = (
-            "never (not even at the highest share)"
-            if math.isnan(share)
-            else f"from {100 * share:.0f} % CAVs on"
+        lines.append(
+            f"- {demand}: CoMC beats base on overall delay {from_share(share)}; and serves the ramp "
+            f"within the {RAMP_WAIT_LIMIT_S:g} s wait limit (95th percentile) {from_share(served[demand])}."
         )
-        lines.append(f"- {demand}: CoMC beats base on overall delay {said}.")
     lines.append("")
     if figures:
         from comc_sim.plots.penetration import plot_penetration

@@ -14,7 +14,6 @@ import pandas as pd
 from matplotlib.colors import TwoSlopeNorm
 from matplotlib.patches import Rectangle
 
-from comc_sim.experiments.map_table import BACKLOG_SHARE, cell_marks
 from comc_sim.plots.planner import PAPER_RC
 
 
@@ -23,10 +22,12 @@ def plot_benefit_map(
     curve: tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]] | None,
     out: Path,
     v_crit_kmh: float = 75.0,
+    backlog_share: float = 0.05,
 ) -> Path:
     """One heatmap per profile and CoMC variant: CoMC - base overall delay (%), breakdowns hatched.
 
-    Panels by the table's ``panel`` column (profile, and variant); infeasible cells marked; ``curve``: the
+    Panels by the table's ``panel`` column (profile, and variant); infeasible cells marked, and the
+    ``f`` and ``q`` of its ``marks`` column (``backlog_share`` names q's threshold); ``curve``: the
     planner's largest ramp flow (None: not drawn).
     """
     panels = sorted(table["panel"].unique())
@@ -63,7 +64,7 @@ def plot_benefit_map(
                     )
                 if not r["plan_feasible"]:
                     ax.plot(x, y - step_r * 0.3, "kx", ms=3, mew=0.6, zorder=4)
-                flags = "".join(m for m in cell_marks(r) if m in "fq")  # storage binds; a ramp backlog
+                flags = "".join(m for m in str(r.get("marks", "")) if m in "fq")  # storage binds; a backlog
                 if flags:
                     ax.text(x + step_m * 0.42, y + step_r * 0.42, flags, ha="right", va="top", fontsize=4,
                             zorder=4)  # fmt: skip
@@ -101,7 +102,7 @@ def plot_benefit_map(
             "x: no feasible plan, or one the corridor cannot hold (CoMC runs as base); "
             "stall: CoMC serves under half of the ramp demand (grey, not a benefit);\n"
             "f: the ramp's storage (constraint f) binds or leaves no plan; "
-            f"q: CoMC leaves {BACKLOG_SHARE:.0%} or more of the ramp demand waiting to enter",
+            f"q: CoMC leaves {backlog_share:.0%} or more of the ramp demand waiting to enter",
             fontsize=6,
         )  # fmt: skip
         fig.savefig(out)

@@ -48,10 +48,15 @@ class Commanded:
 
     def in_force(self, now_s: float) -> bool:
         """Whether a command holds the vehicle at ``now_s``."""
-        return (
-            self.speed or self.held or not self.own_speed_mode or not self.own_lane_changes
-            or now_s < self.timed_until_s
+        return bool(self.holds(now_s))
+
+    def holds(self, now_s: float) -> str:
+        """What holds the vehicle at ``now_s``: "speed", "hold", "speed mode", "lane changes", "timed"."""
+        parts = (
+            ("speed", self.speed), ("hold", self.held), ("speed mode", not self.own_speed_mode),
+            ("lane changes", not self.own_lane_changes), ("timed", now_s < self.timed_until_s),
         )  # fmt: skip
+        return "+".join(name for name, on in parts if on)
 
 
 class CommandLog:
@@ -94,19 +99,22 @@ class CommandLog:
             rec.free_since_s = now_s
 
     def state(self, veh: str, now_s: float) -> tuple[str, str, float]:
-        """(state, last command, seconds since handed back; NaN unless handed back) at ``now_s``."""
+        """(state, last command, seconds since handed back; NaN unless handed back) at ``now_s``.
+
+        Under control, the state names what holds the vehicle (``under control: speed+hold``).
+        """
         rec = self._vehicles.get(veh)
         if rec is None:
             return NEVER, "", math.nan
         if rec.in_force(now_s):
-            return UNDER_CONTROL, rec.last, math.nan
+            return f"{UNDER_CONTROL}: {rec.holds(now_s)}", rec.last, math.nan
         ends = [t for t in (rec.free_since_s, rec.timed_until_s) if math.isfinite(t)]
         return HANDED_BACK, rec.last, now_s - (max(ends) if ends else rec.last_s)
 
 
 def near_control(state: str, since_s: float) -> bool:
     """Whether a vehicle in ``state`` counts as the controller's in a collision."""
-    return state == UNDER_CONTROL or (state == HANDED_BACK and since_s <= HANDED_BACK_WINDOW_S)
+    return state.startswith(UNDER_CONTROL) or (state == HANDED_BACK and since_s <= HANDED_BACK_WINDOW_S)
 
 
 @dataclass

@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 from comc_sim.corridor.network import CorridorGeometry
+from comc_sim.corridor.scenario import RAMP_WAIT_LIMIT_S
 from comc_sim.planner.inputs import SECONDS_PER_HOUR, mps_to_kmh
 from comc_sim.sim.records import RunRecords
 from comc_sim.sim.sumo_files import ENTRY, EXIT  # the measured section's detectors
@@ -46,6 +47,10 @@ ENERGY_METRICS = (
     "co2_total_kg",
 )
 """Fuel and CO2 of a run (:func:`energy`): per vehicle-km of each stream's completed trips, and in all."""
+
+SERVICE_METRICS = ("ramp_delay_p95_s", "ramp_delay_max_s", "ramp_over_wait_limit")
+"""The ramp's service (:func:`ramp_service`): every demanded ramp vehicle's delay, counted up to the
+end for those that had not completed the section, against :data:`RAMP_WAIT_LIMIT_S`."""
 
 SAFETY_METRICS = ("collisions", "teleports", "emergency_brakes")
 """Safety counts of a run, reported and pinned for every run."""
@@ -94,6 +99,9 @@ class RunSummary(TypedDict, total=False):
     overall_delay_s: float
     mainline_ideal_time_s: float
     ramp_ideal_time_s: float
+    ramp_delay_p95_s: float
+    ramp_delay_max_s: float
+    ramp_over_wait_limit: int
     throughput_vph: float
     vehicles_demanded: int
     vehicles_demanded_main: int
@@ -302,6 +310,25 @@ def energy(vehicles: pd.DataFrame) -> dict[str, float]:
     return out
 
 
+def ramp_service(vehicles: pd.DataFrame, duration_s: float, ideal_s: float) -> dict[str, float | int]:
+    """The ramp's delays over every demanded ramp vehicle (:data:`SERVICE_METRICS`).
+
+    A vehicle that completed the section has its delay; one that had not by the end (waiting to
+    enter, queued, or still driving) has at least the time since its demanded departure less the
+    ideal time, which is what it is counted with.
+    """
+    ramp = vehicles[vehicles["stream"] == "ramp"]
+    so_far = (duration_s - ramp["desired_depart_s"] - ideal_s).clip(lower=0.0)
+    delays = ramp["delay_s"].where(ramp["completed"].astype(bool), so_far).to_numpy(dtype=float)
+    if delays.size == 0:
+        return {"ramp_delay_p95_s": math.nan, "ramp_delay_max_s": math.nan, "ramp_over_wait_limit": 0}
+    return {
+        "ramp_delay_p95_s": float(np.percentile(delays, 95.0)),
+        "ramp_delay_max_s": float(delays.max()),
+        "ramp_over_wait_limit": int((delays > RAMP_WAIT_LIMIT_S).sum()),
+    }
+
+
 def _waiting(vehicles: pd.DataFrame, stream: str) -> int:
     """Vehicles of ``stream`` demanded but not inserted by the end (waiting at their entry)."""
     return int((~vehicles["inserted"].astype(bool) & (vehicles["stream"] == stream)).sum())
@@ -314,6 +341,7 @@ def summary(rec: RunRecords, vehicles: pd.DataFrame) -> dict[str, Any]:
     ramp = done[done["stream"] == "ramp"]
     stats = rec.statistics
     demand_counts = vehicles["stream"].value_counts()
+    ramp_ideal_s = float(section_ideal_s(rec.scenario.network, "ramp", rec.scenario.run.border_m))
     return {
         "scenario": rec.scenario.name,
         "seed": rec.seed,
@@ -335,7 +363,8 @@ def summary(rec: RunRecords, vehicles: pd.DataFrame) -> dict[str, Any]:
         "mainline_ideal_time_s": float(
             section_ideal_s(rec.scenario.network, "main", rec.scenario.run.border_m)
         ),
-        "ramp_ideal_time_s": float(section_ideal_s(rec.scenario.network, "ramp", rec.scenario.run.border_m)),
+        "ramp_ideal_time_s": ramp_ideal_s,
+        **ramp_service(vehicles, rec.scenario.run.duration_s, ramp_ideal_s),
         "throughput_vph": throughput_vph(rec),
         "vehicles_demanded": len(vehicles),
         "vehicles_demanded_main": int(demand_counts.get("main", 0)),
