@@ -116,7 +116,8 @@ def test_a_bad_axis_or_set_is_refused_naming_the_file_and_key(
 
 
 def test_the_built_in_experiments_express_their_variants_as_axes_and_sets() -> None:
-    assert load_spec("mixed").axes == (("demand.cav_share", (0.2, 0.4, 0.6, 0.8, 1.0)),)
+    assert load_spec("mixed").axes == (("demand.cav_share", (0.2, 0.4, 0.6, 0.8, 0.9, 1.0)),)
+    assert dict(load_spec("mixed-any-share").overrides) == {"comc.min_cav_share": 0.0}
     assert load_spec("shockwave-gap").axes == (("comc.shockwave_gap", ("strict", "paper", "off")),)
     first = load_spec("first-design").overrides
     assert dict(first) == {
