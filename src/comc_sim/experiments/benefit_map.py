@@ -41,7 +41,7 @@ from comc_sim.experiments.map_table import (
     storage_mark,
 )
 from comc_sim.experiments.spec import BatchSpec, fixed_keys
-from comc_sim.planner.inputs import builtin_scenario_dir
+from comc_sim.planner.inputs import PlannerParams, builtin_scenario_dir
 
 MAP_CSV = "map.csv"
 """The aggregated grid (one row per profile and cell)."""
@@ -325,12 +325,12 @@ def _storage_marks(spec: MapSpec, cells: list[Path], label: str) -> dict[tuple[f
     return marks
 
 
-def feasibility_curve(mains: list[float]) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]:
-    """The planner's maximum ramp flow (Fig. 6) over a fine grid spanning ``mains``."""
-    from comc_sim.corridor.scenario import load_scenario
+def feasibility_curve(
+    mains: list[float], params: PlannerParams
+) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]:
+    """The planner's maximum ramp flow (Fig. 6, with f where ``params`` has a ramp) spanning ``mains``."""
     from comc_sim.planner.curves import max_ramp_flow
 
-    params = load_scenario("1A").planner_params()
     x = np.linspace(min(mains) - 100.0, max(mains) + 100.0, 49)
     y = np.array([max_ramp_flow(params, float(q)) for q in x])
     return x, y
@@ -380,8 +380,10 @@ def run_map(spec: MapSpec, out: Path, jobs: int = 2, progress: bool = True, run:
     table = pd.concat(parts, ignore_index=True)
     table.to_csv(out / MAP_CSV, index=False)
     # the planner's largest ramp flow (Fig. 6) is the one-lane model's; on more lanes it is not drawn
-    curve = feasibility_curve(spec.mains) if first.network.main_lanes == 1 else None
-    figure = plot_benefit_map(table, curve, out / MAP_FIGURE, planner.v_crit_kmh, BACKLOG_SHARE)
+    params = first.planner_params()
+    curve = feasibility_curve(spec.mains, params) if first.network.main_lanes == 1 else None
+    label = "max ramp flow (Fig. 6" + (", with f)" if params.ramp_m is not None else ")")
+    figure = plot_benefit_map(table, curve, out / MAP_FIGURE, planner.v_crit_kmh, BACKLOG_SHARE, label)
     note = (
         f"{len(unfit)} CoMC runs could not start because the plan does not fit the corridor "
         f"(marked as infeasible): {', '.join(sorted(unfit))}"

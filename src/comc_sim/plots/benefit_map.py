@@ -23,6 +23,7 @@ def plot_benefit_map(
     out: Path,
     v_crit_kmh: float = 75.0,
     backlog_share: float = 0.05,
+    curve_label: str = "max ramp flow (Fig. 6)",
 ) -> Path:
     """One heatmap per profile and CoMC variant: CoMC - base overall delay (%), breakdowns hatched.
 
@@ -83,7 +84,7 @@ def plot_benefit_map(
                 )
             mesh = ax.pcolormesh(edges_m, edges_r, grid, cmap="RdBu_r", norm=norm, zorder=1)
             if curve is not None:
-                ax.plot(curve[0], curve[1], "k-", lw=1.2, label="max ramp flow (Fig. 6)", zorder=5)
+                ax.plot(curve[0], curve[1], "k-", lw=1.2, label=curve_label, zorder=5)
             ax.set_xlim(edges_m[0], edges_m[-1])
             ax.set_ylim(edges_r[0], edges_r[-1])
             ax.set_title(f"{panel}")
