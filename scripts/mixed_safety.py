@@ -49,10 +49,10 @@ def classify(run: Path) -> dict[str, object]:
     """Collision counts of one CoMC run by the vehicles involved and their command states."""
     summary = json.loads((run / "summary.json").read_text())
     pairs = collisions(run)
-    return {
+    return {  # SUMO's own count: a run that CoMC left to SUMO alone keeps no command states
         "scenario": summary["scenario"],
         "seed": summary["seed"],
-        "collisions": len(pairs),
+        "collisions": summary["collisions"],
         "near_control": int(pairs["near_control"].sum()),
         "under_control": int(pairs["under_control"].sum()),
         "both_cav": int(pairs["both_cav"].sum()),

@@ -61,6 +61,8 @@ def test_a_maps_set_keys_reach_its_plans_and_runs(tmp_path: Path) -> None:
     assert all(("planner.ramp_storage", False) in t.overrides for t in tasks)
     with pytest.raises(ConfigError, match=r"m\.toml \[set\]: 'plan\.x': unknown table 'plan'"):
         load_map_spec(write(tmp_path / "m.toml", GRID + '[set]\n"plan.x" = 1\n'))
+    with pytest.raises(ConfigError, match=r"m\.toml \[set\]: 'demand\.ramp_vph' is the map's own"):
+        load_map_spec(write(tmp_path / "m.toml", GRID + '[set]\n"demand.ramp_vph" = 300.0\n'))
     with pytest.raises(ConfigError, match=r"m\.toml \[set\]: .*ramp_storage.*true or false"):
         load_map_spec(write(tmp_path / "m.toml", GRID + '[set]\n"planner.ramp_storage" = 2\n'))
 

@@ -31,11 +31,22 @@ def test_a_vehicle_is_under_control_while_any_command_is_in_force() -> None:
     assert log.state("a", 13.0)[0] == f"{UNDER_CONTROL}: lane changes"
     log.note("a", 14.0, "set_lane_changes", own_lane_changes=True)
     assert log.state("a", 20.0) == (HANDED_BACK, "set_lane_changes", 6.0)
-    log.note("b", 30.0, "slow_down", duration_s=5.0)  # timed: in force to its end, then free
+    log.note("b", 30.0, "slow_down", timed_speed_s=5.0)  # timed: in force to its end, then free
     assert log.state("b", 34.0)[0] == f"{UNDER_CONTROL}: timed"
     assert log.state("b", 47.0) == (HANDED_BACK, "slow_down", 12.0)
-    log.note("c", 1.0, "set_safe_speed", own_speed_mode=True)  # a command that holds nothing
-    assert log.state("c", 2.0) == (HANDED_BACK, "set_safe_speed", 1.0)
+    log.note("c", 1.0, "set_safe_speed", own_speed_mode=True)  # a give-back to a vehicle never held
+    assert log.state("c", 2.0)[0] == NEVER and not log.knows("c") and log.knows("b")
+    # one speed timeline, as SUMO's: a slowDown replaces a setSpeed, a setSpeed(-1) ends a slowDown
+    log.note("d", 0.0, "set_speed", speed=True)
+    log.note("d", 1.0, "slow_down", timed_speed_s=4.0)
+    assert log.state("d", 9.0) == (HANDED_BACK, "slow_down", 4.0)
+    log.note("e", 0.0, "set_acceleration", timed_speed_s=30.0)
+    log.note("e", 2.0, "set_speed", speed=False)
+    assert log.state("e", 3.0) == (HANDED_BACK, "set_speed", 1.0)
+    # a lane-change request that ran out before a later give-back: handed back when it ran out
+    log.note("f", 0.0, "change_lane", timed_lane_s=5.0)
+    log.note("f", 20.0, "set_lane_changes", own_lane_changes=True)
+    assert log.state("f", 25.0) == (HANDED_BACK, "set_lane_changes", 20.0)
     assert near_control(f"{UNDER_CONTROL}: speed", math.nan) and near_control(HANDED_BACK, 10.0)
     assert not near_control(HANDED_BACK, 10.5) and not near_control(NEVER, math.nan)
 

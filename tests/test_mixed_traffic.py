@@ -129,5 +129,7 @@ def test_below_its_least_cav_share_comc_runs_as_the_base_case_and_says_why(tmp_p
     assert CONTROLLERS["comc-oracle"](load_scenario("2C", overrides=ANY_SHARE).with_cav_share(0.95), 1).active  # type: ignore[attr-defined]
     assert CONTROLLERS["comc-oracle"](load_scenario("2C"), 1).active  # type: ignore[attr-defined]
     short = sc.with_duration(60.0)
-    summary = simulate(short, CONTROLLERS["comc-oracle"](short, 1), 1, tmp_path)
-    assert summary["comc_active"] is False and "min_cav_share" in str(summary["comc_inactive_reason"])
+    for name in ("comc-oracle", "comc"):
+        summary = simulate(short, CONTROLLERS[name](short, 1), 1, tmp_path / name)
+        assert summary["comc_active"] is False and "min_cav_share" in str(summary["comc_inactive_reason"])
+        assert summary["controller"] == name

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 from comc_sim.config import ConfigError
 from comc_sim.controllers.base import NEVER_ACTS, BaseController, Controller, Facade, LaneChanges, Role
+from comc_sim.controllers.names import ADAPTIVE_COMC, PAPER_COMC
 from comc_sim.corridor.scenario import RunScenario
 from comc_sim.planner.plan import Variant
 
@@ -84,7 +85,7 @@ def _comc(scenario: RunScenario, seed: int) -> Controller:
 
     off_mode = _off_mode(scenario, seed)  # refused in mixed traffic, as it would be while CoMC is off
     if d.cav_share < scenario.comc.min_cav_share:
-        return _below_min_share(scenario, seed)
+        return _below_min_share(scenario, seed, ADAPTIVE_COMC)
     params = scenario.planner_params()
     return AdaptiveCoMCController(
         params, seed, scenario.comc, scenario.adaptive, _variant(scenario), scenario.run.border_m, demanded,
@@ -182,7 +183,7 @@ def _cavs_on_lanes(name: str, factory: ControllerFactory) -> ControllerFactory:
     return build
 
 
-def _below_min_share(scenario: RunScenario, seed: int) -> Controller:
+def _below_min_share(scenario: RunScenario, seed: int, name: str = PAPER_COMC) -> Controller:
     """CoMC that does nothing (the base case) and says why: the CAV share is below ``min_cav_share``."""
     from comc_sim.controllers.comc import CoMCController
     from comc_sim.corridor.scenario import RAMP_WAIT_LIMIT_S
@@ -196,6 +197,7 @@ def _below_min_share(scenario: RunScenario, seed: int) -> Controller:
     plan = Plan(False, reason, _variant(scenario), d.main_vph, d.ramp_vph)
     ctl = CoMCController(plan, scenario.planner_params(), seed, scenario.comc, border_m=scenario.run.border_m)
     ctl.inactive_reason, ctl.needs = reason, NEVER_ACTS  # SUMO runs alone, as for the base case
+    ctl.reported_as = name
     return ctl
 
 

@@ -52,6 +52,12 @@ MAP_FIGURE = "map.png"
 COURTESY_KEY = "comc.courtesy"
 """The scenario key of CoMC's courtesy lane changes (:attr:`MapSpec.courtesy`)."""
 
+GRID_KEYS = {
+    "demand.main_vph": "main_vph", "demand.ramp_vph": "ramp_vph", COURTESY_KEY: "courtesy",
+    "run.duration_s": "duration_s",
+}  # fmt: skip
+"""Scenario keys a map sets itself, each with its spec key: not for its ``[set]``."""
+
 @dataclass(frozen=True)
 class MapSpec:
     """A benefit map, as written in its TOML file."""
@@ -107,6 +113,9 @@ def load_map_spec(path: Path) -> MapSpec:
     if isinstance(base, str) and base.endswith(".toml") and not (builtin_scenario_dir() / base).exists():
         data["base_scenario"] = str((path.parent / base).resolve())
     fixed = fixed_keys(data.pop("set", {}), where)
+    for key, _ in fixed:
+        if key in GRID_KEYS:
+            raise ConfigError(f"{where} [set]: {key!r} is the map's own ({GRID_KEYS[key]}); set it there")
     spec = dataclasses.replace(from_mapping(MapSpec, data, where), overrides=fixed)
     for name in spec.behaviours:
         try:

@@ -291,11 +291,10 @@ def penetration_section(batch_dir: Path, runs: pd.DataFrame, figures: bool) -> l
     table.to_csv(batch_dir / "penetration.csv", index=False)
     even, served = break_even(table), break_even(table, wait_limit_s=RAMP_WAIT_LIMIT_S)
     lines = ["## Mixed traffic: delay against the CAV share", "", markdown_frame(table, digits=2), ""]
+    measured = bool(table["ramp_delay_p95_s"].notna().any())  # none in runs made before the measure
     for demand, share in even.items():
-        lines.append(
-            f"- {demand}: CoMC beats base on overall delay {from_share(share)}; and serves the ramp "
-            f"within the {RAMP_WAIT_LIMIT_S:g} s wait limit (95th percentile) {from_share(served[demand])}."
-        )
+        limit = f"; serves the ramp within {RAMP_WAIT_LIMIT_S:g} s (95th pct.) {from_share(served[demand])}"
+        lines.append(f"- {demand}: CoMC beats base on overall delay {from_share(share)}{limit * measured}.")
     lines.append("")
     if figures:
         from comc_sim.plots.penetration import plot_penetration

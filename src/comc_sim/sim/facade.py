@@ -304,6 +304,7 @@ class SumoFacade(LoopReadings):
         self._fresh()
         if self._sumo.vehicle.isStopped(veh):
             self._sumo.vehicle.resume(veh)
+            self.commands.note(veh, self.time_s(), "resume", held=False)  # until the new hold is taken
             return self.hold(veh, x_m)
         edge, pos = self._hold_place(x_m)
         try:
@@ -337,12 +338,12 @@ class SumoFacade(LoopReadings):
     def slow_down(self, veh: str, speed_mps: float, duration_s: float) -> None:
         """Linear speed change over ``duration_s``, then normal driving."""
         self._sumo.vehicle.slowDown(veh, speed_mps, duration_s)
-        self.commands.note(veh, self.time_s(), "slow_down", duration_s=duration_s)
+        self.commands.note(veh, self.time_s(), "slow_down", timed_speed_s=duration_s)
 
     def set_acceleration(self, veh: str, accel_mps2: float, duration_s: float) -> None:
         """Constant acceleration for ``duration_s``."""
         self._sumo.vehicle.setAcceleration(veh, accel_mps2, duration_s)
-        self.commands.note(veh, self.time_s(), "set_acceleration", duration_s=duration_s)
+        self.commands.note(veh, self.time_s(), "set_acceleration", timed_speed_s=duration_s)
 
     def set_safe_speed(self, veh: str, on: bool) -> None:
         """Speed mode 31 (all checks) or 30 (all but the car-following safe speed, bit 0)."""
@@ -363,7 +364,7 @@ class SumoFacade(LoopReadings):
     def change_lane(self, veh: str, lane: int, duration_s: float) -> None:
         """Request a change to SUMO lane index ``lane`` of the vehicle's edge for ``duration_s``."""
         self._sumo.vehicle.changeLane(veh, lane, duration_s)
-        self.commands.note(veh, self.time_s(), "change_lane", duration_s=duration_s)
+        self.commands.note(veh, self.time_s(), "change_lane", timed_lane_s=duration_s)
 
     def geometry(self) -> CorridorGeometry:
         """The corridor's lengths and design speeds."""

@@ -69,10 +69,10 @@ class LoopReadings:
             self._sumo.vehicle.setSpeed(veh, -1.0)
             self._sumo.vehicle.setSpeedMode(veh, SPEED_MODE_SAFE)
             self._sumo.vehicle.setLaneChangeMode(veh, LANE_CHANGE_MODES[LaneChanges.DEFAULT])
-            now_s = float(self._sumo.simulation.getTime())  # teleports are rare: read, not kept
-            self.commands.note(
-                veh, now_s, "teleport", speed=False, held=False, own_speed_mode=True, own_lane_changes=True
-            )
+            if self.commands.knows(veh):  # teleports are rare: the time is read, not kept
+                now_s = float(self._sumo.simulation.getTime())
+                given_back = {"speed": False, "held": False, "own_speed_mode": True, "own_lane_changes": True}
+                self.commands.note(veh, now_s, "teleport", **given_back)
 
     def loop_vehicles(self, loop_id: str) -> int:
         """Vehicles that passed the loop in its last completed interval."""

@@ -313,12 +313,13 @@ def energy(vehicles: pd.DataFrame) -> dict[str, float]:
 def ramp_service(vehicles: pd.DataFrame, duration_s: float, ideal_s: float) -> dict[str, float | int]:
     """The ramp's delays over every demanded ramp vehicle (:data:`SERVICE_METRICS`).
 
-    A vehicle that completed the section has its delay; one that had not by the end (waiting to
-    enter, queued, or still driving) has at least the time since its demanded departure less the
-    ideal time, which is what it is counted with.
+    A vehicle that completed the section has its delay; one that had not (waiting to enter, queued,
+    still driving at the end, or gone without completing it, as a teleport can take it) counts with
+    the time from its demanded departure to its arrival or the end, less the ideal time.
     """
     ramp = vehicles[vehicles["stream"] == "ramp"]
-    so_far = (duration_s - ramp["desired_depart_s"] - ideal_s).clip(lower=0.0)
+    ended_s = ramp["arrival_s"].fillna(duration_s)
+    so_far = (ended_s - ramp["desired_depart_s"] - ideal_s).clip(lower=0.0)
     delays = ramp["delay_s"].where(ramp["completed"].astype(bool), so_far).to_numpy(dtype=float)
     if delays.size == 0:
         return {"ramp_delay_p95_s": math.nan, "ramp_delay_max_s": math.nan, "ramp_over_wait_limit": 0}

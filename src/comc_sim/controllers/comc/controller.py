@@ -62,6 +62,7 @@ from comc_sim.controllers.comc.state import (
     MemberPhase,
 )
 from comc_sim.controllers.comc.trips import TripLog
+from comc_sim.controllers.names import PAPER_COMC
 from comc_sim.corridor.network import CorridorGeometry
 from comc_sim.corridor.scenario import CoMCSpec
 from comc_sim.planner.inputs import PlannerParams
@@ -70,6 +71,9 @@ from comc_sim.planner.model import Plan
 
 class CoMCController:
     """Coordinative Merging Control with a fixed plan (n, v_C, d) from the analytical planner."""
+
+    reported_as = PAPER_COMC
+    """The controller name its ``summary.json`` gives (adaptive CoMC's, when it runs as this)."""
 
     def __init__(
         self,
@@ -362,6 +366,7 @@ class CoMCController:
     def summary(self) -> dict[str, object]:
         """CoMC figures for ``summary.json`` (and the multi-lane rules' on more than one lane)."""
         lanes = self.lanes.summary() if self.lanes is not None else {}
+        named = {"controller": self.reported_as}
         return lanes | results.summary(
             self.plan,
             self.cycles,
@@ -372,4 +377,4 @@ class CoMCController:
             results.ramp_delays_table(self.trips),
             model_parts(self.plan, self.params),
             self.settings.shockwave_policy,
-        )
+        ) | named
