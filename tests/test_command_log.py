@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 import pytest
@@ -94,7 +95,8 @@ class RearEnd:
 def test_a_collision_between_commanded_vehicles_is_counted_near_control(tmp_path: Path) -> None:
     sc = load_scenario("1A").with_duration(90.0)
     demand = [Arrival("main.0", "main", 0.0), Arrival("main.1", "main", 4.0)]
-    summary = simulate(sc, RearEnd(), 1, tmp_path, arrivals=demand)  # type: ignore[arg-type]
+    probe: Any = RearEnd()
+    summary = simulate(sc, probe, 1, tmp_path, arrivals=demand)
     table = pd.read_csv(tmp_path / "collision_control.csv")
     assert summary["collisions"] == 1 and summary["collisions_near_control"] == 1 == len(table)
     row = table.iloc[0]
@@ -109,7 +111,8 @@ def test_the_sweeps_safety_script_classes_each_pair_by_its_command_states(tmp_pa
 
     run = tmp_path / "batch" / "runs" / "2B-cav_share=0.8-comc-oracle-s1"
     demand = [Arrival("main.0", "main", 0.0), Arrival("main.1", "main", 4.0, cav=False)]
-    simulate(load_scenario("1A").with_duration(90.0), RearEnd(), 1, run, arrivals=demand)  # type: ignore[arg-type]
+    probe: Any = RearEnd()
+    simulate(load_scenario("1A").with_duration(90.0), probe, 1, run, arrivals=demand)
     script = load_script("mixed_safety")
     script.main(tmp_path / "batch")
     totals = pd.read_csv(tmp_path / "batch" / "mixed_safety.csv")

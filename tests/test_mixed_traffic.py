@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 import pytest
@@ -123,11 +124,12 @@ def test_the_sweeps_collisions_among_cavs_are_gone(
 def test_below_its_least_cav_share_comc_runs_as_the_base_case_and_says_why(tmp_path: Path) -> None:
     sc = load_scenario("2C", overrides=[("adaptive.off_mode", "base")]).with_cav_share(0.95)
     for name in ("comc-oracle", "comc"):
-        ctl = CONTROLLERS[name](sc, 1)
-        assert not ctl.active and "min_cav_share = 1: with human drivers" in ctl.inactive_reason  # type: ignore[attr-defined]
+        ctl: Any = CONTROLLERS[name](sc, 1)
+        assert not ctl.active and "min_cav_share = 1: with human drivers" in ctl.inactive_reason
         assert not ctl.needs.acts  # the base case: SUMO runs alone
-    assert CONTROLLERS["comc-oracle"](load_scenario("2C", overrides=ANY_SHARE).with_cav_share(0.95), 1).active  # type: ignore[attr-defined]
-    assert CONTROLLERS["comc-oracle"](load_scenario("2C"), 1).active  # type: ignore[attr-defined]
+    anyway = load_scenario("2C", overrides=ANY_SHARE).with_cav_share(0.95)
+    oracles: list[Any] = [CONTROLLERS["comc-oracle"](s, 1) for s in (anyway, load_scenario("2C"))]
+    assert all(ctl.active for ctl in oracles)
     short = sc.with_duration(60.0)
     for name in ("comc-oracle", "comc"):
         summary = simulate(short, CONTROLLERS[name](short, 1), 1, tmp_path / name)
