@@ -94,3 +94,13 @@ def test_the_comc_command_makes_arrow_use_the_system_allocator_unless_the_user_c
     assert plain != ARROW_MEMORY_POOL  # importing the package has no side effect
     assert pool_in_fresh_interpreter(cli, env) == ARROW_MEMORY_POOL == "system"
     assert pool_in_fresh_interpreter(cli, {**env, "ARROW_DEFAULT_MEMORY_POOL": "mimalloc"}) == "mimalloc"
+
+
+def test_a_comc_run_without_cycles_has_no_marks_of_them(tmp_path: Path) -> None:
+    """Run as the base case (below its least CAV share, or without a plan), CoMC writes an empty table."""
+    from comc_sim.plots.runs import run_marks
+
+    (tmp_path / "summary.json").write_text('{"plan": {"feasible": false}, "controller": "comc-oracle"}')
+    pd.DataFrame().to_parquet(tmp_path / "cycles.parquet")
+    marks = run_marks(tmp_path)
+    assert not marks.facilitators and not marks.platoons and marks.positions_m == {"MP": 0.0}

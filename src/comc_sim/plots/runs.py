@@ -84,8 +84,8 @@ def run_marks(run_dir: Path) -> Marks:
         marks.omega_mps = float(plan["omega_mps"])
         marks.t_sw_s = float(plan["t_sw_s"])
     cycles_path = run_dir / "cycles.parquet"
-    if cycles_path.exists():
-        cycles = pd.read_parquet(cycles_path)
+    cycles = pd.read_parquet(cycles_path) if cycles_path.exists() else pd.DataFrame()
+    if not cycles.empty:  # a CoMC run with no cycle (no plan, or run as the base case) has no columns
         marks.facilitators = set(cycles["facilitator"])
         if "members" in cycles:
             marks.platoons = [str(m).split(",") for m in cycles["members"] if m]
