@@ -45,10 +45,9 @@ def collisions(run: Path) -> pd.DataFrame:
     )
 
 
-def classify(run: Path) -> dict[str, object]:
-    """Collision counts of one CoMC run by the vehicles involved and their command states."""
+def classify(run: Path, pairs: pd.DataFrame) -> dict[str, object]:
+    """Collision counts of one CoMC run by the vehicles involved and their command states (its ``pairs``)."""
     summary = json.loads((run / "summary.json").read_text())
-    pairs = collisions(run)
     return {  # SUMO's own count: a run that CoMC left to SUMO alone keeps no command states
         "scenario": summary["scenario"],
         "seed": summary["seed"],
@@ -62,12 +61,13 @@ def classify(run: Path) -> dict[str, object]:
 
 def main(batch_dir: Path) -> None:
     """Class the collisions of every CoMC run in ``batch_dir/runs``; print and write the totals."""
-    runs = sorted((batch_dir / "runs").glob(f"*-{PAPER_COMC}-s*"))
-    rows = [classify(run) for run in runs if (run / "summary.json").is_file()]  # complete runs only
-    table = pd.DataFrame(rows).groupby("scenario").sum(numeric_only=True).drop(columns="seed")
-    table.insert(0, "runs", pd.DataFrame(rows).groupby("scenario").size())
+    found = sorted((batch_dir / "runs").glob(f"*-{PAPER_COMC}-s*"))
+    runs = [run for run in found if (run / "summary.json").is_file()]  # complete runs only
+    pairs = [collisions(run) for run in runs]
+    rows = pd.DataFrame([classify(run, p) for run, p in zip(runs, pairs, strict=True)])
+    table = rows.groupby("scenario").sum(numeric_only=True).drop(columns="seed")
+    table.insert(0, "runs", rows.groupby("scenario").size())
     table.to_csv(batch_dir / "mixed_safety.csv")
-    pairs = [collisions(run) for run in runs if (run / "summary.json").is_file()]
     pd.concat(pairs, ignore_index=True).to_csv(batch_dir / "mixed_collisions.csv", index=False)
     print(table.to_string())
 

@@ -31,7 +31,7 @@ import pandas as pd
 
 from comc_sim.config import ConfigError, from_mapping, read_toml
 from comc_sim.controllers.names import PAPER_COMC
-from comc_sim.corridor.scenario import Override
+from comc_sim.corridor.scenario import Override, RunScenario
 from comc_sim.experiments.batch import run_batch
 from comc_sim.experiments.map_table import (
     BACKLOG_SHARE,
@@ -42,6 +42,7 @@ from comc_sim.experiments.map_table import (
 )
 from comc_sim.experiments.spec import BatchSpec, fixed_keys
 from comc_sim.planner.inputs import PlannerParams, builtin_scenario_dir
+from comc_sim.planner.plan import Plan
 
 MAP_CSV = "map.csv"
 """The aggregated grid (one row per profile and cell)."""
@@ -57,6 +58,7 @@ GRID_KEYS = {
     "run.duration_s": "duration_s",
 }  # fmt: skip
 """Scenario keys a map sets itself, each with its spec key: not for its ``[set]``."""
+
 
 @dataclass(frozen=True)
 class MapSpec:
@@ -191,21 +193,26 @@ def split_cells(
     On more than one lane a cell is feasible when the merge lane's plan is, for any of the
     ``courtesy`` values the map runs (a variant without a plan then runs as the base case).
     """
-    from comc_sim.controllers import lane_plan
     from comc_sim.corridor.scenario import load_scenario
-    from comc_sim.planner.model import plan_for
 
     feasible: list[Path] = []
     infeasible: list[Path] = []
     for cell in cells:
         sc = load_scenario(cell, overrides=overrides)
-        if sc.network.main_lanes > 1:
-            ok = any(lane_plan(sc, allowed).feasible for allowed in courtesy)
-        else:
-            d = sc.demand
-            ok = plan_for(sc.planner_params(), d.main_vph, d.ramp_vph, sc.comc.variant).feasible  # type: ignore[arg-type]
+        ok = any(_cell_plan(sc, allowed).feasible for allowed in courtesy)
         (feasible if ok else infeasible).append(cell)
     return feasible, infeasible
+
+
+def _cell_plan(sc: RunScenario, courtesy: bool) -> Plan:
+    """The plan CoMC runs in a cell: one lane's, or on more lanes the merge lane's (with ``courtesy``)."""
+    from comc_sim.controllers import lane_plan
+    from comc_sim.planner.model import plan_for
+
+    if sc.network.main_lanes > 1:
+        return lane_plan(sc, courtesy).merge
+    d = sc.demand
+    return plan_for(sc.planner_params(), d.main_vph, d.ramp_vph, sc.comc.variant)  # type: ignore[arg-type]
 
 
 def map_batches(spec: MapSpec, cells: list[Path]) -> list[BatchSpec]:
@@ -317,20 +324,13 @@ def fallback_check(runs: pd.DataFrame) -> str:
 
 def _storage_marks(spec: MapSpec, cells: list[Path], label: str) -> dict[tuple[float, float], str]:
     """Each cell's :func:`.map_table.storage_mark` for the CoMC variant ``label`` (its courtesy value)."""
-    from comc_sim.controllers import lane_plan
     from comc_sim.corridor.scenario import load_scenario
-    from comc_sim.planner.model import plan_for
 
     courtesy = label.endswith("=true") if label else spec.courtesy[0]  # labels are "courtesy=true", ...
     marks = {}
     for cell in cells:
         sc = load_scenario(cell, overrides=spec.overrides)
-        d = sc.demand
-        if sc.network.main_lanes > 1:
-            plan = lane_plan(sc, courtesy).merge
-        else:
-            plan = plan_for(sc.planner_params(), d.main_vph, d.ramp_vph, sc.comc.variant)  # type: ignore[arg-type]
-        marks[(d.main_vph, d.ramp_vph)] = storage_mark(plan)
+        marks[(sc.demand.main_vph, sc.demand.ramp_vph)] = storage_mark(_cell_plan(sc, courtesy))
     return marks
 
 

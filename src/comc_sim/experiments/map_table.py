@@ -24,7 +24,6 @@ BACKLOG_SHARE = 0.05
 (``insertion_backlog_ramp``) are under this share of its demand; more is marked ``q``."""
 
 
-
 def aggregate_map(runs: pd.DataFrame, v_o_kmh: float, v_crit_kmh: float) -> pd.DataFrame:
     """One row per profile and cell from run rows (behaviour, controller, seed, main_vph, ramp_vph, ...).
 
@@ -80,7 +79,6 @@ def _served(runs: pd.DataFrame) -> float:
     """Share of the demanded ramp vehicles that completed the measured section (over the seeds)."""
     demanded = float(runs["vehicles_demanded_ramp"].sum())
     return float(runs["vehicles_completed_ramp"].sum()) / demanded if demanded else math.nan
-
 
 
 def _backlog_pct(runs: pd.DataFrame) -> float:

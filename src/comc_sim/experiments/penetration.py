@@ -21,7 +21,6 @@ SERVICE = "ramp_delay_p95_s"
 """The ramp's service the sweep holds against the operator's wait limit (mean over seeds of each run's
 95th percentile, :func:`comc_sim.sim.metrics.ramp_service`)."""
 
-
 COUNTS = ("ramp_over_wait_limit", "collisions", "collisions_near_control", "teleports", "emergency_brakes")
 """Sums over seeds: ramp vehicles beyond the wait limit, and the safety counts."""
 

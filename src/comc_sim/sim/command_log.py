@@ -153,14 +153,12 @@ class CollisionControl:
             return
         self._pairs.add((collider, victim))
         row: dict[str, object] = {"time_s": now_s, "collider": collider, "victim": victim, "type": kind}
+        near = False
         for role, veh in (("collider", collider), ("victim", victim)):
             state, last, since_s = log.state(veh, now_s)
             row |= {f"{role}_state": state, f"{role}_last_command": last, f"{role}_handed_back_s": since_s}
-        row["near_control"] = any(
-            near_control(str(row[f"{r}_state"]), float(row[f"{r}_handed_back_s"]))  # type: ignore[arg-type]
-            for r in ("collider", "victim")
-        )
-        self.rows.append(row)
+            near = near or near_control(state, since_s)
+        self.rows.append(row | {"near_control": near})
 
     def frame(self) -> pd.DataFrame:
         """One row per pair (``collision_control.csv``)."""

@@ -322,12 +322,10 @@ def ramp_service(vehicles: pd.DataFrame, duration_s: float, ideal_s: float) -> d
     so_far = (ended_s - ramp["desired_depart_s"] - ideal_s).clip(lower=0.0)
     delays = ramp["delay_s"].where(ramp["completed"].astype(bool), so_far).to_numpy(dtype=float)
     if delays.size == 0:
-        return {"ramp_delay_p95_s": math.nan, "ramp_delay_max_s": math.nan, "ramp_over_wait_limit": 0}
-    return {
-        "ramp_delay_p95_s": float(np.percentile(delays, 95.0)),
-        "ramp_delay_max_s": float(delays.max()),
-        "ramp_over_wait_limit": int((delays > RAMP_WAIT_LIMIT_S).sum()),
-    }
+        return dict(zip(SERVICE_METRICS, (math.nan, math.nan, 0), strict=True))
+    p95, worst = float(np.percentile(delays, 95.0)), float(delays.max())
+    figures = (p95, worst, int((delays > RAMP_WAIT_LIMIT_S).sum()))
+    return dict(zip(SERVICE_METRICS, figures, strict=True))
 
 
 def _waiting(vehicles: pd.DataFrame, stream: str) -> int:

@@ -366,7 +366,6 @@ class CoMCController:
     def summary(self) -> dict[str, object]:
         """CoMC figures for ``summary.json`` (and the multi-lane rules' on more than one lane)."""
         lanes = self.lanes.summary() if self.lanes is not None else {}
-        named = {"controller": self.reported_as}
         return lanes | results.summary(
             self.plan,
             self.cycles,
@@ -377,4 +376,5 @@ class CoMCController:
             results.ramp_delays_table(self.trips),
             model_parts(self.plan, self.params),
             self.settings.shockwave_policy,
-        ) | named
+            self.reported_as,
+        )

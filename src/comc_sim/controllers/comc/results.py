@@ -124,8 +124,9 @@ def summary(
     delays: pd.DataFrame,
     model: dict[str, float],
     shockwave_gap: str,
+    controller: str = PAPER_COMC,
 ) -> dict[str, object]:
-    """CoMC's keys of ``summary.json`` (:data:`comc_sim.sim.metrics.COMC_KEYS`).
+    """CoMC's keys of ``summary.json`` (:data:`comc_sim.sim.metrics.COMC_KEYS`), as ``controller``.
 
     ``ramp_delay_<part>_s``: mean parts over the ramp vehicles that left the measured section
     (``ramp_delays``); ``model_ramp_delay_<part>_s``: the model's (:func:`delays.model_parts`).
@@ -135,7 +136,7 @@ def summary(
     sizes = [len(c.members) for c in released]
     members = [m for c in released for m in c.members if not m.self_driving]
     return {
-        "controller": PAPER_COMC,  # the adaptive controller overrides it with its own name
+        "controller": controller,  # the adaptive controller overrides it with its own name
         "comc_active": active,
         "comc_inactive_reason": inactive_reason,
         "plan": plan.as_json(),
