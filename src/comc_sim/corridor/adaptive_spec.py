@@ -84,6 +84,11 @@ class AdaptiveSpec:
     """Switch off (hand the corridor back) when it falls below this."""
     min_switch_dwell_s: float = field(default=300.0, metadata={"range": (0.0, 7200.0), "unit": "s"})
     """Shortest time between switching CoMC on and off."""
+    service_backlog_platoons: float = field(default=1.0, metadata={"range": (0.0, 10.0), "unit": "platoons"})
+    """Switch CoMC off at once, whatever ``min_switch_dwell_s``, when at least this many of the
+    running plan's platoons (n vehicles each) wait to enter the ramp: the queue has reached the entry
+    and a platoon's worth more is waiting, so the cycles serve less than the demand. CoMC may switch
+    on again once nobody waits to enter (docs/adaptive.md). 0: never for the ramp's service."""
     off_mode: str = "virtual-platoon"
     """What merges while CoMC is off: a per-vehicle strategy, ``virtual-platoon`` or ``fifo-optimal``
     (docs/strategies.md), which needs a corridor of CAVs on one mainline lane, or ``base``, SUMO's

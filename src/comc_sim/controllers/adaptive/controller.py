@@ -36,10 +36,11 @@ from enum import Enum
 import pandas as pd
 
 from comc_sim.controllers.adaptive.activation import BenefitMap, decide, load_benefit
-from comc_sim.controllers.adaptive.estimator import Estimate, Interval, LoopEstimator
+from comc_sim.controllers.adaptive.estimator import Estimate, Interval, LoopEstimator, lanes_total
 from comc_sim.controllers.adaptive.off_mode import OffMode
 from comc_sim.controllers.adaptive.regime import Regime
 from comc_sim.controllers.adaptive.room import ROOM_BEYOND_N, ramp_places, room_for
+from comc_sim.controllers.adaptive.service import RampService
 from comc_sim.controllers.adaptive.swap_rule import worth_swapping
 from comc_sim.controllers.adaptive.trace import TraceRow, trace_table
 from comc_sim.controllers.base import ControlLoop, Facade, SumoNeeds
@@ -154,6 +155,8 @@ class AdaptiveCoMCController:
         """On N lanes, each plan's courtesy flow (the plans are the merge lane's)."""
         self.trace: list[TraceRow] = []
         self.swaps = self.switches = self.handed_back = self.swaps_cancelled = 0
+        self.service = RampService(spec.service_backlog_platoons)
+        """When the ramp is handed over because CoMC's cycles no longer serve it (:mod:`.service`)."""
         self._next_read_s = math.inf
         self._entries_s: list[float] = []
         """Times of the ramp vehicles entering since the last interval read (``ramp_entry_count``)."""
@@ -216,7 +219,7 @@ class AdaptiveCoMCController:
         if self.main_lanes > 1:
             for est, interval in zip(self.lanes, lanes, strict=True):
                 est.add(interval)
-        self.main.add(lanes[0] if self.main_lanes == 1 else _total(lanes))
+        self.main.add(lanes[0] if self.main_lanes == 1 else lanes_total(lanes))
         count = sim.loop_vehicles(RAMP_LOOP)
         if self.spec.ramp_entry_count:
             count = arrived  # a queue standing over the loop, or back to the entry, cannot blind it
@@ -224,6 +227,10 @@ class AdaptiveCoMCController:
 
     def _decide(self, sim: Facade, now: float) -> None:
         spec = self.spec
+        self.service.read(self._ramp_waiting)
+        running = self.comc.plan.n if self.comc is not None and self.mode is Mode.ACTIVE else 0
+        if running and self.service.hands_over(self._ramp_waiting, running):
+            self._switch_off(now)  # at once, whatever the dwell: the cycles no longer serve the ramp
         main, ramp = self.main.estimate(spec.plan_window_s), self.ramp.estimate(spec.plan_window_s)
         window = spec.activation_window_s
         wide = spec.dispersion_aware
@@ -248,6 +255,7 @@ class AdaptiveCoMCController:
         feasible = (candidate is not None and candidate.feasible) or self.mode is Mode.ACTIVE
         want = feasible and decide(self.mode is Mode.ACTIVE, low, high, spec.on_benefit_s, spec.off_benefit_s)
         on_now = self.mode is Mode.ACTIVE
+        want = want and not self.service.hold
         if want != on_now and now - self._last_switch_s >= spec.min_switch_dwell_s - 1e-9:
             if want and self.mode is Mode.INACTIVE and candidate is not None:
                 self._switch_on(sim, now, candidate)
@@ -435,14 +443,7 @@ class AdaptiveCoMCController:
             adaptive_plan_swaps=self.swaps,
             adaptive_swaps_cancelled=self.swaps_cancelled,
             adaptive_handed_back=self.handed_back,
+            adaptive_service_switch_offs=self.service.switch_offs,
         )
         return out
 
-
-def _total(lanes: list[Interval]) -> Interval:
-    """One interval of all lanes' loops: the vehicles added up, their speeds weighted by the counts."""
-    count = sum(i.count for i in lanes)
-    timed = [(i.count, i.speed_mps) for i in lanes if i.count > 0 and math.isfinite(i.speed_mps)]
-    weight = sum(c for c, _ in timed)
-    speed = sum(c * v for c, v in timed) / weight if weight else math.nan
-    return Interval(lanes[0].end_s, lanes[0].length_s, count, speed)

@@ -43,6 +43,15 @@ class Interval:
     speed_mps: float
 
 
+def lanes_total(lanes: list[Interval]) -> Interval:
+    """One interval of all lanes' loops: the vehicles added up, their speeds weighted by the counts."""
+    count = sum(i.count for i in lanes)
+    timed = [(i.count, i.speed_mps) for i in lanes if i.count > 0 and math.isfinite(i.speed_mps)]
+    weight = sum(c for c, _ in timed)
+    speed = sum(c * v for c, v in timed) / weight if weight else math.nan
+    return Interval(lanes[0].end_s, lanes[0].length_s, count, speed)
+
+
 def latest(intervals: list[Interval], window_s: float) -> tuple[list[Interval], float]:
     """The last intervals that fit into ``window_s``, newest first, and the time they cover (s)."""
     used: list[Interval] = []
