@@ -85,6 +85,11 @@ def main() -> None:
     write_markdown(out, delays, est, pd.DataFrame(follow), pd.DataFrame(brakes).fillna(0))
 
 
+def _or_dash(value: float, spec: str) -> str:
+    """``value`` formatted, or "-" where it was not measured (NaN)."""
+    return "-" if math.isnan(value) else format(value, spec)
+
+
 def row(*cells: object) -> str:
     return "| " + " | ".join(str(c) for c in cells) + " |"
 
@@ -100,7 +105,7 @@ def write_markdown(
     lines += ["Made by `scripts/adaptive_results.py` (its docstring names the batches).", ""]
     lines += ["## Delays (mean ± 95 % CI over seeds) and safety (sums over seeds)", ""]
     header = ["batch", "scenario", "controller", "seeds", "overall delay (s)", "mainline (s)", "ramp (s)"]
-    header += ["collisions", "teleports", "emergency brakes"]
+    header += ["collisions", "teleports", "emergency brakes", "ramp left waiting (max %)", "ramp hand-overs"]
     body = [
         row(
             r["batch"], r["scenario"], r["controller"], r["seeds"],
@@ -108,6 +113,7 @@ def write_markdown(
             fmt(r["mainline_delay_s"], r["mainline_delay_s_ci95"]),
             fmt(r["ramp_delay_s"], r["ramp_delay_s_ci95"]),
             r["collisions"], r["teleports"], r["emergency_brakes"],
+            _or_dash(r["ramp_backlog_max_pct"], ".1f"), _or_dash(r["service_switch_offs"], ".0f"),
         )
         for _, r in delays.iterrows()
     ]

@@ -87,8 +87,10 @@ class AdaptiveSpec:
     service_backlog_platoons: float = field(default=1.0, metadata={"range": (0.0, 10.0), "unit": "platoons"})
     """Switch CoMC off at once, whatever ``min_switch_dwell_s``, when at least this many of the
     running plan's platoons (n vehicles each) wait to enter the ramp: the queue has reached the entry
-    and a platoon's worth more is waiting, so the cycles serve less than the demand. CoMC may switch
-    on again once nobody waits to enter (docs/adaptive.md). 0: never for the ramp's service."""
+    and a platoon's worth more is waiting, so the cycles serve less than the demand. The off mode
+    serves the ramp; CoMC may switch on again once nobody waits to enter (docs/adaptive.md). 0:
+    never. Only with a per-vehicle ``off_mode``: handed to SUMO's own merging (``base``) the
+    saturated corridor broke down (steady 2C: 30-36 s overall became 31-222 s, 19 collisions)."""
     off_mode: str = "virtual-platoon"
     """What merges while CoMC is off: a per-vehicle strategy, ``virtual-platoon`` or ``fifo-optimal``
     (docs/strategies.md), which needs a corridor of CAVs on one mainline lane, or ``base``, SUMO's

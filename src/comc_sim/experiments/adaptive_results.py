@@ -54,8 +54,25 @@ def delay_table(batch_dirs: list[Path]) -> pd.DataFrame:
             row[f"{m}_ci95"] = ci_halfwidth(group[m])
         for m in SAFETY:
             row[m] = int(group[m].sum())
+        row.update(ramp_service(group))
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def ramp_service(group: pd.DataFrame) -> dict[str, float]:
+    """The ramp's service over a group's runs: the largest share left waiting to enter at the end.
+
+    In % of the ramp's demand; beside it the hand-overs for the ramp's service
+    (``adaptive_service_switch_offs``, summed). NaN where a run did not measure it.
+    """
+    backlog = group.get("insertion_backlog_ramp")
+    demanded = group.get("vehicles_demanded_ramp")
+    share = math.nan
+    if backlog is not None and demanded is not None and backlog.notna().any():
+        share = float((100.0 * backlog.astype(float) / demanded.astype(float)).max())
+    offs = group.get("adaptive_service_switch_offs")
+    handed = float(offs.astype(float).sum()) if offs is not None and offs.notna().any() else math.nan
+    return {"ramp_backlog_max_pct": share, "service_switch_offs": handed}
 
 
 def window_errors(run_dir: Path, scenario_name: str, seed: int) -> pd.DataFrame:

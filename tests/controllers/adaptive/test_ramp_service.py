@@ -1,9 +1,13 @@
-"""The ramp's service: adaptive CoMC hands the ramp over when a platoon's worth waits to enter it."""
+"""The ramp's service: adaptive CoMC hands the ramp to its off mode when a platoon's worth waits to enter."""
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+from typing import Any, cast
+
 from comc_sim.controllers.adaptive import AdaptiveCoMCController
 from comc_sim.controllers.adaptive.controller import MAIN_LOOP, RAMP_LOOP, Mode
+from comc_sim.controllers.adaptive.off_mode import OffMode
 from comc_sim.controllers.adaptive.service import RampService
 from comc_sim.controllers.base import LaneChanges
 from comc_sim.corridor.adaptive_spec import AdaptiveSpec
@@ -12,13 +16,25 @@ from comc_sim.planner.inputs import default_params
 from fake_facade import FakeFacade
 
 
-def switched_on(**spec: float) -> tuple[FakeFacade, AdaptiveCoMCController]:
-    """CoMC on at 1800 + 480 veh/h (counted at the loops) with three vehicles queued, at 310 s."""
+def idle_strategy() -> OffMode:
+    """An off mode whose strategy never holds a vehicle (the rule needs one; its own tests are elsewhere)."""
+    strategy = SimpleNamespace(
+        name="virtual-platoon", idle=True, start=lambda sim: None, step=lambda sim: None, tables=dict,
+        summary=lambda: {"controller": "virtual-platoon"}
+    )
+    return OffMode(cast(Any, strategy))
+
+
+def switched_on(off_mode: bool = True, **spec: float) -> tuple[FakeFacade, AdaptiveCoMCController]:
+    """CoMC on at 1800 + 480 veh/h (counted at the loops) with three vehicles queued, at 310 s.
+
+    The activation rule reads the base table (``compare_with = "base"``) with the off mode or without.
+    """
     spec.setdefault("activation_z", 0.75)
     sim = FakeFacade()
-    ctl = AdaptiveCoMCController(
-        default_params(), 3, CoMCSpec(), AdaptiveSpec(ramp_entry_count=False, **spec)  # type: ignore[arg-type]
-    )
+    settings = AdaptiveSpec(ramp_entry_count=False, compare_with="base", **spec)  # type: ignore[arg-type]
+    off = idle_strategy() if off_mode else None
+    ctl = AdaptiveCoMCController(default_params(), 3, CoMCSpec(), settings, off_mode=off)
     sim.loop_counts = {MAIN_LOOP: 30, RAMP_LOOP: 8}
     sim.loop_speeds_mps = {MAIN_LOOP: 33.3, RAMP_LOOP: 16.7}
     ctl.start(sim)
@@ -63,8 +79,8 @@ def test_a_platoons_worth_waiting_to_enter_hands_the_ramp_over_at_once_and_keeps
     assert ctl.mode is Mode.ACTIVE and ctl.summary()["adaptive_service_switch_offs"] == 1
 
 
-def test_with_the_rule_off_comc_keeps_running_however_many_wait() -> None:
-    sim, ctl = switched_on(service_backlog_platoons=0.0)
-    sim.waiting["ramp"] = 200
-    sim.advance(ctl, 300.0)
-    assert ctl.mode is Mode.ACTIVE and ctl.service.switch_offs == 0
+def test_with_the_rule_off_or_no_off_mode_comc_keeps_running_however_many_wait() -> None:
+    for sim, ctl in (switched_on(service_backlog_platoons=0.0), switched_on(off_mode=False)):
+        sim.waiting["ramp"] = 200
+        sim.advance(ctl, 300.0)
+        assert ctl.mode is Mode.ACTIVE and ctl.service.switch_offs == 0

@@ -155,8 +155,9 @@ class AdaptiveCoMCController:
         """On N lanes, each plan's courtesy flow (the plans are the merge lane's)."""
         self.trace: list[TraceRow] = []
         self.swaps = self.switches = self.handed_back = self.swaps_cancelled = 0
-        self.service = RampService(spec.service_backlog_platoons)
-        """When the ramp is handed over because CoMC's cycles no longer serve it (:mod:`.service`)."""
+        self.service = RampService(spec.service_backlog_platoons if off_mode is not None else 0.0)
+        """When the ramp is handed over to the off mode because CoMC's cycles no longer serve it
+        (:mod:`.service`); never to SUMO's own merging, which broke the corridor down."""
         self._next_read_s = math.inf
         self._entries_s: list[float] = []
         """Times of the ramp vehicles entering since the last interval read (``ramp_entry_count``)."""
