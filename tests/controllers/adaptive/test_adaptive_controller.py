@@ -154,6 +154,11 @@ def test_a_pending_swap_is_called_off_when_the_queue_nears_the_ramps_room() -> N
     ctl.comc.appointing = False
     sim.advance(ctl, 0.1)
     assert ctl.pending is None and ctl.comc.appointing and ctl.swaps_cancelled == 1
+    more = plan_for(PARAMS, 1800.0, 540.0)  # a plan for more ramp demand than the running 480 veh/h
+    ctl.pending = more
+    ctl.comc.appointing = False
+    sim.advance(ctl, 0.1)
+    assert ctl.comc.plan is more and ctl.pending is None and ctl.swaps_cancelled == 1  # swapped in, idle
 
 
 def test_switching_on_after_a_shoulder_plans_for_the_present_demand_not_the_shoulders() -> None:

@@ -41,7 +41,7 @@ from comc_sim.controllers.adaptive.off_mode import OffMode
 from comc_sim.controllers.adaptive.regime import Regime
 from comc_sim.controllers.adaptive.room import ROOM_BEYOND_N, ramp_places, room_for
 from comc_sim.controllers.adaptive.service import RampService
-from comc_sim.controllers.adaptive.swap_rule import worth_swapping
+from comc_sim.controllers.adaptive.swap_rule import swap_called_off, worth_swapping
 from comc_sim.controllers.adaptive.trace import TraceRow, trace_table
 from comc_sim.controllers.base import ControlLoop, Facade, SumoNeeds
 from comc_sim.controllers.comc import CoMCController
@@ -73,9 +73,6 @@ MAX_N_CAPS = 10
 
 RAMP_BACKOFF = (1.0, 0.95, 0.9, 0.85, 0.8)
 """Fractions of the estimated ramp rate a plan is tried for, in turn (:meth:`_plan_that_fits`)."""
-
-NEAR_FULL_PLACES = 3
-"""A pending swap is called off when the queue is this close to filling the ramp (places)."""
 
 READ_LAG_S = 0.5
 """A loop interval is read this long after it ends (s), once SUMO has closed it."""
@@ -190,7 +187,10 @@ class AdaptiveCoMCController:
         if self.comc is None or self.mode is Mode.INACTIVE:
             return
         settle_wait_position(self.comc)
-        if self.pending is not None and self._queue_near_full(sim):
+        comc = self.comc
+        if self.pending is not None and swap_called_off(
+            self.pending, comc.plan, len(comc.queue.vehicles), ramp_places(comc, sim.geometry().ramp_m)
+        ):
             self.pending = None  # waiting for the cycles to end would overfill the ramp: keep the plan
             self.comc.appointing = True
             self.swaps_cancelled += 1
@@ -334,12 +334,6 @@ class AdaptiveCoMCController:
         lane_plan = plan_lanes(params, lane_flows, ramp_vph, self.variant, courtesy)
         self._courtesy_vph[lane_plan.merge] = lane_plan.courtesy_vph if lane_plan.feasible else 0.0
         return lane_plan.merge
-
-    def _queue_near_full(self, sim: Facade) -> bool:
-        """Whether CoMC's queue is within :data:`NEAR_FULL_PLACES` of the places the ramp has."""
-        assert self.comc is not None
-        places = ramp_places(self.comc, sim.geometry().ramp_m)
-        return len(self.comc.queue.vehicles) >= places - NEAR_FULL_PLACES
 
     # ---- switching and swapping ------------------------------------------------------------------
     def _switch_on(self, sim: Facade, now: float, plan: Plan) -> None:

@@ -17,6 +17,9 @@ from comc_sim.planner.plan import Plan, Variant
 D_TOLERANCE_M = 1.0
 """The running d may lie this far outside the new demand's range of eq. (29) (m)."""
 
+NEAR_FULL_PLACES = 3
+"""A pending swap is called off when the queue is this close to filling the ramp (places)."""
+
 
 def running_delay(
     plan: Plan, params: PlannerParams, main_vph: float, ramp_vph: float, variant: Variant
@@ -37,3 +40,15 @@ def worth_swapping(running: Plan, new: Plan, params: PlannerParams, min_gain: fl
         return False
     old = running_delay(running, params, new.main_vph, new.ramp_vph, new.variant)
     return old > (1.0 + min_gain) * new.delay_veh_s_per_h
+
+
+def swap_called_off(new: Plan, running: Plan, queued: int, places: int) -> bool:
+    """Whether a pending swap to ``new`` is called off, ``queued`` vehicles standing in ``places``.
+
+    Waiting for the running cycles to end would overfill the ramp once the queue is within
+    :data:`NEAR_FULL_PLACES` of its places; the running plan is kept then, unless ``new`` is for more
+    ramp demand: that is the way out of a queue that grows because the running plan serves too
+    little (2C seed 8: a swap from 450 to 504 veh/h called off at 540 s left the plan for 450
+    veh/h on for 6000 s, and 77 vehicles waiting to enter at the end).
+    """
+    return new.ramp_vph <= running.ramp_vph and queued >= places - NEAR_FULL_PLACES
