@@ -105,7 +105,7 @@ def write_markdown(
     lines += ["Made by `scripts/adaptive_results.py` (its docstring names the batches).", ""]
     lines += ["## Delays (mean ± 95 % CI over seeds) and safety (sums over seeds)", ""]
     header = ["batch", "scenario", "controller", "seeds", "overall delay (s)", "mainline (s)", "ramp (s)"]
-    header += ["collisions", "teleports", "emergency brakes", "ramp left waiting (max %)", "ramp hand-overs"]
+    header += ["collisions", "teleports", "emergency brakes", "ramp left waiting at the end (max %)"]
     body = [
         row(
             r["batch"], r["scenario"], r["controller"], r["seeds"],
@@ -113,7 +113,7 @@ def write_markdown(
             fmt(r["mainline_delay_s"], r["mainline_delay_s_ci95"]),
             fmt(r["ramp_delay_s"], r["ramp_delay_s_ci95"]),
             r["collisions"], r["teleports"], r["emergency_brakes"],
-            _or_dash(r["ramp_backlog_max_pct"], ".1f"), _or_dash(r["service_switch_offs"], ".0f"),
+            _or_dash(r["ramp_backlog_max_pct"], ".1f"),
         )
         for _, r in delays.iterrows()
     ]

@@ -1,4 +1,4 @@
-"""Issue 14's result helpers on small hand-made run folders."""
+"""The adaptive results' helpers on small hand-made run folders."""
 
 from __future__ import annotations
 
@@ -10,7 +10,13 @@ import pytest
 
 from comc_sim.corridor.demand import arrivals
 from comc_sim.corridor.scenario import load_scenario
-from comc_sim.experiments.adaptive_results import brakes_by_mode, follow_times, mae_pct, window_errors
+from comc_sim.experiments.adaptive_results import (
+    brakes_by_mode,
+    follow_times,
+    mae_pct,
+    ramp_service,
+    window_errors,
+)
 
 
 def trace(rows: list[dict[str, object]]) -> pd.DataFrame:
@@ -50,3 +56,9 @@ def test_emergency_brakes_are_attributed_to_the_mode_in_force(tmp_path: Path) ->
         "Warning: Vehicle 'c' performs emergency braking on lane 'acc_1' with decel=9.00, time=310.00.\n"
     )
     assert brakes_by_mode(tmp_path) == {"inactive": 1, "active": 2}
+
+
+def test_ramp_service_is_the_largest_share_left_waiting_and_nan_where_unmeasured() -> None:
+    runs = pd.DataFrame({"insertion_backlog_ramp": [0, 25, 1], "vehicles_demanded_ramp": [1000, 1000, 500]})
+    assert ramp_service(runs)["ramp_backlog_max_pct"] == pytest.approx(2.5)
+    assert math.isnan(ramp_service(pd.DataFrame({"overall_delay_s": [1.0]}))["ramp_backlog_max_pct"])

@@ -60,19 +60,15 @@ def delay_table(batch_dirs: list[Path]) -> pd.DataFrame:
 
 
 def ramp_service(group: pd.DataFrame) -> dict[str, float]:
-    """The ramp's service over a group's runs: the largest share left waiting to enter at the end.
+    """The largest share of the ramp's demand a group's runs left waiting to enter at the end (%).
 
-    In % of the ramp's demand; beside it the hand-overs for the ramp's service
-    (``adaptive_service_switch_offs``, summed). NaN where a run did not measure it.
+    NaN where the runs did not measure it (``insertion_backlog_ramp``).
     """
     backlog = group.get("insertion_backlog_ramp")
     demanded = group.get("vehicles_demanded_ramp")
-    share = math.nan
-    if backlog is not None and demanded is not None and backlog.notna().any():
-        share = float((100.0 * backlog.astype(float) / demanded.astype(float)).max())
-    offs = group.get("adaptive_service_switch_offs")
-    handed = float(offs.astype(float).sum()) if offs is not None and offs.notna().any() else math.nan
-    return {"ramp_backlog_max_pct": share, "service_switch_offs": handed}
+    if backlog is None or demanded is None or not backlog.notna().any():
+        return {"ramp_backlog_max_pct": math.nan}
+    return {"ramp_backlog_max_pct": float((100.0 * backlog.astype(float) / demanded.astype(float)).max())}
 
 
 def window_errors(run_dir: Path, scenario_name: str, seed: int) -> pd.DataFrame:
