@@ -260,7 +260,7 @@ class Facilitation:
         if cycle.facilitator_state is not FacilitatorState.DONE:
             if now >= cycle.f_em_s:
                 sim.set_speed(cycle.facilitator, None)
-                if cycle.facilitator_state is FacilitatorState.CHAINED:
+                if cycle.facilitator_state in (FacilitatorState.CHAINED, FacilitatorState.SAFE):
                     sim.set_safe_speed(cycle.facilitator, True)
                 cycle.facilitator_state = FacilitatorState.DONE
             elif math.isnan(cycle.f_mp_time_s) and now >= cycle.f_mp_planned_s - MP_WINDOW_S:

@@ -225,7 +225,7 @@ class PlatoonDriver:
                 if not ok:
                     self._counters.chain_interventions += 1
                     cycle.facilitator_state = FacilitatorState.SAFE
-                    sim.set_safe_speed(cycle.facilitator, True)
+                    sim.cap_speed(cycle.facilitator)  # W99 brakes as hard as it must, v_C its cap
 
     def _chain_check(self, sim: Facade, veh: str, held_ahead: str | None) -> tuple[Ahead, bool]:
         """(what is ahead, may keep holding v_C) for the chain vehicle ``veh``.

@@ -65,7 +65,9 @@ class FacilitatorState(Enum):
     CHAINED = "chained"
     """Holds v_C exactly without the car-following safe speed, as the platoon does (SC to EM)."""
     SAFE = "safe"
-    """Holds v_C with the safe speed back on, after a chain-guard intervention."""
+    """Holds v_C as a cap on W99's speed after a chain-guard intervention: the safe speed back on
+    and no deceleration limit (speed mode 27, ``Facade.cap_speed``), so that W99 may brake as hard
+    as its leader makes it, as it would without a command."""
     DONE = "done"
     """Handed back at EM, or when the cycle was called off."""
 
