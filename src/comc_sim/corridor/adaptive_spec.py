@@ -90,7 +90,7 @@ class AdaptiveSpec:
     and a platoon's worth more is waiting, so the cycles serve less than the demand. The off mode
     serves the ramp; CoMC may switch on again once nobody waits to enter (docs/adaptive.md). 0:
     never. Only with a per-vehicle ``off_mode``: handed to SUMO's own merging (``base``) the
-    saturated corridor broke down (steady 2C: 30-36 s overall became 31-222 s, 19 collisions)."""
+    saturated corridor broke down (steady 2C: 37.5 -> 103.6 s overall, 0 -> 14 collisions)."""
     off_mode: str = "virtual-platoon"
     """What merges while CoMC is off: a per-vehicle strategy, ``virtual-platoon`` or ``fifo-optimal``
     (docs/strategies.md), which needs a corridor of CAVs on one mainline lane, or ``base``, SUMO's
