@@ -85,11 +85,6 @@ def main() -> None:
     write_markdown(out, delays, est, pd.DataFrame(follow), pd.DataFrame(brakes).fillna(0))
 
 
-def _or_dash(value: float, spec: str) -> str:
-    """``value`` formatted, or "-" where it was not measured (NaN)."""
-    return "-" if math.isnan(value) else format(value, spec)
-
-
 def row(*cells: object) -> str:
     return "| " + " | ".join(str(c) for c in cells) + " |"
 
@@ -113,7 +108,7 @@ def write_markdown(
             fmt(r["mainline_delay_s"], r["mainline_delay_s_ci95"]),
             fmt(r["ramp_delay_s"], r["ramp_delay_s_ci95"]),
             r["collisions"], r["teleports"], r["emergency_brakes"],
-            _or_dash(r["ramp_backlog_max_pct"], ".1f"),
+            "-" if math.isnan(r["ramp_backlog_max_pct"]) else f"{r['ramp_backlog_max_pct']:.1f}",
         )
         for _, r in delays.iterrows()
     ]
