@@ -130,6 +130,19 @@ def test_on_two_lanes_it_reads_a_loop_a_lane_and_runs_the_merge_lane_plan(tmp_pa
     assert summary["collisions"] == 0 and summary["teleports"] == 0 and summary["emergency_brakes"] == 0
 
 
+def test_switched_on_over_a_broken_down_merge_it_waits_for_the_vehicles_it_inherits(tmp_path: Path) -> None:
+    """3L-2C seed 10 to 300 s: CoMC switches on at 180.5 s beside ramp vehicles the base's merge left.
+
+    Without the wait, one of them, standing 212 m down the acceleration lane, changed into the merge
+    lane ahead of the first platoon's member, which ran into it at 264.4 s.
+    """
+    sc = load_scenario("3L-2C").with_duration(300.0)
+    summary = simulate(sc, CONTROLLERS["comc"](sc, 10), 10, tmp_path)
+    assert summary["comc_active"] and summary["adaptive_inherited"] > 0
+    assert summary["adaptive_inherited_waits"] > 0
+    assert summary["collisions"] == 0 and summary["teleports"] == 0
+
+
 def test_on_four_lanes_it_says_no_benefit_table_was_measured() -> None:
     four = load_scenario("3L-2C", overrides=[("network.main_lanes", 4), ("demand.main_vph", 7200.0)])
     with pytest.raises(ConfigError, match=r"benefit-4L\.csv: no benefit table measured on 4 .* \(1, 2, 3\)"):

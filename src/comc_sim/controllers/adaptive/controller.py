@@ -37,6 +37,7 @@ import pandas as pd
 
 from comc_sim.controllers.adaptive.activation import BenefitMap, decide, load_benefit
 from comc_sim.controllers.adaptive.estimator import Estimate, Interval, LoopEstimator, lanes_total
+from comc_sim.controllers.adaptive.inherited import InheritedRamp
 from comc_sim.controllers.adaptive.off_mode import OffMode
 from comc_sim.controllers.adaptive.regime import Regime
 from comc_sim.controllers.adaptive.room import ROOM_BEYOND_N, ramp_places, room_for
@@ -141,6 +142,8 @@ class AdaptiveCoMCController:
         """The plan's input flows, mainline and ramp (:mod:`.regime`)."""
         self._demand_vph = demand_vph
         self.off_mode = off_mode
+        self.inherited = InheritedRamp()
+        """The ramp vehicles no controller drove at a switch-on: no facilitator until they have merged."""
         self.mode = Mode.INACTIVE
         self.comc: CoMCController | None = None
         self.inputs_vph: tuple[float, float] | None = None
@@ -197,6 +200,7 @@ class AdaptiveCoMCController:
         appointing = self.comc.appointing
         if self.off_mode is not None:  # no facilitator before the off mode's vehicles have merged
             self.comc.appointing = self.off_mode.gate(self.comc)
+        self.comc.appointing = self.inherited.gate(sim, self.comc.appointing)
         self.comc.step(sim)
         self.comc.appointing = appointing
         if self.comc.idle:
@@ -359,6 +363,7 @@ class AdaptiveCoMCController:
             self.swaps += 1
             swap_plan(self.comc, sim, plan, self.swaps, self._courtesy(plan))
         self.comc.appointing = True
+        self.inherited.seize(sim, self.comc.owns)
 
     def _courtesy(self, plan: Plan) -> float:
         """The courtesy flow planned with ``plan`` (veh/h; 0 on one lane)."""
@@ -439,6 +444,7 @@ class AdaptiveCoMCController:
             adaptive_swaps_cancelled=self.swaps_cancelled,
             adaptive_handed_back=self.handed_back,
             adaptive_service_switch_offs=self.service.switch_offs,
+            **self.inherited.summary(),
         )
         return out
 
