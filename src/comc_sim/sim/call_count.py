@@ -1,10 +1,13 @@
-"""The SUMO handle a run's facade talks through, with every call into a TraCI domain counted.
+"""A proxy over libsumo or traci that counts every call into a TraCI domain: the audit of ``libsumo_calls``.
 
-``libsumo_calls`` in a run's ``summary.json``: the calls into ``vehicle``, ``lane``, ``edge``,
+``libsumo_calls`` in a run's ``summary.json`` counts the calls into ``vehicle``, ``lane``, ``edge``,
 ``simulation`` and the other domains (reads, commands and subscriptions alike) that the facade and
-the runner made while the controller ran. ``simulationStep`` and the set-up calls (``start``,
-``close``) are module functions, not counted. The count costs one Python call a libsumo call
-(about 0.1 us against libsumo's 0.5-2 us), included in ``control_cpu_s``.
+the runner made while the controller ran; ``simulationStep`` and the set-up calls (``start``,
+``close``) are module functions, not counted. The facade counts each call where it makes it (an
+integer added to, about 0.01 us), since a proxy's Python call per libsumo call (about 0.1-0.2 us, on
+calls of 0.2-1 us) was 7 % of CoMC's control time and about a fifth of fifo-optimal's.
+:class:`CallCounter` counts the same calls from outside: ``tests/test_call_count.py`` runs every
+controller through it and checks the two counts agree.
 """
 
 from __future__ import annotations

@@ -52,8 +52,11 @@ class Commanded:
     """When a give-back last ended the commands in force (NaN before any)."""
 
     def in_force(self, now_s: float) -> bool:
-        """Whether a command holds the vehicle at ``now_s``."""
-        return bool(self.holds(now_s))
+        """Whether a command holds the vehicle at ``now_s`` (:meth:`holds` names something)."""
+        return (
+            self.speed or self.held or not self.own_speed_mode or not self.own_lane_changes
+            or now_s < self.speed_until_s or now_s < self.lane_until_s
+        )  # fmt: skip
 
     def holds(self, now_s: float) -> str:
         """What holds the vehicle at ``now_s``: "speed", "hold", "speed mode", "lane changes", "timed"."""

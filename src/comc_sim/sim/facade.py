@@ -75,6 +75,12 @@ class SumoFacade(LoopReadings):
                 if edge in MAIN_ROUTE:
                     indices = (0, geo.acc_lane_index(0)) if edge == ACC else (0,)
                     self._merge_path[edge] = tuple(f"{edge}_{k}" for k in indices)
+        lanes_read = {e: len(self._merge_path.get(e, ())) or _lanes(geo, e) for e in self._edge_start}
+        self._in_lane_order = frozenset(edge for edge, lanes in lanes_read.items() if lanes == 1)
+        """Edges read as one lane, whose vehicles SUMO lists upstream first (:meth:`lane_vehicles`)."""
+        self._x_start: dict[str, float] = {}
+        """Where the edge starts that each vehicle listed on one of ``_in_lane_order`` is on (m from MP),
+        until SUMO steps: its position is then one read away (:meth:`_read_x_m`)."""
         self._main_edges_down_first = tuple(reversed(MAIN_ROUTE))
         self._edge_length = geo.edge_lengths_m()
         self._x: dict[str, float] = {}
@@ -89,6 +95,9 @@ class SumoFacade(LoopReadings):
         """Whether the step is a whole number of milliseconds, so that the time can be kept, not read."""
         self._min_gap: dict[str, float] = {}
         """Each vehicle's minGap, read once: half the reads of a leader were of this constant."""
+        self.calls = 0
+        """Calls into SUMO's domains (reads, commands) so far: each read or command counts itself where it
+        is made, a call a vehicle where a list is read (``libsumo_calls``; :mod:`.call_count` checks it)."""
         self.commands = CommandLog()
         """What each vehicle was commanded, for the collisions (:mod:`comc_sim.sim.command_log`)."""
 
@@ -101,6 +110,7 @@ class SumoFacade(LoopReadings):
     def time_s(self) -> float:
         """Current simulation time (s), as SUMO reports it (kept by the runner, :meth:`_stepped`)."""
         if self._now_s is None:
+            self.calls += 1
             return float(self._sumo.simulation.getTime())
         return self._now_s
 
@@ -112,6 +122,7 @@ class SumoFacade(LoopReadings):
         number of milliseconds SUMO steps past the target, and the time is read.
         """
         self._fresh()
+        self._x_start.clear()
         self._now_s = math.floor(time_s * 1000.0 + 0.5) / 1000.0 if self._whole_ms_steps else None
 
     def step_length_s(self) -> float:
@@ -133,20 +144,29 @@ class SumoFacade(LoopReadings):
     def _on_edges(self, stream: str, edges: tuple[str, ...]) -> list[str]:
         """Vehicles of ``stream`` on ``edges`` (listed downstream-first), downstream-first.
 
-        The positions read to sort them are kept as what :meth:`x_m` reads (the same sum).
+        An edge read as one lane comes in SUMO's order, reversed: its positions are read only when
+        asked for. Any other edge's are read to sort them and kept as what :meth:`x_m` reads (the
+        same sum).
         """
         out: list[str] = []
         lane_position = self._sumo.vehicle.getLanePosition
         for edge in edges:
             lanes = self._merge_path.get(edge)
             if lanes is None:
+                self.calls += 1
                 on_edge = self._sumo.edge.getLastStepVehicleIDs(edge)
             else:
+                self.calls += len(lanes)
                 on_edge = [v for lane in lanes for v in self._sumo.lane.getLastStepVehicleIDs(lane)]
             if edge in self._shared_edges:
                 on_edge = [v for v in on_edge if stream_of(v) == stream]
-            position = dict(zip(on_edge, map(lane_position, on_edge), strict=True))
             start = self._edge_start[edge]
+            if edge in self._in_lane_order:
+                self._x_start.update(dict.fromkeys(on_edge, start))
+                out.extend(reversed(on_edge))
+                continue
+            self.calls += len(on_edge)
+            position = dict(zip(on_edge, map(lane_position, on_edge), strict=True))
             # what _read_x_m would read now (a value already kept was read the same way)
             self._x.update((v, start + pos) for v, pos in position.items())
             out.extend(sorted(on_edge, key=position.__getitem__, reverse=True))
@@ -168,11 +188,13 @@ class SumoFacade(LoopReadings):
             if start > to_x_m or start + self._edge_length[edge] < from_x_m:
                 continue
             index = geo.acc_lane_index(lane) if edge == ACC else lane
+            self.calls += 1
             on_lane = self._sumo.lane.getLastStepVehicleIDs(f"{edge}_{index}")
 
             def x_of(veh: str, start: float = start) -> float:
                 known = cache.get(veh)
                 if known is None:
+                    self.calls += 1
                     known = cache[veh] = start + float(lane_position(veh))  # what _read_x_m reads
                 return known
 
@@ -183,12 +205,14 @@ class SumoFacade(LoopReadings):
 
     def main_lane(self, veh: str) -> int:
         """Mainline lane of the vehicle (0 the merge lane); -1 on ramp or acceleration lane, or once gone."""
+        self.calls += 1
         try:
             road = self._sumo.vehicle.getRoadID(veh)
         except self._sumo.TraCIException:
             return -1
         if road not in MAIN_ROUTE:
             return -1
+        self.calls += 1
         return self._geometry.main_lane_of(road, int(self._sumo.vehicle.getLaneIndex(veh)))
 
     def stream(self, veh: str) -> str:
@@ -210,7 +234,12 @@ class SumoFacade(LoopReadings):
         return known
 
     def _read_x_m(self, veh: str) -> float:
-        """:meth:`x_m` read from SUMO."""
+        """:meth:`x_m` read from SUMO (one read for a vehicle listed on a one-lane edge in this step)."""
+        start = self._x_start.get(veh)
+        if start is not None:
+            self.calls += 1
+            return start + float(self._sumo.vehicle.getLanePosition(veh))
+        self.calls += 1
         try:
             road = self._sumo.vehicle.getRoadID(veh)
         except self._sumo.TraCIException:  # no longer in the network
@@ -218,25 +247,33 @@ class SumoFacade(LoopReadings):
         start = self._edge_start.get(road)
         if start is None:
             return math.nan
+        self.calls += 1
         return start + float(self._sumo.vehicle.getLanePosition(veh))
 
     def speed_mps(self, veh: str) -> float:
         """Current speed (m/s)."""
         known = self._speed.get(veh)
         if known is None:
+            self.calls += 1
             known = self._speed[veh] = float(self._sumo.vehicle.getSpeed(veh))
         return known
 
     def acceleration_mps2(self, veh: str) -> float:
         """Acceleration over the last simulation step (m/s^2)."""
+        self.calls += 1
         return float(self._sumo.vehicle.getAcceleration(veh))
 
     def on_acceleration_lane(self, veh: str) -> bool:
         """True on the dead-end lane 0 of the acceleration-lane edge."""
-        return bool(self._sumo.vehicle.getRoadID(veh) == ACC and self._sumo.vehicle.getLaneIndex(veh) == 0)
+        self.calls += 1
+        if self._sumo.vehicle.getRoadID(veh) != ACC:
+            return False
+        self.calls += 1
+        return bool(self._sumo.vehicle.getLaneIndex(veh) == 0)
 
     def leader(self, veh: str) -> tuple[str, float] | None:
         """(id, net bumper-to-bumper gap m) of the leader on the own lane, or None."""
+        self.calls += 1
         found = self._sumo.vehicle.getLeader(veh, LEADER_LOOKAHEAD_M)
         if not found or not found[0]:
             return None
@@ -247,17 +284,20 @@ class SumoFacade(LoopReadings):
         """The vehicle's minGap (m): its vType's, which no controller changes, so read once a run."""
         known = self._min_gap.get(veh)
         if known is None:
+            self.calls += 1
             known = self._min_gap[veh] = float(self._sumo.vehicle.getMinGap(veh))
         return known
 
     def departed(self) -> list[str]:
         """Vehicles that entered the network in the last simulation step."""
+        self.calls += 1
         return list(self._sumo.simulation.getDepartedIDList())
 
     def through_lane_neighbours(self, veh: str) -> tuple[tuple[str, float] | None, tuple[str, float] | None]:
         """(leader, follower) on the lane to the left, each (id, net bumper-to-bumper gap m) or None."""
         found: list[tuple[str, float] | None] = []
         for mode, gap_owner in ((0b010, veh), (0b000, None)):  # left leaders, then left followers
+            self.calls += 1
             near = self._sumo.vehicle.getNeighbors(veh, mode)
             if not near:
                 found.append(None)
@@ -286,12 +326,17 @@ class SumoFacade(LoopReadings):
         False (and no stop) when SUMO refuses because the vehicle is too close to brake for it.
         """
         edge, pos = self._hold_place(x_m)
+        self.calls += 1
         speed = float(self._sumo.vehicle.getSpeed(veh))
         room = x_m - self.x_m(veh)
         margin = HOLD_MARGIN_M if speed > 0.1 else 0.0
-        if room < 0 or room < speed**2 / (2.0 * float(self._sumo.vehicle.getDecel(veh))) + margin:
+        if room < 0:
+            return False
+        self.calls += 1
+        if room < speed**2 / (2.0 * float(self._sumo.vehicle.getDecel(veh))) + margin:
             return False  # SUMO would accept it but later skip a stop it cannot brake for
         self._fresh()
+        self.calls += 1
         try:
             self._sumo.vehicle.setStop(veh, edge, pos=pos, laneIndex=0, duration=HOLD_DURATION_S)
         except self._sumo.TraCIException:
@@ -302,11 +347,14 @@ class SumoFacade(LoopReadings):
     def move_hold(self, veh: str, x_m: float) -> bool:
         """Move a held vehicle's stop downstream to ``x_m`` (resuming it first if it stands there)."""
         self._fresh()
+        self.calls += 1
         if self._sumo.vehicle.isStopped(veh):
+            self.calls += 1
             self._sumo.vehicle.resume(veh)
             self.commands.note(veh, self.time_s(), "resume", held=False)  # until the new hold is taken
             return self.hold(veh, x_m)
         edge, pos = self._hold_place(x_m)
+        self.calls += 1
         try:
             self._sumo.vehicle.replaceStop(veh, 0, edge, pos=pos, laneIndex=0, duration=HOLD_DURATION_S)
         except self._sumo.TraCIException:
@@ -317,9 +365,11 @@ class SumoFacade(LoopReadings):
     def release(self, veh: str) -> None:
         """Resume a vehicle standing at its hold, or drop a hold it has not reached yet."""
         self._fresh()
+        self.calls += 2  # whether it stands, then what ends its hold
         if self._sumo.vehicle.isStopped(veh):
             self._sumo.vehicle.resume(veh)
         elif self._sumo.vehicle.getStops(veh, 1):
+            self.calls += 1
             self._sumo.vehicle.replaceStop(veh, 0, "")
         self.commands.note(veh, self.time_s(), "release", held=False)
 
@@ -327,42 +377,50 @@ class SumoFacade(LoopReadings):
         """True while the vehicle stands at its stop."""
         known = self._stopped.get(veh)
         if known is None:
+            self.calls += 1
             known = self._stopped[veh] = bool(self._sumo.vehicle.isStopped(veh))
         return known
 
     def set_speed(self, veh: str, speed_mps: float | None) -> None:
         """Command a speed; None hands the vehicle back to the model."""
+        self.calls += 1
         self._sumo.vehicle.setSpeed(veh, -1.0 if speed_mps is None else speed_mps)
         self.commands.note(veh, self.time_s(), "set_speed", speed=speed_mps is not None)
 
     def slow_down(self, veh: str, speed_mps: float, duration_s: float) -> None:
         """Linear speed change over ``duration_s``, then normal driving."""
+        self.calls += 1
         self._sumo.vehicle.slowDown(veh, speed_mps, duration_s)
         self.commands.note(veh, self.time_s(), "slow_down", timed_speed_s=duration_s)
 
     def set_acceleration(self, veh: str, accel_mps2: float, duration_s: float) -> None:
         """Constant acceleration for ``duration_s``."""
+        self.calls += 1
         self._sumo.vehicle.setAcceleration(veh, accel_mps2, duration_s)
         self.commands.note(veh, self.time_s(), "set_acceleration", timed_speed_s=duration_s)
 
     def set_safe_speed(self, veh: str, on: bool) -> None:
         """Speed mode 31 (all checks) or 30 (all but the car-following safe speed, bit 0)."""
+        self.calls += 1
         self._sumo.vehicle.setSpeedMode(veh, SPEED_MODE_SAFE if on else SPEED_MODE_UNCAPPED)
         self.commands.note(veh, self.time_s(), "set_safe_speed", own_speed_mode=on)
 
     def cap_speed(self, veh: str) -> None:
         """Speed mode 27 (:data:`SPEED_MODE_CAP`): commands cap the model's speed, braking unlimited."""
+        self.calls += 1
         self._sumo.vehicle.setSpeedMode(veh, SPEED_MODE_CAP)
         self.commands.note(veh, self.time_s(), "cap_speed", own_speed_mode=False)
 
     def set_lane_changes(self, veh: str, changes: LaneChanges) -> None:
         """The SUMO lane-change mode for ``changes`` (:data:`LANE_CHANGE_MODES`)."""
+        self.calls += 1
         self._sumo.vehicle.setLaneChangeMode(veh, LANE_CHANGE_MODES[changes])
         own = changes is LaneChanges.DEFAULT
         self.commands.note(veh, self.time_s(), f"lane_changes {changes.value}", own_lane_changes=own)
 
     def change_lane(self, veh: str, lane: int, duration_s: float) -> None:
         """Request a change to SUMO lane index ``lane`` of the vehicle's edge for ``duration_s``."""
+        self.calls += 1
         self._sumo.vehicle.changeLane(veh, lane, duration_s)
         self.commands.note(veh, self.time_s(), "change_lane", timed_lane_s=duration_s)
 
@@ -373,12 +431,22 @@ class SumoFacade(LoopReadings):
     def mark(self, veh: str, role: Role) -> None:
         """Colour ``veh`` by its controller role in sumo-gui (:data:`ROLE_COLOURS`); nothing otherwise."""
         if self._colour_roles:
+            self.calls += 1
             self._sumo.vehicle.setColor(veh, ROLE_COLOURS[role])
 
     def set_ramp_signal(self, signal: Signal) -> None:
         """The ramp meter's one signal (:data:`SIGNAL_STATES`)."""
+        self.calls += 1
         self._sumo.trafficlight.setRedYellowGreenState(METER_NODE, SIGNAL_STATES[signal])
 
     def loop_occupancy_pct(self, loop_id: str) -> float:
         """Occupancy (%) of a controller loop over its last completed interval."""
+        self.calls += 1
         return float(self._sumo.inductionloop.getLastIntervalOccupancy(loop_id))
+
+
+def _lanes(geometry: CorridorGeometry, edge: str) -> int:
+    """How many lanes ``edge`` has: the mainline's N, the acceleration lane's edge N + 1, the ramp's 1."""
+    if edge == ACC:
+        return geometry.main_lanes + 1
+    return geometry.main_lanes if edge in MAIN_ROUTE else 1

@@ -40,6 +40,8 @@ class LoopReadings:
     """Counts and mean speeds of E1 loops over their last completed interval (the facade's loop reads)."""
 
     _sumo: ModuleType
+    calls: int
+    """Calls into SUMO's domains so far (``libsumo_calls``), counted where they are made."""
     commands: CommandLog
     """What each vehicle was commanded (set by the facade)."""
     _teleporting: tuple[str, ...] = ()
@@ -47,10 +49,12 @@ class LoopReadings:
 
     def left(self) -> list[str]:
         """Vehicles that arrived, or that SUMO began to teleport, in the last simulation step."""
+        self.calls += 1
         return [*self._sumo.simulation.getArrivedIDList(), *self._teleporting]
 
     def waiting_to_enter(self, stream: str) -> int:
         """Vehicles of ``stream`` due in the network that SUMO could not insert yet (its pending ones)."""
+        self.calls += 1
         return sum(stream_of(veh) == stream for veh in self._sumo.simulation.getPendingVehicles())
 
     def _hand_back_teleported(self) -> None:
@@ -61,24 +65,30 @@ class LoopReadings:
         platoon member its speed without the safe speed wherever it reappears. A vehicle teleported
         beyond its arrival edge has arrived at once and is no longer known: nothing to give back.
         """
+        self.calls += 1
         self._teleporting = starting = tuple(self._sumo.simulation.getStartingTeleportIDList())
         if not starting:
             return
+        self.calls += 2
         known = {*self._sumo.vehicle.getIDList(), *self._sumo.vehicle.getTeleportingIDList()}
         for veh in (v for v in starting if v in known):
+            self.calls += 3
             self._sumo.vehicle.setSpeed(veh, -1.0)
             self._sumo.vehicle.setSpeedMode(veh, SPEED_MODE_SAFE)
             self._sumo.vehicle.setLaneChangeMode(veh, LANE_CHANGE_MODES[LaneChanges.DEFAULT])
             if self.commands.knows(veh):  # teleports are rare: the time is read, not kept
+                self.calls += 1
                 now_s = float(self._sumo.simulation.getTime())
                 given_back = {"speed": False, "held": False, "own_speed_mode": True, "own_lane_changes": True}
                 self.commands.note(veh, now_s, "teleport", **given_back)
 
     def loop_vehicles(self, loop_id: str) -> int:
         """Vehicles that passed the loop in its last completed interval."""
+        self.calls += 1
         return int(self._sumo.inductionloop.getLastIntervalVehicleNumber(loop_id))
 
     def loop_speed_mps(self, loop_id: str) -> float:
         """Mean speed (m/s) at the loop over its last completed interval; NaN when nobody passed."""
+        self.calls += 1
         speed = float(self._sumo.inductionloop.getLastIntervalMeanSpeed(loop_id))
         return speed if speed >= 0 else math.nan

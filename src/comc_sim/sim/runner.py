@@ -29,7 +29,7 @@ import time
 from enum import Enum
 from pathlib import Path
 from types import ModuleType, TracebackType
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING
 
 from tqdm import tqdm
 
@@ -38,7 +38,6 @@ from comc_sim.corridor.demand import Arrival, routes_xml, write_routes
 from comc_sim.corridor.network import network_for, sumo_tool
 from comc_sim.corridor.scenario import RunScenario
 from comc_sim.sim import run_folder, sumo_log
-from comc_sim.sim.call_count import CallCounter
 from comc_sim.sim.command_log import COLLISION_CONTROL, CollisionControl
 from comc_sim.sim.facade import SumoFacade
 from comc_sim.sim.sumo_process import SumoProcess
@@ -149,7 +148,6 @@ class Simulation(SumoFacade):
         self.realised_cav_share = 1.0
         """Share of CAVs among the run's demanded vehicles."""
         self._wall_start_s = 0.0
-        self._calls: CallCounter | None = None
         self.control_cpu_s = 0.0
         """CPU time of the controller's steps, and of the runner's own work between SUMO's steps (s)."""
         self.sumo_cpu_s = math.nan
@@ -208,14 +206,12 @@ class Simulation(SumoFacade):
             self._alone = SumoProcess(sumo_binary(), cfg, self._steps_per_update)
             return
         if self.backend is Backend.LIBSUMO:
-            self._calls = CallCounter(_libsumo())
-            self._sumo = cast(ModuleType, self._calls)
+            self._sumo = _libsumo()
             self._sumo.start(["sumo", "-c", str(cfg)])
             return
         import traci
 
-        self._calls = CallCounter(traci)
-        self._sumo = cast(ModuleType, self._calls)
+        self._sumo = traci
         if self.backend is Backend.TRACI:
             command = [sumo_binary(), "-c", str(cfg)]
         else:
@@ -311,13 +307,14 @@ class Simulation(SumoFacade):
 
     def _keep_collisions(self, now_s: float) -> None:
         """Both vehicles' command states at the first step of each pair's contact (before control acts)."""
+        self.calls += 1
         for hit in self._sumo.simulation.getCollisions():
             self.collision_control.add(self.commands, now_s, hit.collider, hit.victim, hit.type)
 
     @property
     def libsumo_calls(self) -> int:
-        """Calls into SUMO's domains while the controller ran (:mod:`comc_sim.sim.call_count`)."""
-        return 0 if self._calls is None else self._calls.calls
+        """Calls into SUMO's domains while the controller ran, counted where they are made (:attr:`calls`)."""
+        return self.calls
 
 
 def simulate(
