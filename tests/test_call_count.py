@@ -1,4 +1,4 @@
-"""The call counter: every domain call counted, nothing else changed; the facade's own count agrees with it."""
+"""The call counter: every domain call counted, nothing else changed; the facade counts the same."""
 
 from __future__ import annotations
 
@@ -57,7 +57,7 @@ def test_domain_calls_are_counted_module_functions_and_constants_are_not() -> No
 def test_the_facade_counts_every_call_a_proxy_counts(
     scenario: str, controller: str, duration_s: float, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """A real run through the proxy: the facade's own count (``libsumo_calls``) is the proxy's, call for call."""
+    """A real run through the proxy: the facade's count (``libsumo_calls``) is the proxy's, call for call."""
     proxies: list[CallCounter] = []
     real = runner._libsumo
 

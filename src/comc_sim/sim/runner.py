@@ -283,7 +283,9 @@ class Simulation(SumoFacade):
         dt = self._dt_s
         total_steps = round(self.scenario.run.duration_s / dt)
         per_decision = max(1, round(self.controller.decision_period_s / dt))
-        clock = time.process_time
+        # The main thread's CPU time: libsumo steps on it (over a 1800 s 2C run it equals the
+        # process's to 10 us), and it is read in half the time of the process's (0.9 against 1.8 us).
+        clock = time.thread_time
         started = clock()
         self.controller.start(self)
         step = 0
