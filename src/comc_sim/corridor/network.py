@@ -118,6 +118,12 @@ class CorridorGeometry:
         """Lane index on ``acc`` of mainline lane ``main_lane`` (lane 0 there is the acceleration lane)."""
         return main_lane + 1
 
+    def lanes(self, edge: str) -> int:
+        """How many lanes ``edge`` has: the mainline's N, the acceleration lane's edge N + 1, the ramp's 1."""
+        if edge == ACC:
+            return self.main_lanes + 1
+        return self.main_lanes if edge in MAIN_ROUTE else 1
+
     def main_lane_of(self, edge: str, lane_index: int) -> int:
         """Mainline lane of a SUMO lane index on a mainline edge; -1 for the acceleration lane."""
         return lane_index - 1 if edge == ACC else lane_index

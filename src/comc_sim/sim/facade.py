@@ -75,7 +75,7 @@ class SumoFacade(LoopReadings):
                 if edge in MAIN_ROUTE:
                     indices = (0, geo.acc_lane_index(0)) if edge == ACC else (0,)
                     self._merge_path[edge] = tuple(f"{edge}_{k}" for k in indices)
-        lanes_read = {e: len(self._merge_path.get(e, ())) or _lanes(geo, e) for e in self._edge_start}
+        lanes_read = {e: len(self._merge_path.get(e, ())) or geo.lanes(e) for e in self._edge_start}
         self._in_lane_order = frozenset(edge for edge, lanes in lanes_read.items() if lanes == 1)
         """Edges read as one lane, whose vehicles SUMO lists upstream first (:meth:`lane_vehicles`)."""
         self._x_start: dict[str, float] = {}
@@ -444,9 +444,3 @@ class SumoFacade(LoopReadings):
         self.calls += 1
         return float(self._sumo.inductionloop.getLastIntervalOccupancy(loop_id))
 
-
-def _lanes(geometry: CorridorGeometry, edge: str) -> int:
-    """How many lanes ``edge`` has: the mainline's N, the acceleration lane's edge N + 1, the ramp's 1."""
-    if edge == ACC:
-        return geometry.main_lanes + 1
-    return geometry.main_lanes if edge in MAIN_ROUTE else 1
