@@ -200,7 +200,7 @@ class AdaptiveCoMCController:
         appointing = self.comc.appointing
         if self.off_mode is not None:  # no facilitator before the off mode's vehicles have merged
             self.comc.appointing = self.off_mode.gate(self.comc)
-        self.comc.appointing = self.inherited.gate(sim, self.comc.appointing)
+        self.comc.appointing = self.inherited.gate(sim, self.comc.appointing, self.comc.owns)
         self.comc.step(sim)
         self.comc.appointing = appointing
         if self.comc.idle:

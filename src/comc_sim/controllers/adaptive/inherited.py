@@ -7,7 +7,10 @@ released beside them would meet them: on three lanes, where the base's merge had
 vehicle left standing 212 m down the acceleration lane changed into the merge lane ahead of the first
 platoon's member, which ran into it (3L-2C, seed 10, t = 264.4 s). So CoMC appoints no facilitator
 until every inherited vehicle has left the ramp and the acceleration lane, as it waits for the off
-mode's own vehicles (:meth:`.off_mode.OffMode.gate`).
+mode's own vehicles (:meth:`.off_mode.OffMode.gate`). A vehicle that entered in the step of the
+switch-on is CoMC's from its first step on (its queue registers every vehicle entering the ramp):
+it stops being inherited once CoMC owns it, or the gate would wait for a vehicle held at CoMC's
+own waiting position (the peak, seed 6: ramp.342, 4200 s without a facilitator).
 """
 
 from __future__ import annotations
@@ -34,10 +37,10 @@ class InheritedRamp:
         self.inherited += len(found - self.vehicles)
         self.vehicles |= found
 
-    def gate(self, sim: Facade, appointing: bool) -> bool:
-        """Whether CoMC may appoint now: False while an inherited vehicle has not merged."""
+    def gate(self, sim: Facade, appointing: bool, owned: Callable[[str], bool]) -> bool:
+        """Whether CoMC may appoint now: False while an inherited vehicle not ``owned`` has not merged."""
         if self.vehicles:
-            self.vehicles = {veh for veh in self.vehicles if _unmerged(sim, veh)}
+            self.vehicles = {veh for veh in self.vehicles if not owned(veh) and _unmerged(sim, veh)}
         if not self.vehicles:
             return appointing
         self.waits += appointing
