@@ -18,7 +18,7 @@ STOP_WITHIN_S = 5.0
 """How long the batch may take to exit after SIGINT."""
 
 RUNS = 8
-"""More runs than two workers finish while the test sees the first one complete, on a busy machine too."""
+"""Runs (of 900 s) enough that two workers are not done when the test sees the first complete."""
 
 
 def _complete(out: Path) -> list[str]:
@@ -39,7 +39,7 @@ def _group_alive(pgid: int) -> bool:
 @pytest.mark.integration
 def test_sigint_stops_the_batch_and_its_workers_and_the_same_command_resumes(tmp_path: Path) -> None:
     spec = tmp_path / "s.toml"
-    spec.write_text(f'scenarios = ["1A"]\ncontrollers = ["base"]\nseeds = {RUNS}\nduration_s = 200.0\n')
+    spec.write_text(f'scenarios = ["1A"]\ncontrollers = ["base"]\nseeds = {RUNS}\nduration_s = 900.0\n')
     out = tmp_path / "batch"
     command = [COMC, "batch", str(spec), "--out", str(out), "--jobs", "2"]
     proc = subprocess.Popen(
