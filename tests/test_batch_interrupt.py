@@ -18,7 +18,7 @@ STOP_WITHIN_S = 5.0
 """How long the batch may take to exit after SIGINT."""
 
 RUNS = 8
-"""Runs (of 900 s) enough that two workers are not done when the test sees the first complete."""
+"""More runs than two workers finish while the test sees the first one complete, on a busy machine too."""
 
 
 def _complete(out: Path) -> list[str]:
@@ -26,6 +26,11 @@ def _complete(out: Path) -> list[str]:
     return sorted(
         p.parent.name for p in (out / "runs").glob("*/summary.json") if not p.parent.name.startswith(".")
     )
+
+
+def _interruptible() -> None:
+    """SIGINT as a terminal's Ctrl-C meets it: a shell's background job (nohup ... &) inherits it ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _group_alive(pgid: int) -> bool:
@@ -39,11 +44,12 @@ def _group_alive(pgid: int) -> bool:
 @pytest.mark.integration
 def test_sigint_stops_the_batch_and_its_workers_and_the_same_command_resumes(tmp_path: Path) -> None:
     spec = tmp_path / "s.toml"
-    spec.write_text(f'scenarios = ["1A"]\ncontrollers = ["base"]\nseeds = {RUNS}\nduration_s = 900.0\n')
+    spec.write_text(f'scenarios = ["1A"]\ncontrollers = ["base"]\nseeds = {RUNS}\nduration_s = 200.0\n')
     out = tmp_path / "batch"
     command = [COMC, "batch", str(spec), "--out", str(out), "--jobs", "2"]
     proc = subprocess.Popen(
-        command, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        command, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=_interruptible,
     )
     deadline = time.monotonic() + 120
     while not _complete(out) and time.monotonic() < deadline:
