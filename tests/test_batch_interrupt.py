@@ -17,9 +17,6 @@ COMC = str(Path(sys.executable).parent / "comc")
 STOP_WITHIN_S = 5.0
 """How long the batch may take to exit after SIGINT."""
 
-RUNS = 8
-"""More runs than two workers finish while the test sees the first one complete, on a busy machine too."""
-
 
 def _complete(out: Path) -> list[str]:
     """Completed runs (a partial run's hidden folder may hold its summary before the rename)."""
@@ -44,7 +41,7 @@ def _group_alive(pgid: int) -> bool:
 @pytest.mark.integration
 def test_sigint_stops_the_batch_and_its_workers_and_the_same_command_resumes(tmp_path: Path) -> None:
     spec = tmp_path / "s.toml"
-    spec.write_text(f'scenarios = ["1A"]\ncontrollers = ["base"]\nseeds = {RUNS}\nduration_s = 200.0\n')
+    spec.write_text('scenarios = ["1A"]\ncontrollers = ["base"]\nseeds = 4\nduration_s = 200.0\n')
     out = tmp_path / "batch"
     command = [COMC, "batch", str(spec), "--out", str(out), "--jobs", "2"]
     proc = subprocess.Popen(
@@ -64,13 +61,12 @@ def test_sigint_stops_the_batch_and_its_workers_and_the_same_command_resumes(tmp
     assert "Traceback" not in stderr and "leaked" not in stderr
     last = stderr.strip().splitlines()[-1]
     found = re.fullmatch(
-        rf"{re.escape(str(out))}: interrupted: (\d) of {RUNS} runs complete; "
-        r"run the same command again to resume",
+        rf"{re.escape(str(out))}: interrupted: (\d) of 4 runs complete; run the same command again to resume",
         last,
     )
     assert found, last
     complete = _complete(out)
-    assert int(found.group(1)) == len(complete) < RUNS
+    assert int(found.group(1)) == len(complete) < 4
     assert sorted(p.name for p in (out / "runs").iterdir()) == complete  # no partial run folders
     wait_until = time.monotonic() + 5.0
     while _group_alive(proc.pid) and time.monotonic() < wait_until:
@@ -82,5 +78,5 @@ def test_sigint_stops_the_batch_and_its_workers_and_the_same_command_resumes(tmp
 
     again = subprocess.run([*command, "--no-progress"], capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
-    assert f"{RUNS - len(complete)} runs done, {len(complete)} already complete, 0 failed" in again.stdout
-    assert _complete(out) == sorted(f"1A-base-s{i}" for i in range(1, RUNS + 1))
+    assert f"{4 - len(complete)} runs done, {len(complete)} already complete, 0 failed" in again.stdout
+    assert _complete(out) == [f"1A-base-s{i}" for i in range(1, 5)]

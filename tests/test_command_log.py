@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 from typing import Any
@@ -17,6 +18,7 @@ from comc_sim.sim.command_log import (
     NEVER,
     UNDER_CONTROL,
     CollisionControl,
+    Commanded,
     CommandLog,
     near_control,
 )
@@ -121,3 +123,14 @@ def test_the_sweeps_safety_script_classes_each_pair_by_its_command_states(tmp_pa
     ]
     pairs = pd.read_csv(tmp_path / "batch" / "mixed_collisions.csv")
     assert pairs["collider"].tolist() == ["main.1"] and pairs["run"].tolist() == [run.name]
+
+
+def test_in_force_is_whether_holds_names_something() -> None:
+    """``in_force`` repeats ``holds``'s conditions without building its string: the two agree everywhere."""
+    flags = itertools.product((False, True), (False, True), (True, False), (True, False))
+    for (speed, held, own_mode, own_lanes), (speed_until, lane_until) in itertools.product(
+        flags, itertools.product((-math.inf, 5.0, 20.0), (-math.inf, 5.0, 20.0))
+    ):
+        rec = Commanded(speed=speed, held=held, own_speed_mode=own_mode, own_lane_changes=own_lanes,
+                        speed_until_s=speed_until, lane_until_s=lane_until)  # fmt: skip
+        assert rec.in_force(10.0) == bool(rec.holds(10.0))
