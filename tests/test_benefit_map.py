@@ -67,6 +67,19 @@ def test_a_maps_set_keys_reach_its_plans_and_runs(tmp_path: Path) -> None:
         load_map_spec(write(tmp_path / "m.toml", GRID + '[set]\n"planner.ramp_storage" = 2\n'))
 
 
+def test_a_two_lane_cell_is_marked_f_where_no_courtesy_flow_leaves_a_plan_the_ramp_holds(tmp_path: Path) -> None:
+    from comc_sim.controllers import lane_plan
+    from comc_sim.experiments.benefit_map import _storage_marks
+
+    spec = load_map_spec(write(tmp_path / "m.toml", TWO_LANE_GRID + "courtesy = [true, false]\n"))
+    cells = write_cell_scenarios(spec, tmp_path / "map")
+    plan = lane_plan(load_scenario(next(c for c in cells if c.stem == "m3600-r700")), courtesy=True)
+    # the merge plan's reason is the last courtesy flow's; the lane plan's names constraint f
+    assert "constraint f" in plan.reason and storage_mark(plan.merge, plan.reason) == "no plan"
+    marks = _storage_marks(spec, cells, "courtesy=true")
+    assert marks[(3600.0, 700.0)] == "no plan" and marks[(3600.0, 500.0)] == ""
+
+
 @pytest.mark.parametrize(
     ("body", "message"),
     [

@@ -330,8 +330,18 @@ def _storage_marks(spec: MapSpec, cells: list[Path], label: str) -> dict[tuple[f
     marks = {}
     for cell in cells:
         sc = load_scenario(cell, overrides=spec.overrides)
-        marks[(sc.demand.main_vph, sc.demand.ramp_vph)] = storage_mark(_cell_plan(sc, courtesy))
+        marks[(sc.demand.main_vph, sc.demand.ramp_vph)] = _cell_storage(sc, courtesy)
     return marks
+
+
+def _cell_storage(sc: RunScenario, courtesy: bool) -> str:
+    """The cell's :func:`.map_table.storage_mark`; on more lanes with the multi-lane plan's reason."""
+    if sc.network.main_lanes == 1:
+        return storage_mark(_cell_plan(sc, courtesy))
+    from comc_sim.controllers import lane_plan
+
+    plan = lane_plan(sc, courtesy)
+    return storage_mark(plan.merge, plan.reason)
 
 
 def feasibility_curve(

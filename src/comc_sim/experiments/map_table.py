@@ -89,11 +89,16 @@ def _backlog_pct(runs: pd.DataFrame) -> float:
     return 100.0 * float(runs["insertion_backlog_ramp"].sum()) / demanded
 
 
-def storage_mark(plan: Plan) -> str:
-    """How constraint f, the ramp's storage, shapes a cell's plan: "binds", "no plan" or ""."""
+def storage_mark(plan: Plan, reason: str = "") -> str:
+    """How constraint f, the ramp's storage, shapes a cell's plan: "binds", "no plan" or "".
+
+    ``reason``, if given, says why no plan is feasible in place of ``plan.reason``: on more lanes
+    the multi-lane plan's own, which names f where no courtesy flow leaves a plan the ramp holds
+    (the merge plan's reason names only the last courtesy flow tried).
+    """
     if plan.feasible:
         return "binds" if STORAGE_BINDING in plan.binding else ""
-    return "no plan" if "constraint f" in plan.reason else ""
+    return "no plan" if "constraint f" in (reason or plan.reason) else ""
 
 
 def cell_marks(r: pd.Series) -> str:
