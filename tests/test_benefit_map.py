@@ -67,7 +67,7 @@ def test_a_maps_set_keys_reach_its_plans_and_runs(tmp_path: Path) -> None:
         load_map_spec(write(tmp_path / "m.toml", GRID + '[set]\n"planner.ramp_storage" = 2\n'))
 
 
-def test_a_two_lane_cell_is_marked_f_where_no_courtesy_flow_leaves_a_plan_the_ramp_holds(tmp_path: Path) -> None:
+def test_a_two_lane_cell_is_marked_f_where_no_courtesy_flow_leaves_a_ramp_plan(tmp_path: Path) -> None:
     from comc_sim.controllers import lane_plan
     from comc_sim.experiments.benefit_map import _storage_marks
 
