@@ -4,6 +4,7 @@
 .venv/bin/comc batch multilane-no-courtesy --jobs 2 --out runs/multilane-no-courtesy
 .venv/bin/comc batch multilane-adaptive --jobs 2 --out runs/multilane-adaptive
 .venv/bin/comc batch multilane-adaptive-on --jobs 2 --out runs/multilane-adaptive-on
+.venv/bin/comc batch multilane-adaptive-warm --jobs 2 --out runs/multilane-adaptive-warm
 .venv/bin/python scripts/multilane_results.py [--runs runs] [--out results/multilane]
 
 Writes comparison.csv (per scenario and variant: delays with their 95 % CI, throughput, lane figures,

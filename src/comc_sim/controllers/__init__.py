@@ -86,10 +86,12 @@ def _comc(scenario: RunScenario, seed: int) -> Controller:
     off_mode = _off_mode(scenario, seed)  # refused in mixed traffic, as it would be while CoMC is off
     if d.cav_share < scenario.comc.min_cav_share:
         return _below_min_share(scenario, seed, ADAPTIVE_COMC)
-    params = scenario.planner_params()
+    params, spec = scenario.planner_params(), scenario.adaptive
+    prior = demanded(0.0, spec.plan_window_s) if spec.warm_start else None  # a time-of-day table's flows
     return AdaptiveCoMCController(
-        params, seed, scenario.comc, scenario.adaptive, _variant(scenario), scenario.run.border_m, demanded,
+        params, seed, scenario.comc, spec, _variant(scenario), scenario.run.border_m, demanded,
         main_lanes=scenario.network.main_lanes, upstream_m=scenario.network.upstream_m, off_mode=off_mode,
+        prior_vph=prior,
     )  # fmt: skip
 
 

@@ -2,8 +2,9 @@
 
 Reads the batch folders of :data:`BATCHES`: ``multilane`` (base, CoMC with courtesy changes, ALINEA),
 ``multilane-no-courtesy`` (CoMC with ``[comc] courtesy = false``), ``multilane-adaptive`` (the adaptive
-``comc``) and ``multilane-adaptive-on`` (the same with its activation rule set to run CoMC
-throughout), on the same scenarios and seeds.
+``comc``), ``multilane-adaptive-on`` (the same with its activation rule set to run CoMC
+throughout) and ``multilane-adaptive-warm`` (the same started on, ``[adaptive] warm_start``), on the
+same scenarios and seeds.
 The single-lane result of the same per-lane demand (``2L-2C`` beside ``2C``) comes from the
 paper batch's Table VI (results/paper/table6_delay.csv).
 """
@@ -27,7 +28,10 @@ NO_COURTESY = "comc-oracle-no-courtesy"
 ADAPTIVE_ON = "comc-always-on"
 """The controller's name in the tables for the adaptive ``comc`` with CoMC on throughout."""
 
-VARIANTS = ("base", NO_COURTESY, "comc-oracle", "comc", ADAPTIVE_ON, "alinea")
+ADAPTIVE_WARM = "comc-warm-start"
+"""The controller's name in the tables for the adaptive ``comc`` started on (``[adaptive] warm_start``)."""
+
+VARIANTS = ("base", NO_COURTESY, "comc-oracle", "comc", ADAPTIVE_WARM, ADAPTIVE_ON, "alinea")
 """The variants compared, in table order."""
 
 LABELS = {
@@ -35,6 +39,7 @@ LABELS = {
     NO_COURTESY: "CoMC, no courtesy",
     "comc-oracle": "CoMC, courtesy",
     "comc": "adaptive CoMC",
+    ADAPTIVE_WARM: "adaptive CoMC, warm start",
     ADAPTIVE_ON: "adaptive CoMC, always on",
     "alinea": "ALINEA",
 }
@@ -44,6 +49,7 @@ BATCHES: tuple[tuple[str, dict[str, str]], ...] = (
     ("multilane-no-courtesy", {"comc-oracle": NO_COURTESY}),
     ("multilane-adaptive", {}),
     ("multilane-adaptive-on", {"comc": ADAPTIVE_ON}),
+    ("multilane-adaptive-warm", {"comc": ADAPTIVE_WARM}),
 )
 """The batch folders read, each with the renaming of its controllers in the tables."""
 

@@ -76,6 +76,11 @@ CALIBRATION_FILES = (
 )  # fmt: skip
 """What results/calibration keeps of a calibration study."""
 
+MULTILANE_BATCHES = (
+    "multilane-no-courtesy", "multilane-adaptive", "multilane-adaptive-on", "multilane-adaptive-warm",
+)  # fmt: skip
+"""The multi-lane batches beside ``multilane`` (its variants of CoMC)."""
+
 ADAPTIVE_BATCHES = ("adaptive-peak", "adaptive-peak-on", "adaptive-1a", "adaptive-steady", "adaptive-surge")
 """The adaptive controller's batches (scripts/adaptive_results.py reads them by these names)."""
 
@@ -228,13 +233,13 @@ STEPS: tuple[Step, ...] = (
         "multilane",
         "CoMC on two and three lanes: base, CoMC with and without courtesy lane changes, the adaptive "
         "CoMC (as its benefit tables decide, and on throughout) and ALINEA (experiments/multilane.toml, "
-        "multilane-no-courtesy.toml, multilane-adaptive.toml, multilane-adaptive-on.toml), beside the "
-        "one-lane paper batch.",
+        "multilane-no-courtesy.toml, multilane-adaptive.toml, multilane-adaptive-on.toml, "
+        "multilane-adaptive-warm.toml), beside the one-lane paper batch.",
         (
             *_batch("multilane"),
             *(
                 ("comc", "batch", name, "--out", f"{{work}}/{name}", "--jobs", "{jobs}", "--no-progress")
-                for name in ("multilane-no-courtesy", "multilane-adaptive", "multilane-adaptive-on")
+                for name in MULTILANE_BATCHES
             ),
             ("python", "scripts/multilane_results.py", "--runs", "{work}", "--out", "results/multilane"),
         ),
@@ -246,8 +251,8 @@ STEPS: tuple[Step, ...] = (
             "- `changes.csv`, `fig_changes.png`: each variant's delay change against base, beside CoMC's",
             "  change on one lane at the same per-lane demand (results/paper).",
             "- The variants: base, CoMC (`comc-oracle`) without and with courtesy changes, the adaptive",
-            "  `comc` as its benefit tables decide (`comc`) and with CoMC on throughout (`comc-always-on`),",
-            "  and ALINEA.",
+            "  `comc` as its benefit tables decide (`comc`), started on with the scenario's demand",
+            "  (`comc-warm-start`, 3L-2C) and with CoMC on throughout (`comc-always-on`), and ALINEA.",
             "- `lane_contours_<scenario>_<variant>.png`: loop speeds per lane, seed 1.",
             "- The batch's report (Tables V and VI, Figs. 7-9, safety): base, CoMC with courtesy, ALINEA.",
         ),

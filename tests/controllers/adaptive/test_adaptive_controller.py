@@ -197,6 +197,44 @@ def test_at_the_default_caution_2c_switches_on_in_5_minutes_and_2a_or_a_high_1a_
         assert ctl.mode is Mode.INACTIVE and ctl.comc is None
 
 
+def warm(prior_vph: tuple[float, float]) -> AdaptiveCoMCController:
+    """The controller starting from a time-of-day table's flows (``[adaptive] warm_start``)."""
+    spec = AdaptiveSpec(ramp_entry_count=False, warm_start=True)
+    return AdaptiveCoMCController(PARAMS, 3, CoMCSpec(), spec, prior_vph=prior_vph)
+
+
+def test_a_warm_start_runs_comc_from_the_first_step_where_the_prior_demand_pays() -> None:
+    sim, ctl = FakeFacade(), warm((1800.0, 480.0))
+    counting(sim, 30, 8)  # the loops agree with the prior
+    ctl.start(sim)
+    assert ctl.mode is Mode.ACTIVE and ctl.comc is not None  # at 0 s, before any count
+    assert ctl.comc.plan == plan_for(PARAMS, 1800.0, 480.0)
+    sim.add("ramp.0", "ramp", -650.0)
+    sim.advance(ctl, 1.0)
+    assert "hold" in {e[1] for e in sim.log if e[2] == "ramp.0"}
+    sim.advance(ctl, 900.0)
+    assert ctl.mode is Mode.ACTIVE and ctl.switches == 1 and ctl.swaps == 0
+    assert ctl.summary()["adaptive_active_s"] == pytest.approx(900.5)  # 0 s to the last decision
+    sim, ctl = FakeFacade(), warm((1620.0, 300.0))  # 1A: the benefit table says CoMC costs there
+    ctl.start(sim)
+    assert ctl.mode is Mode.INACTIVE and ctl.comc is None and ctl.inputs_vph is None
+
+
+def test_after_a_warm_start_the_loops_decide_once_the_switch_dwell_has_passed() -> None:
+    sim, ctl = FakeFacade(), warm((1800.0, 480.0))
+    counting(sim, 26, 5)  # the day is lighter: 1560 + 300 veh/h
+    ctl.start(sim)
+    sim.advance(ctl, 290.0)
+    assert ctl.mode is Mode.ACTIVE  # the benefit at the estimates is below 0 s, but 300 s must pass
+    sim.advance(ctl, 70.0)
+    assert ctl.mode is not Mode.ACTIVE and ctl.switches == 2  # at 300.5 s
+    # a plan window after the warm start the prior's regime follows the counts (mainline), or a
+    # change is detected in them and its new regime waits for a plan window of data (ramp)
+    assert ctl.inputs_vph == pytest.approx((1560.0, 480.0))
+    sim.advance(ctl, 180.0)
+    assert ctl.inputs_vph == pytest.approx((1560.0, 300.0))  # at 480.5 s, the plan's dwell after 300.5 s
+
+
 def test_the_ramp_is_counted_where_it_enters_so_a_queue_over_the_loop_cannot_blind_it() -> None:
     """2C seed 402: gated vehicles stood over the ramp loop, which read 48-264 veh/h; plans followed."""
     sim, ctl = FakeFacade(), adaptive(ramp_entry_count=True)

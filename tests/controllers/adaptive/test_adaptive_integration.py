@@ -143,6 +143,21 @@ def test_switched_on_over_a_broken_down_merge_it_waits_for_the_vehicles_it_inher
     assert summary["collisions"] == 0 and summary["teleports"] == 0
 
 
+def test_a_warm_start_keeps_the_three_lane_merge_from_breaking_down_before_the_first_decision(
+    tmp_path: Path,
+) -> None:
+    """3L-2C seed 8 to 400 s: started on with the scenario's demand, nothing is inherited.
+
+    Started off, CoMC came on at 240.5 s beside about 20 ramp vehicles the base's merge had left on
+    the acceleration lane, and main.259 braked at 9 m/s2 for one of them at 263.7 s.
+    """
+    sc = load_scenario("3L-2C", overrides=[("adaptive.warm_start", True)]).with_duration(400.0)
+    summary = simulate(sc, CONTROLLERS["comc"](sc, 8), 8, tmp_path)
+    assert summary["comc_active"] and summary["adaptive_switches"] == 1 and summary["cycles"] > 0
+    assert summary["adaptive_inherited"] == 0 and summary["adaptive_active_s"] == pytest.approx(360.5)
+    assert summary["collisions"] == 0 and summary["teleports"] == 0 and summary["emergency_brakes"] == 0
+
+
 def test_on_four_lanes_it_says_no_benefit_table_was_measured() -> None:
     four = load_scenario("3L-2C", overrides=[("network.main_lanes", 4), ("demand.main_vph", 7200.0)])
     with pytest.raises(ConfigError, match=r"benefit-4L\.csv: no benefit table measured on 4 .* \(1, 2, 3\)"):

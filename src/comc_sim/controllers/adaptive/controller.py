@@ -28,7 +28,6 @@ rule reads the benefit table measured on N lanes (:func:`.activation.benefit_fil
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable
 from enum import Enum
@@ -40,21 +39,14 @@ from comc_sim.controllers.adaptive.estimator import Estimate, Interval, LoopEsti
 from comc_sim.controllers.adaptive.inherited import InheritedRamp
 from comc_sim.controllers.adaptive.off_mode import OffMode
 from comc_sim.controllers.adaptive.regime import Regime
-from comc_sim.controllers.adaptive.room import ROOM_BEYOND_N, ramp_places, room_for
+from comc_sim.controllers.adaptive.room import plan_that_fits, ramp_places
 from comc_sim.controllers.adaptive.service import RampService
 from comc_sim.controllers.adaptive.swap_rule import swap_called_off, worth_swapping
 from comc_sim.controllers.adaptive.trace import TraceRow, trace_table
 from comc_sim.controllers.base import ControlLoop, Facade, SumoNeeds
 from comc_sim.controllers.comc import CoMCController
 from comc_sim.controllers.comc.lanes import ENTRY_CLEAR_M, MultiLane
-from comc_sim.controllers.comc.queue import place_spacing_m
-from comc_sim.controllers.comc.replan import (
-    fits_corridor,
-    hand_back_queue,
-    queue_fits,
-    settle_wait_position,
-    swap_plan,
-)
+from comc_sim.controllers.comc.replan import hand_back_queue, queue_fits, settle_wait_position, swap_plan
 from comc_sim.corridor.adaptive_spec import AdaptiveSpec
 from comc_sim.corridor.network import lane_detector_id
 from comc_sim.corridor.scenario import CoMCSpec
@@ -68,12 +60,6 @@ MAIN_LOOP = "adaptive_main"
 
 RAMP_LOOP = "adaptive_ramp"
 """The estimator's ramp loop."""
-
-MAX_N_CAPS = 10
-"""At most this many smaller caps on n are tried for a plan whose queue does not fit the ramp."""
-
-RAMP_BACKOFF = (1.0, 0.95, 0.9, 0.85, 0.8)
-"""Fractions of the estimated ramp rate a plan is tried for, in turn (:meth:`_plan_that_fits`)."""
 
 READ_LAG_S = 0.5
 """A loop interval is read this long after it ends (s), once SUMO has closed it."""
@@ -105,6 +91,7 @@ class AdaptiveCoMCController:
         main_lanes: int = 1,
         upstream_m: float = 2000.0,
         off_mode: OffMode | None = None,
+        prior_vph: tuple[float, float] | None = None,
     ) -> None:
         """``demand_vph(t0, t1)``: the demanded (main, ramp) flows over [t0, t1), for the trace only.
 
@@ -115,6 +102,7 @@ class AdaptiveCoMCController:
         lane, ``ENTRY_CLEAR_M`` after the entry ``upstream_m`` upstream of MP (the one-lane loop's
         ``main_loop_x_m`` is not used).
         ``off_mode``: the per-vehicle strategy that merges while CoMC is off (None: SUMO's merging).
+        ``prior_vph``: the (main, ramp) flows to start on with (``[adaptive] warm_start``; None: off).
         """
         self.params, self.seed, self.settings, self.spec = params, seed, settings, spec
         self.variant: Variant = variant
@@ -141,6 +129,9 @@ class AdaptiveCoMCController:
         self.regimes = (Regime(spec), Regime(spec))
         """The plan's input flows, mainline and ramp (:mod:`.regime`)."""
         self._demand_vph = demand_vph
+        self._prior_vph = prior_vph
+        self._warm_s: float | None = None
+        """When a warm start switched CoMC on (None without one)."""
         self.off_mode = off_mode
         self.inherited = InheritedRamp()
         """The ramp vehicles no controller drove at a switch-on: no facilitator until they have merged."""
@@ -174,6 +165,8 @@ class AdaptiveCoMCController:
         self._next_decision_s = now + self.spec.replan_period_s + READ_LAG_S
         if self.off_mode is not None:
             self.off_mode.start(sim)
+        if self._prior_vph is not None:
+            self._warm_start(sim, now, *self._prior_vph)
 
     def step(self, sim: Facade) -> None:
         """Read the loops when an interval has closed, re-plan on the period, run CoMC while it is on."""
@@ -294,32 +287,9 @@ class AdaptiveCoMCController:
         return plan
 
     def _plan_that_fits(self, sim: Facade, main_vph: float, ramp_vph: float) -> Plan:
-        """The planner's optimum whose queue fits the ramp (:func:`.room.room_for`) and the corridor.
-
-        n is capped until the queue fits; where no n fits (near the planner's largest ramp flow, eq.
-        29), the plan is made for a ramp rate up to ``RAMP_BACKOFF`` lower: its platoons take the
-        rest as extra members (``[comc] extra_members``). Infeasible if none fits.
-        """
-        if main_vph <= 0 or ramp_vph <= 0:  # a loop under a standing queue counts nobody
-            return Plan(False, "no flow measured", self.variant, main_vph, ramp_vph)
-        geo = sim.geometry()
-        spacing_m = place_spacing_m(self.params.length, self.params.cc0)
-        first: Plan | None = None
-        for factor in RAMP_BACKOFF:
-            params = self.params
-            plan = self._solve(params, main_vph, ramp_vph * factor)
-            first = first or plan
-            for _ in range(MAX_N_CAPS):
-                if not plan.feasible or room_for(plan, spacing_m, geo.ramp_m) or plan.n <= 1:
-                    break
-                params = dataclasses.replace(params, max_platoon_size=plan.n - 1)
-                plan = self._solve(params, main_vph, ramp_vph * factor)
-            reason = fits_corridor(plan, geo, self.settings.facilitator_decel_mps2) if plan.feasible else "-"
-            if not reason and room_for(plan, spacing_m, geo.ramp_m):
-                return plan
-        assert first is not None
-        why = first.reason or f"no plan's queue of n and {ROOM_BEYOND_N} more fits behind WP"
-        return Plan(False, why, first.variant, first.main_vph, first.ramp_vph)
+        """The planner's optimum whose queue fits the ramp and the corridor (:func:`.room.plan_that_fits`)."""
+        geo, decel = sim.geometry(), self.settings.facilitator_decel_mps2
+        return plan_that_fits(self._solve, self.params, geo, decel, main_vph, ramp_vph, self.variant)
 
     def _solve(self, params: PlannerParams, main_vph: float, ramp_vph: float) -> Plan:
         """The planner's optimum: one lane's, or on N lanes the merge lane's (its courtesy flow kept).
@@ -340,6 +310,21 @@ class AdaptiveCoMCController:
         return lane_plan.merge
 
     # ---- switching and swapping ------------------------------------------------------------------
+    def _warm_start(self, sim: Facade, now: float, main_vph: float, ramp_vph: float) -> None:
+        """CoMC on at once with the plan for the prior flows (``[adaptive] warm_start``), if it fits and pays.
+
+        The flows are the inputs of a regime that begins now: the loops replace them after a plan
+        window of counts (:meth:`.regime.Regime.proposal`).
+        """
+        plan = self._plan_that_fits(sim, main_vph, ramp_vph)
+        if not plan.feasible or self.benefit.at(main_vph, ramp_vph) <= self.spec.on_benefit_s:
+            return
+        for regime, flow in zip(self.regimes, (main_vph, ramp_vph), strict=True):
+            regime.input_vph, regime.start_s = flow, now
+        self.inputs_vph, self.plan, self._last_plan_change_s = (main_vph, ramp_vph), plan, now
+        self._switch_on(sim, now, plan)
+        self._warm_s = now
+
     def _switch_on(self, sim: Facade, now: float, plan: Plan) -> None:
         main, ramp = self.main.estimate(self.spec.plan_window_s), self.ramp.estimate(self.spec.plan_window_s)
         if main is not None and ramp is not None and (main.flow_vph, ramp.flow_vph) != self.inputs_vph:
@@ -433,7 +418,10 @@ class AdaptiveCoMCController:
         """CoMC's figures (once it ran) and the adaptive controller's own."""
         out: dict[str, object] = dict(self.comc.summary()) if self.comc is not None else {}
         out.update(self.off_mode.summary() if self.off_mode is not None else {"off_mode": "base"})
-        active_s = sum(self.spec.replan_period_s for row in self.trace if row.mode == Mode.ACTIVE.value)
+        period = self.spec.replan_period_s
+        active_s = sum(period for row in self.trace if row.mode == Mode.ACTIVE.value)
+        if self._warm_s is not None:  # on before the first decision, whose row counts its own period
+            active_s += (self.trace[0].t_s - period if self.trace else self._next_decision_s) - self._warm_s
         out.update(
             controller="comc",
             adaptive=True,
@@ -447,4 +435,3 @@ class AdaptiveCoMCController:
             **self.inherited.summary(),
         )
         return out
-
