@@ -232,9 +232,9 @@ STEPS: tuple[Step, ...] = (
     Step(
         "multilane",
         "CoMC on two and three lanes: base, CoMC with and without courtesy lane changes, the adaptive "
-        "CoMC (as its benefit tables decide, and on throughout) and ALINEA (experiments/multilane.toml, "
-        "multilane-no-courtesy.toml, multilane-adaptive.toml, multilane-adaptive-on.toml, "
-        "multilane-adaptive-warm.toml), beside the one-lane paper batch.",
+        "CoMC (as its benefit tables decide, started on, and on throughout) and ALINEA "
+        "(experiments/multilane.toml, multilane-no-courtesy.toml, multilane-adaptive.toml, "
+        "multilane-adaptive-on.toml, multilane-adaptive-warm.toml), beside the one-lane paper batch.",
         (
             *_batch("multilane"),
             *(
