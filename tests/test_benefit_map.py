@@ -76,6 +76,7 @@ def test_a_two_lane_cell_is_marked_f_where_no_courtesy_flow_leaves_a_ramp_plan(t
     plan = lane_plan(load_scenario(next(c for c in cells if c.stem == "m3600-r700")), courtesy=True)
     # the merge plan's reason is the last courtesy flow's; the lane plan's names constraint f
     assert "constraint f" in plan.reason and storage_mark(plan.merge, plan.reason) == "no plan"
+    assert storage_mark(plan.merge) == ""  # the merge plan's own reason does not name f
     marks = _storage_marks(spec, cells, "courtesy=true")
     assert marks[(3600.0, 700.0)] == "no plan" and marks[(3600.0, 500.0)] == ""
 

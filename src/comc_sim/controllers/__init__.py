@@ -18,6 +18,7 @@ from comc_sim.planner.plan import Variant
 
 if TYPE_CHECKING:
     from comc_sim.controllers.adaptive.off_mode import OffMode
+    from comc_sim.controllers.adaptive.warm import Prior
     from comc_sim.planner.multilane import LanePlan
 
 ControllerFactory = Callable[[RunScenario, int], Controller]
@@ -86,13 +87,21 @@ def _comc(scenario: RunScenario, seed: int) -> Controller:
     off_mode = _off_mode(scenario, seed)  # refused in mixed traffic, as it would be while CoMC is off
     if d.cav_share < scenario.comc.min_cav_share:
         return _below_min_share(scenario, seed, ADAPTIVE_COMC)
-    params, spec = scenario.planner_params(), scenario.adaptive
-    prior = demanded(0.0, spec.plan_window_s) if spec.warm_start else None  # a time-of-day table's flows
+    params, spec, lanes = scenario.planner_params(), scenario.adaptive, scenario.network.main_lanes
     return AdaptiveCoMCController(
         params, seed, scenario.comc, spec, _variant(scenario), scenario.run.border_m, demanded,
-        main_lanes=scenario.network.main_lanes, upstream_m=scenario.network.upstream_m, off_mode=off_mode,
-        prior_vph=prior,
+        main_lanes=lanes, upstream_m=scenario.network.upstream_m, off_mode=off_mode,
+        prior=_prior(scenario, demanded) if spec.warm_start else None,
     )  # fmt: skip
+
+
+def _prior(scenario: RunScenario, demanded: Callable[[float, float], tuple[float, float]]) -> Prior:
+    """A warm start's demand: the scenario's over its first plan window, as a time-of-day table gives it."""
+    from comc_sim.controllers.adaptive.warm import Prior
+
+    lanes = scenario.network.main_lanes
+    shares = (scenario.comc.plan_lane_shares or scenario.demand.lane_shares(lanes)) if lanes > 1 else ()
+    return Prior(*demanded(0.0, scenario.adaptive.plan_window_s), lane_shares=tuple(shares))
 
 
 def _off_mode(scenario: RunScenario, seed: int) -> OffMode | None:

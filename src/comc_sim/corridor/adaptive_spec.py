@@ -102,14 +102,9 @@ class AdaptiveSpec:
     delay (the benefit table of ``off_mode``), or ``base``, uncontrolled merging's (the table of
     ``base``, whatever merges while CoMC is off)."""
     warm_start: bool = False
-    """Start with CoMC on from the first step, with the plan for the demand the scenario declares over
-    its first plan window (what a road operator's time-of-day table would give), where the benefit
-    table says CoMC pays there and the plan fits the corridor; the loops take over from the first
-    decision, as always (the plan's inputs follow them after a plan window of counts, the rule may
-    switch off after ``min_switch_dwell_s``). Off, CoMC starts off and decides only after
-    ``min_coverage_s`` of counts: on three lanes at 2C's per-lane demand the base's merge has broken
-    down by then, and the vehicles it leaves on the acceleration lane make emergency brakes after the
-    switch-on (docs/multilane.md)."""
+    """Start with CoMC on, from the first step, for the demand the scenario declares (a time-of-day
+    table's) where the benefit table says CoMC pays; the loops take over from the first decision
+    (:mod:`comc_sim.controllers.adaptive.warm`, docs/adaptive.md)."""
 
     def validate(self) -> None:
         """Hysteresis the right way round; windows that hold at least one loop interval; a known off mode."""

@@ -18,6 +18,7 @@ VARIANT_STYLE = {
     "comc-oracle-no-courtesy": ("CoMC, no courtesy", "#9ecae1", None),
     "comc-oracle": ("CoMC, courtesy", "#3182bd", None),
     "comc": ("adaptive CoMC", "#31a354", None),
+    "comc-warm-start": ("adaptive CoMC, warm start", "#74c476", "xx"),
     "comc-always-on": ("adaptive CoMC, always on", "#a1d99b", "...."),
     "alinea": ("ALINEA", "#bdbdbd", "////"),
 }

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from comc_sim.controllers.adaptive import AdaptiveCoMCController
@@ -9,11 +11,13 @@ from comc_sim.controllers.adaptive.activation import BenefitMap
 from comc_sim.controllers.adaptive.controller import MAIN_LOOP, RAMP_LOOP, Mode
 from comc_sim.controllers.adaptive.estimator import Interval
 from comc_sim.controllers.adaptive.room import ramp_places
+from comc_sim.controllers.adaptive.warm import Prior
 from comc_sim.controllers.base import LaneChanges
 from comc_sim.controllers.comc import CoMCController
 from comc_sim.controllers.comc.replan import hand_back_queue, settle_wait_position, swap_plan
 from comc_sim.corridor.adaptive_spec import AdaptiveSpec
 from comc_sim.corridor.scenario import CoMCSpec
+from comc_sim.experiments.adaptive_results import mode_at
 from comc_sim.planner.inputs import default_params
 from comc_sim.planner.model import plan_for
 from comc_sim.planner.multilane import plan_lanes
@@ -197,14 +201,14 @@ def test_at_the_default_caution_2c_switches_on_in_5_minutes_and_2a_or_a_high_1a_
         assert ctl.mode is Mode.INACTIVE and ctl.comc is None
 
 
-def warm(prior_vph: tuple[float, float]) -> AdaptiveCoMCController:
+def warm(main_vph: float, ramp_vph: float) -> AdaptiveCoMCController:
     """The controller starting from a time-of-day table's flows (``[adaptive] warm_start``)."""
     spec = AdaptiveSpec(ramp_entry_count=False, warm_start=True)
-    return AdaptiveCoMCController(PARAMS, 3, CoMCSpec(), spec, prior_vph=prior_vph)
+    return AdaptiveCoMCController(PARAMS, 3, CoMCSpec(), spec, prior=Prior(main_vph, ramp_vph))
 
 
 def test_a_warm_start_runs_comc_from_the_first_step_where_the_prior_demand_pays() -> None:
-    sim, ctl = FakeFacade(), warm((1800.0, 480.0))
+    sim, ctl = FakeFacade(), warm(1800.0, 480.0)
     counting(sim, 30, 8)  # the loops agree with the prior
     ctl.start(sim)
     assert ctl.mode is Mode.ACTIVE and ctl.comc is not None  # at 0 s, before any count
@@ -215,13 +219,26 @@ def test_a_warm_start_runs_comc_from_the_first_step_where_the_prior_demand_pays(
     sim.advance(ctl, 900.0)
     assert ctl.mode is Mode.ACTIVE and ctl.switches == 1 and ctl.swaps == 0
     assert ctl.summary()["adaptive_active_s"] == pytest.approx(900.5)  # 0 s to the last decision
-    sim, ctl = FakeFacade(), warm((1620.0, 300.0))  # 1A: the benefit table says CoMC costs there
+    trace = ctl.tables()["plan_trace"]  # the warm start's row, then a decision a minute from 180.5 s
+    assert trace["t_s"].iloc[:2].tolist() == [0.0, 180.5] and trace["mode"].iloc[0] == "active"
+    assert math.isnan(trace["main_est_vph"].iloc[0]) and trace["plan_ramp_vph"].iloc[0] == 480.0
+    assert mode_at(trace, 100.0) == "active"  # an event before the first decision is CoMC's
+    for main_vph, ramp_vph in ((1620.0, 300.0), (1800.0, 700.0)):  # 1A: CoMC costs; no feasible plan
+        sim, ctl = FakeFacade(), warm(main_vph, ramp_vph)
+        ctl.start(sim)
+        assert ctl.mode is Mode.INACTIVE and ctl.comc is None and ctl.inputs_vph is None
+        assert ctl.trace == [] and ctl.summary()["adaptive_active_s"] == 0.0
+
+
+def test_a_warm_start_counts_its_time_on_in_a_run_shorter_than_the_first_decision() -> None:
+    sim, ctl = FakeFacade(), warm(1800.0, 480.0)
     ctl.start(sim)
-    assert ctl.mode is Mode.INACTIVE and ctl.comc is None and ctl.inputs_vph is None
+    sim.advance(ctl, 100.0)
+    assert ctl.summary()["adaptive_active_s"] == pytest.approx(100.0, abs=0.11)  # to the last step
 
 
 def test_after_a_warm_start_the_loops_decide_once_the_switch_dwell_has_passed() -> None:
-    sim, ctl = FakeFacade(), warm((1800.0, 480.0))
+    sim, ctl = FakeFacade(), warm(1800.0, 480.0)
     counting(sim, 26, 5)  # the day is lighter: 1560 + 300 veh/h
     ctl.start(sim)
     sim.advance(ctl, 290.0)

@@ -158,6 +158,18 @@ def test_a_warm_start_keeps_the_three_lane_merge_from_breaking_down_before_the_f
     assert summary["collisions"] == 0 and summary["teleports"] == 0 and summary["emergency_brakes"] == 0
 
 
+def test_a_warm_start_plans_for_the_scenarios_demand_over_its_first_plan_window() -> None:
+    cold = CONTROLLERS["comc"](load_scenario("3L-2C"), 1)
+    assert cold._prior is None  # type: ignore[attr-defined]
+    shares = ("demand.main_lane_shares", [0.4, 0.3, 0.3])
+    sc = load_scenario("3L-2C", overrides=[("adaptive.warm_start", True), shares])
+    prior = CONTROLLERS["comc"](sc, 1)._prior  # type: ignore[attr-defined]
+    assert (prior.main_vph, prior.ramp_vph) == (5400.0, 500.0) and prior.lane_shares == (0.4, 0.3, 0.3)
+    peak = load_scenario("peak", overrides=[("adaptive.warm_start", True)])
+    prior = CONTROLLERS["comc"](peak, 1)._prior  # type: ignore[attr-defined]
+    assert prior.main_vph < peak.demand.main_vph  # the profile's mean over [0, 300 s), its shoulder
+
+
 def test_on_four_lanes_it_says_no_benefit_table_was_measured() -> None:
     four = load_scenario("3L-2C", overrides=[("network.main_lanes", 4), ("demand.main_vph", 7200.0)])
     with pytest.raises(ConfigError, match=r"benefit-4L\.csv: no benefit table measured on 4 .* \(1, 2, 3\)"):

@@ -43,6 +43,7 @@ from comc_sim.controllers.adaptive.room import plan_that_fits, ramp_places
 from comc_sim.controllers.adaptive.service import RampService
 from comc_sim.controllers.adaptive.swap_rule import swap_called_off, worth_swapping
 from comc_sim.controllers.adaptive.trace import TraceRow, trace_table
+from comc_sim.controllers.adaptive.warm import Prior, active_time_s, warm_row
 from comc_sim.controllers.base import ControlLoop, Facade, SumoNeeds
 from comc_sim.controllers.comc import CoMCController
 from comc_sim.controllers.comc.lanes import ENTRY_CLEAR_M, MultiLane
@@ -91,7 +92,7 @@ class AdaptiveCoMCController:
         main_lanes: int = 1,
         upstream_m: float = 2000.0,
         off_mode: OffMode | None = None,
-        prior_vph: tuple[float, float] | None = None,
+        prior: Prior | None = None,
     ) -> None:
         """``demand_vph(t0, t1)``: the demanded (main, ramp) flows over [t0, t1), for the trace only.
 
@@ -102,7 +103,7 @@ class AdaptiveCoMCController:
         lane, ``ENTRY_CLEAR_M`` after the entry ``upstream_m`` upstream of MP (the one-lane loop's
         ``main_loop_x_m`` is not used).
         ``off_mode``: the per-vehicle strategy that merges while CoMC is off (None: SUMO's merging).
-        ``prior_vph``: the (main, ramp) flows to start on with (``[adaptive] warm_start``; None: off).
+        ``prior``: the demand to start on with (``[adaptive] warm_start``, :mod:`.warm`; None: off).
         """
         self.params, self.seed, self.settings, self.spec = params, seed, settings, spec
         self.variant: Variant = variant
@@ -129,9 +130,11 @@ class AdaptiveCoMCController:
         self.regimes = (Regime(spec), Regime(spec))
         """The plan's input flows, mainline and ramp (:mod:`.regime`)."""
         self._demand_vph = demand_vph
-        self._prior_vph = prior_vph
-        self._warm_s: float | None = None
-        """When a warm start switched CoMC on (None without one)."""
+        self._prior = prior
+        """The demand a warm start plans for (None: CoMC starts off)."""
+        self._warm = False
+        """Whether the warm start switched CoMC on (the trace's first row is then its own)."""
+        self._now_s = 0.0
         self.off_mode = off_mode
         self.inherited = InheritedRamp()
         """The ramp vehicles no controller drove at a switch-on: no facilitator until they have merged."""
@@ -165,12 +168,12 @@ class AdaptiveCoMCController:
         self._next_decision_s = now + self.spec.replan_period_s + READ_LAG_S
         if self.off_mode is not None:
             self.off_mode.start(sim)
-        if self._prior_vph is not None:
-            self._warm_start(sim, now, *self._prior_vph)
+        if self._prior is not None:
+            self._warm_start(sim, now, self._prior)
 
     def step(self, sim: Facade) -> None:
         """Read the loops when an interval has closed, re-plan on the period, run CoMC while it is on."""
-        now = sim.time_s()
+        now = self._now_s = sim.time_s()
         if self.spec.ramp_entry_count:
             self._entries_s.extend(now for veh in sim.departed() if sim.stream(veh) == "ramp")
         if now >= self._next_read_s - 1e-9:
@@ -226,9 +229,6 @@ class AdaptiveCoMCController:
     def _decide(self, sim: Facade, now: float) -> None:
         spec = self.spec
         self.service.read(self._ramp_waiting)
-        running = self.comc.plan.n if self.comc is not None and self.mode is Mode.ACTIVE else 0
-        if running and self.service.hands_over(self._ramp_waiting, running):
-            self._switch_off(now)  # at once, whatever the dwell: the cycles no longer serve the ramp
         main, ramp = self.main.estimate(spec.plan_window_s), self.ramp.estimate(spec.plan_window_s)
         window = spec.activation_window_s
         wide = spec.dispersion_aware
@@ -240,6 +240,9 @@ class AdaptiveCoMCController:
         assert main_f is not None and ramp_f is not None
         if main.covered_s < spec.min_coverage_s - 1e-9:
             return
+        running = self.comc.plan.n if self.comc is not None and self.mode is Mode.ACTIVE else 0
+        if running and self.service.hands_over(self._ramp_waiting, running):
+            self._switch_off(now)  # at once, whatever the dwell: the cycles no longer serve the ramp
         candidate = self._replan(sim, now)
         z = spec.activation_z
         benefit = self.benefit.at
@@ -294,15 +297,18 @@ class AdaptiveCoMCController:
     def _solve(self, params: PlannerParams, main_vph: float, ramp_vph: float) -> Plan:
         """The planner's optimum: one lane's, or on N lanes the merge lane's (its courtesy flow kept).
 
-        On N lanes the mainline flow is split by the lanes' shares over the plan window, and courtesy
-        changes are planned unless ``[comc] courtesy = false``.
+        On N lanes the mainline flow is split by the lanes' shares over the plan window (before any
+        count, a warm start's prior shares, else equal ones), and courtesy changes are planned unless
+        ``[comc] courtesy = false``.
         """
         if self.main_lanes == 1:
             return plan_for(params, main_vph, ramp_vph, self.variant)
         estimates = [lane.estimate(self.spec.plan_window_s) for lane in self.lanes]
         flows = [e.flow_vph if e is not None else 0.0 for e in estimates]
         total = sum(flows)
-        shares = [f / total for f in flows] if total > 0 else [1.0 / self.main_lanes] * self.main_lanes
+        prior = list(self._prior.lane_shares) if self._prior is not None else []
+        equal = [1.0 / self.main_lanes] * self.main_lanes
+        shares = [f / total for f in flows] if total > 0 else prior or equal
         courtesy = DEFAULT_COURTESY if self.settings.courtesy else None
         lane_flows = [main_vph * share for share in shares]
         lane_plan = plan_lanes(params, lane_flows, ramp_vph, self.variant, courtesy)
@@ -310,20 +316,22 @@ class AdaptiveCoMCController:
         return lane_plan.merge
 
     # ---- switching and swapping ------------------------------------------------------------------
-    def _warm_start(self, sim: Facade, now: float, main_vph: float, ramp_vph: float) -> None:
+    def _warm_start(self, sim: Facade, now: float, prior: Prior) -> None:
         """CoMC on at once with the plan for the prior flows (``[adaptive] warm_start``), if it fits and pays.
 
         The flows are the inputs of a regime that begins now: the loops replace them after a plan
         window of counts (:meth:`.regime.Regime.proposal`).
         """
-        plan = self._plan_that_fits(sim, main_vph, ramp_vph)
-        if not plan.feasible or self.benefit.at(main_vph, ramp_vph) <= self.spec.on_benefit_s:
+        plan = self._plan_that_fits(sim, prior.main_vph, prior.ramp_vph)
+        benefit_s = self.benefit.at(prior.main_vph, prior.ramp_vph)
+        if not plan.feasible or benefit_s <= self.spec.on_benefit_s:
             return
-        for regime, flow in zip(self.regimes, (main_vph, ramp_vph), strict=True):
+        for regime, flow in zip(self.regimes, (prior.main_vph, prior.ramp_vph), strict=True):
             regime.input_vph, regime.start_s = flow, now
-        self.inputs_vph, self.plan, self._last_plan_change_s = (main_vph, ramp_vph), plan, now
+        self.inputs_vph, self.plan, self._last_plan_change_s = (prior.main_vph, prior.ramp_vph), plan, now
         self._switch_on(sim, now, plan)
-        self._warm_s = now
+        self._warm = True
+        self.trace.append(warm_row(now, prior, plan, benefit_s))
 
     def _switch_on(self, sim: Facade, now: float, plan: Plan) -> None:
         main, ramp = self.main.estimate(self.spec.plan_window_s), self.ramp.estimate(self.spec.plan_window_s)
@@ -418,10 +426,7 @@ class AdaptiveCoMCController:
         """CoMC's figures (once it ran) and the adaptive controller's own."""
         out: dict[str, object] = dict(self.comc.summary()) if self.comc is not None else {}
         out.update(self.off_mode.summary() if self.off_mode is not None else {"off_mode": "base"})
-        period = self.spec.replan_period_s
-        active_s = sum(period for row in self.trace if row.mode == Mode.ACTIVE.value)
-        if self._warm_s is not None:  # on before the first decision, whose row counts its own period
-            active_s += (self.trace[0].t_s - period if self.trace else self._next_decision_s) - self._warm_s
+        active_s = active_time_s(self.trace, self.spec.replan_period_s, self._now_s, self._warm)
         out.update(
             controller="comc",
             adaptive=True,
