@@ -43,8 +43,8 @@ def lane_plan(scenario: RunScenario, courtesy: bool | None = None) -> LanePlan:
     """
     from comc_sim.planner.multilane import DEFAULT_COURTESY, plan_lanes
 
-    spec, demand, lanes = scenario.comc, scenario.demand, scenario.network.main_lanes
-    shares = spec.plan_lane_shares or demand.lane_shares(lanes)
+    spec, demand = scenario.comc, scenario.demand
+    shares = plan_lane_shares(scenario)
     flows = [demand.main_vph * share for share in shares]
     allowed = spec.courtesy if courtesy is None else courtesy
     courtesy_spec = DEFAULT_COURTESY if allowed else None
@@ -99,9 +99,13 @@ def _prior(scenario: RunScenario, demanded: Callable[[float, float], tuple[float
     """A warm start's demand: the scenario's over its first plan window, as a time-of-day table gives it."""
     from comc_sim.controllers.adaptive.warm import Prior
 
-    lanes = scenario.network.main_lanes
-    shares = (scenario.comc.plan_lane_shares or scenario.demand.lane_shares(lanes)) if lanes > 1 else ()
+    shares = plan_lane_shares(scenario) if scenario.network.main_lanes > 1 else ()
     return Prior(*demanded(0.0, scenario.adaptive.plan_window_s), lane_shares=tuple(shares))
+
+
+def plan_lane_shares(scenario: RunScenario) -> tuple[float, ...]:
+    """The shares a multi-lane plan splits the mainline by: ``[comc] plan_lane_shares``, else the demand's."""
+    return tuple(scenario.comc.plan_lane_shares or scenario.demand.lane_shares(scenario.network.main_lanes))
 
 
 def _off_mode(scenario: RunScenario, seed: int) -> OffMode | None:
