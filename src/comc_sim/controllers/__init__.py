@@ -35,11 +35,12 @@ def _variant(scenario: RunScenario) -> Variant:
     return "printed" if scenario.comc.variant == "printed" else "tabulated"
 
 
-def lane_plan(scenario: RunScenario, courtesy: bool | None = None) -> LanePlan:
+def lane_plan(scenario: RunScenario, courtesy: bool | None = None, ramp_vph: float | None = None) -> LanePlan:
     """The merge lane's plan of a multi-lane scenario for its nominal demand (:func:`plan_lanes`).
 
     The lane flows are the mainline's times ``[comc] plan_lane_shares`` (the demand's entry shares by
-    default); courtesy changes as ``[comc] courtesy`` says, unless ``courtesy`` is given.
+    default); courtesy changes as ``[comc] courtesy`` says, unless ``courtesy`` is given; the ramp's
+    flow is the demand's unless ``ramp_vph`` is given.
     """
     from comc_sim.planner.multilane import DEFAULT_COURTESY, plan_lanes
 
@@ -48,7 +49,8 @@ def lane_plan(scenario: RunScenario, courtesy: bool | None = None) -> LanePlan:
     flows = [demand.main_vph * share for share in shares]
     allowed = spec.courtesy if courtesy is None else courtesy
     courtesy_spec = DEFAULT_COURTESY if allowed else None
-    return plan_lanes(scenario.planner_params(), flows, demand.ramp_vph, _variant(scenario), courtesy_spec)
+    ramp = demand.ramp_vph if ramp_vph is None else ramp_vph
+    return plan_lanes(scenario.planner_params(), flows, ramp, _variant(scenario), courtesy_spec)
 
 
 def _comc_oracle(scenario: RunScenario, seed: int) -> Controller:
@@ -59,18 +61,29 @@ def _comc_oracle(scenario: RunScenario, seed: int) -> Controller:
     """
     from comc_sim.controllers.comc import CoMCController
     from comc_sim.controllers.comc.lanes import MultiLane
+    from comc_sim.planner.margin import with_service_margin
     from comc_sim.planner.model import plan_for
 
     if scenario.demand.cav_share < scenario.comc.min_cav_share:
         return _below_min_share(scenario, seed)
     params = scenario.planner_params()
     spec, demand, lanes = scenario.comc, scenario.demand, scenario.network.main_lanes
+    border_m = scenario.run.border_m
     if lanes == 1:
-        plan = plan_for(params, demand.main_vph, demand.ramp_vph, _variant(scenario))
-        return CoMCController(plan, params, seed, spec, border_m=scenario.run.border_m)
-    planned = lane_plan(scenario)
+        variant = _variant(scenario)
+        plan, margin = with_service_margin(
+            lambda ramp: plan_for(params, demand.main_vph, ramp, variant),
+            demand.ramp_vph,
+            spec.service_margin,
+        )
+        return CoMCController(plan, params, seed, spec, border_m=border_m, service_margin=margin)
+    planned, margin = with_service_margin(
+        lambda ramp: lane_plan(scenario, ramp_vph=ramp), demand.ramp_vph, spec.service_margin
+    )
     multi = MultiLane(lanes, planned.courtesy_vph if planned.feasible else 0.0)
-    return CoMCController(planned.merge, params, seed, spec, border_m=scenario.run.border_m, lanes=multi)
+    return CoMCController(
+        planned.merge, params, seed, spec, border_m=border_m, lanes=multi, service_margin=margin
+    )
 
 
 def _comc(scenario: RunScenario, seed: int) -> Controller:
@@ -84,6 +97,12 @@ def _comc(scenario: RunScenario, seed: int) -> Controller:
         main = mean_flow_vph(d.main_profile, d.main_vph, t0, t1)
         return main, mean_flow_vph(d.ramp_profile, d.ramp_vph, t0, t1)
 
+    if scenario.comc.service_margin:
+        raise ConfigError(
+            f"[comc] service_margin = {scenario.comc.service_margin}: it sets comc-oracle's fixed plan; the "
+            "adaptive comc re-plans from its loops and hands the ramp over when its cycles fall behind "
+            "([adaptive] service_backlog_platoons), so set service_margin = 0 for it"
+        )
     off_mode = _off_mode(scenario, seed)  # refused in mixed traffic, as it would be while CoMC is off
     if d.cav_share < scenario.comc.min_cav_share:
         return _below_min_share(scenario, seed, ADAPTIVE_COMC)

@@ -94,6 +94,17 @@ class CoMCSpec:
     """Members beyond the plan's n a created gap may take when more vehicles wait and the gap at MP
     has room for them (0: always exactly n, as in the paper). With constraint b binding, n per
     cycle serves the queue at most at its arrival rate (docs/controller.md)."""
+    service_margin: float = field(default=0.0, metadata={"range": (0.0, 1.0)})
+    """``comc-oracle``: the fixed plan is made for (1 + this) times the ramp demand, or for the largest
+    smaller margin (in steps of 0.01) that has a feasible plan, so that its cycles can serve more than
+    arrives and make up cycles lost (:mod:`comc_sim.planner.margin`). 0: the plan for the demand itself,
+    the paper's, whose cycles serve exactly the arrival rate (docs/controller.md)."""
+    late_merge_gap: bool = False
+    """A cycle that meets members of an earlier one still waiting on the acceleration lane to merge late
+    makes its gap for them: F slows and holds v_C to EM as planned, and no platoon is released.
+    False: the cycle is called off and F drives on (a platoon would meet the late mergers, or they
+    would take its gap from standstill ahead of it). Near capacity the late mergers find no gap of
+    their own, and the call-offs follow one another (docs/controller.md)."""
     courtesy: bool = True
     """More than one lane: the plan may ask merge-lane CAVs to move one lane left upstream of SC
     (courtesy changes, docs/multilane.md); false plans for the merge lane's flow as it comes."""

@@ -164,6 +164,8 @@ class RunSummary(TypedDict, total=False):
     anticipation_fallbacks: int
     anticipation_short: int
     late_merge_call_offs: int
+    late_merge_gaps: int
+    service_margin: float
     vehicles_lost: int
     queue_overflow: int
     max_merge_x_m: float

@@ -127,3 +127,32 @@ def test_a_cycle_is_called_off_while_an_earlier_member_waits_to_merge_late() -> 
     cycle = ctl.cycles[0]
     assert cycle.phase is CyclePhase.ABORTED and not cycle.members
     assert ctl.summary()["late_merge_call_offs"] >= 1
+
+
+def test_with_late_merge_gap_f_makes_its_gap_for_the_late_merger_and_nobody_is_released() -> None:
+    sim = FakeFacade()
+    ctl = CoMCController(PLAN, PARAMS, 7, CoMCSpec(extra_members=10, late_merge_gap=True))
+    ramp_queue(sim, 4)
+    sim.add_mainline(30, first_x_m=-1500.0, spacing_m=80.0)
+    sim.add("ramp.99", "ramp", 200.0, speed_mps=0.0)  # an earlier cycle's member, waiting at the lane's end
+    sim.add("main.99", "main", 195.0)  # beside it on the through lane: no gap to merge into
+    late = Member("ramp.99", 0, -30.0, 0.0, 1.0, 0.0, phase=MemberPhase.LATE_MERGE, x_est_m=200.0)
+    late.missed_gap = late.safe_speed = True
+    ctl.start(sim)
+    ctl.merging.merge_late(sim, late)
+    while not ctl.cycles or ctl.cycles[0].phase in BEFORE_SC:
+        sim.advance(ctl, 0.1)
+        assert sim.now_s < 200.0
+    sim.advance(ctl, 5.0)
+    cycle = ctl.cycles[0]
+    assert cycle.late_merge_gap and not cycle.members
+    assert cycle.phase is CyclePhase.RELEASED  # not called off: F holds v_C to EM
+    assert sim.fleet[cycle.facilitator].speed_mps == pytest.approx(PLAN.v_c_mps, abs=0.05)
+    sim.advance(ctl, 100.0)
+    assert cycle.phase is CyclePhase.FINISHED
+    assert ctl.queue.vehicles[:4] == ["ramp.0", "ramp.1", "ramp.2", "ramp.3"]  # the platoon still waits
+    summary = ctl.summary()
+    assert summary["late_merge_gaps"] == summary["late_merge_call_offs"] >= 1
+    assert summary["cycles_aborted"] == 0 and summary["cycles"] == 0  # no platoon released, none aborted
+    table = ctl.tables()["cycles"]
+    assert bool(table["late_merge_gap"].iloc[0]) and table["platoon_size"].iloc[0] == 0

@@ -84,14 +84,17 @@ class CoMCController:
         decision_period_s: float = 0.1,
         border_m: float = 100.0,
         lanes: MultiLane | None = None,
+        service_margin: float = 0.0,
     ) -> None:
         """``plan`` from :func:`comc_sim.planner.model.plan_for`; an infeasible plan makes this the base case.
 
         ``border_m``: trip length left out of the measured section at each end (for ``ramp_delays``).
         ``lanes``: the multi-lane rules (:mod:`.lanes`) on a freeway of more than one lane; ``plan`` is
-        then the merge lane's.
+        then the merge lane's. ``service_margin``: the margin ``plan`` was made with
+        (:func:`comc_sim.planner.margin.with_service_margin`), for the summary.
         """
         self.plan = plan
+        self.service_margin = service_margin
         self.params = params
         self.seed = seed
         self.appointing = True
@@ -314,6 +317,9 @@ class CoMCController:
             # an earlier cycle's members still wait to merge late: a new platoon would meet them,
             # or the late mergers would take its gap from standstill ahead of it (docs/controller.md)
             self.counters.late_merge_call_offs += 1
+            if self.settings.late_merge_gap:
+                self._gap_for_late_mergers(sim, cycle)
+                return
             jammed = True
         members = [] if jammed else self._platoon_that_fits(sim, now, cycle, waiting)
         if not members:  # no room ahead of F: the cooperation is called off, nobody is released
@@ -328,6 +334,13 @@ class CoMCController:
             m.self_driving = True  # from the first human-driven member on, the platoon drives itself
         self.queue.pop_front(len(members))  # the queue moves up from the next queue period on
         self.trips.released(members, cycle.index, cycle.sc_time_s)
+        self.facilitation.chain(sim, cycle)
+
+    def _gap_for_late_mergers(self, sim: Facade, cycle: Cycle) -> None:
+        """F makes its gap as planned, to EM, and nobody is released: the late mergers may take it."""
+        self.counters.late_merge_gaps += 1
+        cycle.late_merge_gap = True
+        cycle.phase = CyclePhase.RELEASED
         self.facilitation.chain(sim, cycle)
 
     def _platoon_that_fits(self, sim: Facade, now: float, cycle: Cycle, waiting: int) -> list[Member]:
@@ -366,7 +379,7 @@ class CoMCController:
     def summary(self) -> dict[str, object]:
         """CoMC figures for ``summary.json`` (and the multi-lane rules' on more than one lane)."""
         lanes = self.lanes.summary() if self.lanes is not None else {}
-        return lanes | results.summary(
+        return lanes | {"service_margin": self.service_margin} | results.summary(
             self.plan,
             self.cycles,
             self.counters,

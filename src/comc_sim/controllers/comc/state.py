@@ -141,6 +141,9 @@ class Cycle:
     waiting_at_appointment: int
     phase: CyclePhase = CyclePhase.APPOINTED
     anticipated: bool = False
+    late_merge_gap: bool = False
+    """F made its gap for members of an earlier cycle still waiting to merge late; nobody was released
+    (``[comc] late_merge_gap``)."""
     """Appointed from predictions (:mod:`.anticipation`), not after n stood."""
     predicted_formed_s: float = math.nan
     """When the first n were predicted to stand, at the appointment."""
@@ -200,6 +203,9 @@ class Counters:
     """Cycles called off at F's passage of SC because members of an earlier one still waited on the
     acceleration lane to merge late, the merge area being clear otherwise (also counted in
     ``cycles_aborted``)."""
+    late_merge_gaps: int = 0
+    """Cycles in which, for the same reason, F made its gap for the late mergers instead
+    (``[comc] late_merge_gap``): counted here and in ``late_merge_call_offs``, not aborted."""
 
 
 def crossing_time(t_s: float, dt_s: float, x_prev: float, x_now: float, at: float) -> float | None:
