@@ -31,28 +31,10 @@ from comc_sim.experiments.steps import (
     Reuse,
     Step,
     action_text,
+    batch_actions,
     command_line,
+    map_actions,
 )
-
-
-def _batch(name: str, spec: str | None = None) -> tuple[Action, ...]:
-    """Run a built-in experiment into the work folder, report it, publish its report."""
-    folder = f"{{work}}/{name}"
-    return (
-        ("comc", "batch", spec or name, "--out", folder, "--jobs", "{jobs}", "--no-progress"),
-        ("comc", "report", folder),
-        Publish(name, name),
-    )
-
-
-def _map(spec: str, work: str, target: str) -> tuple[Action, ...]:
-    """Run (or resume) a benefit map into the work folder and publish its tables, figure and spec."""
-    return (
-        ("comc", "map", spec, "--out", f"{{work}}/{work}", "--jobs", "{jobs}", "--no-progress"),
-        Publish(work, target, ("map.csv", "map.md", "map.png")),
-        Copy(spec, target),
-    )
-
 
 MIXED_SAFETY = ("mixed_safety.csv", "mixed_collisions.csv")
 """scripts/mixed_safety.py's tables."""
@@ -114,7 +96,7 @@ STEPS: tuple[Step, ...] = (
         "The paper's experiment: six scenarios x {base, CoMC, ALINEA} x 10 seeds x 7200 s; Tables V and "
         "VI, Figs. 5-9, safety (experiments/paper.toml), and the collisions and emergency brakes by class.",
         (
-            *_batch("paper"),
+            *batch_actions("paper"),
             ("python", "scripts/base_safety.py", "{work}/paper", "--compare", "comc-oracle", "alinea"),
             Publish("paper", "paper", ("base_safety.csv", "base_safety.md")),
         ),
@@ -134,14 +116,14 @@ STEPS: tuple[Step, ...] = (
     Step(
         "heldout",
         "The calibrated profile on held-out seeds 201-203, base and CoMC (experiments/heldout.toml).",
-        _batch("heldout"),
+        batch_actions("heldout"),
         after=("calibration",),
     ),
     Step(
         "base",
         "The base case alone, seed 1 x 7200 s per scenario, with its trajectories (3600-3900 s) and "
         "speed contours (experiments/base.toml).",
-        (*_batch("base"), *(plot for scenario in PAPER_SCENARIOS for plot in _base_plots(scenario))),
+        (*batch_actions("base"), *(plot for scenario in PAPER_SCENARIOS for plot in _base_plots(scenario))),
         after=("calibration",),
     ),
     Step(
@@ -150,7 +132,7 @@ STEPS: tuple[Step, ...] = (
         "(experiments/mixed.toml), CoMC at every share (mixed-any-share.toml), and CoMC's collisions "
         "by the vehicles involved and their command states.",
         (
-            *_batch("mixed"),
+            *batch_actions("mixed"),
             ("python", "scripts/mixed_safety.py", "{work}/mixed"),
             Publish("mixed", "mixed", MIXED_SAFETY),
             ("comc", "batch", "mixed-any-share", "--out", "{work}/mixed-any-share", "--jobs", "{jobs}",
@@ -173,7 +155,7 @@ STEPS: tuple[Step, ...] = (
     Step(
         "paper-sumo-default",
         "The paper's experiment under SUMO's LC2013 defaults (experiments/paper-sumo-default.toml).",
-        _batch("paper-sumo-default"),
+        batch_actions("paper-sumo-default"),
     ),
     Step(
         "adaptive",
@@ -206,8 +188,25 @@ STEPS: tuple[Step, ...] = (
         "map",
         "Where CoMC pays: base against CoMC over a demand grid, both driver profiles "
         "(experiments/benefit-map.toml).",
-        _map("experiments/benefit-map.toml", "map", "map"),
+        map_actions("experiments/benefit-map.toml", "map", "map"),
         after=("calibration",),
+    ),
+    Step(
+        "service-margin",
+        "Serving the ramp near capacity on one lane: comc-oracle with the plan for the demand or for "
+        "10 % more, late mergers called off or given a gap (experiments/service-margin.toml), against "
+        "the map's base.",
+        (
+            ("comc", "batch", "service-margin", "--out", "{work}/service-margin", "--jobs", "{jobs}",
+             "--no-progress"),
+            ("python", "scripts/service_margin_results.py", "{work}/service-margin",
+             "--out", "results/service-margin"),
+        ),
+        after=("map",),
+        notes=(
+            "- `service.md`, `service.csv`, `fig_service.png`: per cell and variant the delays, the ramp's",
+            "  backlog at the end, late-merge gaps, call-offs and safety; docs/controller.md discusses them.",
+        ),
     ),
     Step(
         "multilane-map",
@@ -215,8 +214,8 @@ STEPS: tuple[Step, ...] = (
         "grids (experiments/benefit-map-2l.toml, benefit-map-3l.toml); from them the adaptive "
         "controller's benefit tables on two and three lanes (scenarios/adaptive/benefit-2L.csv, -3L.csv).",
         (
-            *_map("experiments/benefit-map-2l.toml", "multilane-map", "multilane-map"),
-            *_map("experiments/benefit-map-3l.toml", "multilane-map-3l", "multilane-map/three-lanes"),
+            *map_actions("experiments/benefit-map-2l.toml", "multilane-map", "multilane-map"),
+            *map_actions("experiments/benefit-map-3l.toml", "multilane-map-3l", "multilane-map/three-lanes"),
             ("python", "scripts/adaptive_benefit.py", "--map", "results/multilane-map/map.csv",
              "--lanes", "2"),
             ("python", "scripts/adaptive_benefit.py", "--map", "results/multilane-map/three-lanes/map.csv",
@@ -236,7 +235,7 @@ STEPS: tuple[Step, ...] = (
         "(experiments/multilane.toml, multilane-no-courtesy.toml, multilane-adaptive.toml, "
         "multilane-adaptive-on.toml, multilane-adaptive-warm.toml), beside the one-lane paper batch.",
         (
-            *_batch("multilane"),
+            *batch_actions("multilane"),
             *(
                 ("comc", "batch", name, "--out", f"{{work}}/{name}", "--jobs", "{jobs}", "--no-progress")
                 for name in MULTILANE_BATCHES
@@ -267,7 +266,7 @@ STEPS: tuple[Step, ...] = (
         "(adaptive-handover.toml).",
         (
             Reuse("paper", "strategies", "*-s*"),
-            *_batch("strategies"),
+            *batch_actions("strategies"),
             ("python", "scripts/strategies_results.py", "{work}/strategies", "--out", "results/strategies"),
             *(
                 ("python", "scripts/adaptive_benefit.py", "--strategies", "results/strategies/comparison.csv",

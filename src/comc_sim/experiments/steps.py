@@ -155,3 +155,22 @@ def command_line(action: tuple[str, ...], ctx: Context) -> list[str]:
     return [part.format(**values) for part in action]
 
 
+
+
+def batch_actions(name: str, spec: str | None = None) -> tuple[Action, ...]:
+    """Run a built-in experiment into the work folder, report it, publish its report."""
+    folder = f"{{work}}/{name}"
+    return (
+        ("comc", "batch", spec or name, "--out", folder, "--jobs", "{jobs}", "--no-progress"),
+        ("comc", "report", folder),
+        Publish(name, name),
+    )
+
+
+def map_actions(spec: str, work: str, target: str) -> tuple[Action, ...]:
+    """Run (or resume) a benefit map into the work folder and publish its tables, figure and spec."""
+    return (
+        ("comc", "map", spec, "--out", f"{{work}}/{work}", "--jobs", "{jobs}", "--no-progress"),
+        Publish(work, target, ("map.csv", "map.md", "map.png")),
+        Copy(spec, target),
+    )

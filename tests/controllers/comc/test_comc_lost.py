@@ -13,7 +13,7 @@ from collections.abc import Callable
 import pytest
 
 from comc_sim.controllers.comc import CoMCController
-from comc_sim.controllers.comc.state import BEFORE_SC, CyclePhase, Member, MemberPhase
+from comc_sim.controllers.comc.state import BEFORE_SC, CyclePhase, FacilitatorState, Member, MemberPhase
 from comc_sim.corridor.scenario import CoMCSpec
 from comc_sim.planner.inputs import default_params
 from comc_sim.planner.model import plan_for
@@ -147,7 +147,10 @@ def test_with_late_merge_gap_f_makes_its_gap_for_the_late_merger_and_nobody_is_r
     cycle = ctl.cycles[0]
     assert cycle.late_merge_gap and not cycle.members
     assert cycle.phase is CyclePhase.RELEASED  # not called off: F holds v_C to EM
-    assert sim.fleet[cycle.facilitator].speed_mps == pytest.approx(PLAN.v_c_mps, abs=0.05)
+    f = sim.fleet[cycle.facilitator]
+    assert f.speed_mps == pytest.approx(PLAN.v_c_mps, abs=0.05)
+    assert f.safe_speed and f.capped  # no platoon at h_C behind which F must hold v_C exactly
+    assert cycle.facilitator_state is FacilitatorState.SAFE
     sim.advance(ctl, 100.0)
     assert cycle.phase is CyclePhase.FINISHED
     assert ctl.queue.vehicles[:4] == ["ramp.0", "ramp.1", "ramp.2", "ramp.3"]  # the platoon still waits

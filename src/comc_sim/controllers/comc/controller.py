@@ -337,11 +337,16 @@ class CoMCController:
         self.facilitation.chain(sim, cycle)
 
     def _gap_for_late_mergers(self, sim: Facade, cycle: Cycle) -> None:
-        """F makes its gap as planned, to EM, and nobody is released: the late mergers may take it."""
+        """F makes its gap as planned, to EM, and nobody is released: the late mergers may take it.
+
+        No platoon follows F at h_C, so F keeps the safe speed: v_C caps W99's speed and F brakes as
+        hard as a late merger changing in ahead of it makes it (as after a chain-guard intervention).
+        """
         self.counters.late_merge_gaps += 1
         cycle.late_merge_gap = True
         cycle.phase = CyclePhase.RELEASED
-        self.facilitation.chain(sim, cycle)
+        sim.cap_speed(cycle.facilitator)
+        cycle.facilitator_state = FacilitatorState.SAFE
 
     def _platoon_that_fits(self, sim: Facade, now: float, cycle: Cycle, waiting: int) -> list[Member]:
         """The waiting vehicles that fit into the gap F's leader will leave at MP, planned.
