@@ -47,6 +47,7 @@ def markdown(table: pd.DataFrame) -> str:
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for _, r in table.iterrows():
         label = variant(r["service_margin"], r["late_merge_gap"])
+        label += " (no plan: runs as base)" if math.isnan(r["plan_n"]) else ""
         lines.append(
             f"| {r['main_vph']:.0f} + {r['ramp_vph']:.0f} | {label} "
             f"| {fmt(100 * r['margin_used'], 0)} % | {fmt(r['plan_n'], 0)} | {fmt(r['plan_v_c_kmh'])} "
@@ -59,30 +60,38 @@ def markdown(table: pd.DataFrame) -> str:
 
 
 def figure(table: pd.DataFrame, out: Path) -> None:
-    """Backlog at the end and overall delay per cell, the variants side by side."""
-    cells = table[["main_vph", "ramp_vph"]].drop_duplicates().sort_values(["main_vph", "ramp_vph"])
+    """Backlog at the end and overall delay per cell with a plan, the variants side by side, base marked."""
+    planned = table[table["plan_n"].notna()]
+    cells = planned[["main_vph", "ramp_vph"]].drop_duplicates().sort_values(["main_vph", "ramp_vph"])
     labels = [f"{m:.0f}+{r:.0f}" for m, r in cells.itertuples(index=False)]
-    variants = (
-        table[["service_margin", "late_merge_gap"]]
-        .drop_duplicates()
-        .sort_values(["service_margin", "late_merge_gap"])
-    )
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), constrained_layout=True)
+    variants = planned[["service_margin", "late_merge_gap"]].drop_duplicates()
+    variants = variants.sort_values(["service_margin", "late_merge_gap"])
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
     width = 0.8 / len(variants)
     for k, (margin, gap) in enumerate(variants.itertuples(index=False)):
-        chosen = table[(table["service_margin"] == margin) & (table["late_merge_gap"] == gap)]
+        chosen = planned[(planned["service_margin"] == margin) & (planned["late_merge_gap"] == gap)]
         rows = cells.merge(chosen, how="left")
         xs = [i - 0.4 + (k + 0.5) * width for i in range(len(cells))]
         for ax, col in zip(axes, ("backlog_pct", "overall_delay_s"), strict=True):
             ax.bar(xs, rows[col], width, label=variant(margin, gap))
-    axes[0].axhline(100 * BACKLOG_SHARE, color="black", linestyle="--", linewidth=0.8)
-    axes[0].set_ylabel("ramp vehicles waiting to enter at the end (% of demand)")
+    if "base_overall_delay_s" in planned:
+        base = cells.merge(
+            planned.groupby(["main_vph", "ramp_vph"], as_index=False)["base_overall_delay_s"].first()
+        )
+        axes[1].scatter(range(len(cells)), base["base_overall_delay_s"], marker="_", s=400, color="black",
+                        label="base (results/map)", zorder=3)  # fmt: skip
+        axes[1].set_yscale("log")
+        axes[1].legend(fontsize=7)
+    axes[0].axhline(100 * BACKLOG_SHARE, color="black", linestyle="--", linewidth=0.8, label="5 % of demand")
+    axes[0].set_ylabel("waiting to enter at the end (% of ramp demand)")
     axes[1].set_ylabel("overall delay (s/veh)")
     for ax in axes:
         ax.set_xticks(range(len(cells)), labels)
         ax.set_xlabel("mainline + ramp demand (veh/h)")
     axes[0].legend(fontsize=7)
-    fig.suptitle("comc-oracle near capacity (one lane): plan margin and late-merge gap")
+    fig.suptitle(
+        "comc-oracle near capacity, one lane (seeds 301-303 x 3600 s): plan margin and late-merge gap"
+    )
     fig.savefig(out, dpi=150)
     plt.close(fig)
 

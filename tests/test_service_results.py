@@ -49,3 +49,14 @@ def test_runs_are_read_with_their_axes_and_plan(tmp_path: Path) -> None:
     cell = (row["main_vph"], row["ramp_vph"], row["service_margin"], row["late_merge_gap"])
     assert cell == (2400.0, 300.0, 0.1, True)
     assert (row["plan_n"], row["plan_v_c_kmh"], row["margin_used"], row["seed"]) == (12, 89.9, 0.1, 301)
+
+
+def test_a_row_is_the_margin_asked_for_not_the_one_used(tmp_path: Path) -> None:
+    for seed, asked in ((301, 0.0), (302, 0.1)):
+        run = tmp_path / "runs" / f"cell-s{seed}-{asked}"
+        run.mkdir(parents=True)
+        axes = [["demand.main_vph", 2400.0], ["demand.ramp_vph", 400.0], ["comc.service_margin", asked]]
+        (run / "task.json").write_text(json.dumps({"seed": seed, "axes": axes}))
+        (run / "summary.json").write_text(json.dumps({"comc_active": False, "service_margin": 0.0}))
+    runs = load_service_runs(tmp_path)
+    assert sorted(runs["service_margin"]) == [0.0, 0.1] and list(runs["margin_used"]) == [0.0, 0.0]

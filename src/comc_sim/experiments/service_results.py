@@ -42,15 +42,15 @@ def load_service_runs(batch_dir: Path) -> pd.DataFrame:
         plan = summary.get("plan", {})
         rows.append(
             {
+                **{k: v for k, v in summary.items() if not isinstance(v, dict | list)},
                 "main_vph": float(axes["main_vph"]),
                 "ramp_vph": float(axes["ramp_vph"]),
-                "service_margin": float(axes.get("service_margin", 0.0)),
+                "service_margin": float(axes.get("service_margin", 0.0)),  # as asked (the summary's: used)
                 "late_merge_gap": bool(axes.get("late_merge_gap", False)),
                 "seed": task["seed"],
                 "margin_used": summary.get("service_margin", 0.0),
                 "plan_n": plan.get("n", math.nan) if summary.get("comc_active") else math.nan,
                 "plan_v_c_kmh": plan.get("v_c_kmh", math.nan) if summary.get("comc_active") else math.nan,
-                **{k: v for k, v in summary.items() if not isinstance(v, dict | list)},
             }
         )
     return pd.DataFrame(rows)
