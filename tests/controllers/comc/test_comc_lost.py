@@ -112,8 +112,8 @@ def test_a_queue_longer_than_the_ramp_is_counted_not_raised() -> None:
     assert sim.fleet[overflow[1]].hold_x_m is None
 
 
-def test_a_cycle_is_called_off_while_an_earlier_member_waits_to_merge_late() -> None:
-    sim, ctl = FakeFacade(), controller()
+def with_a_late_merger(sim: FakeFacade, ctl: CoMCController) -> None:
+    """A queue of four, a mainline stream, and an earlier cycle's member waiting to merge late; started."""
     ramp_queue(sim, 4)
     sim.add_mainline(30, first_x_m=-1500.0, spacing_m=80.0)
     sim.add("ramp.99", "ramp", 200.0, speed_mps=0.0)  # an earlier cycle's member, waiting at the lane's end
@@ -123,6 +123,11 @@ def test_a_cycle_is_called_off_while_an_earlier_member_waits_to_merge_late() -> 
     ctl.start(sim)
     ctl.merging.merge_late(sim, late)
     assert ctl.merging.late_pending
+
+
+def test_a_cycle_is_called_off_while_an_earlier_member_waits_to_merge_late() -> None:
+    sim, ctl = FakeFacade(), controller()
+    with_a_late_merger(sim, ctl)
     sim.advance(ctl, 100.0)
     cycle = ctl.cycles[0]
     assert cycle.phase is CyclePhase.ABORTED and not cycle.members
@@ -132,14 +137,7 @@ def test_a_cycle_is_called_off_while_an_earlier_member_waits_to_merge_late() -> 
 def test_with_late_merge_gap_f_makes_its_gap_for_the_late_merger_and_nobody_is_released() -> None:
     sim = FakeFacade()
     ctl = CoMCController(PLAN, PARAMS, 7, CoMCSpec(extra_members=10, late_merge_gap=True))
-    ramp_queue(sim, 4)
-    sim.add_mainline(30, first_x_m=-1500.0, spacing_m=80.0)
-    sim.add("ramp.99", "ramp", 200.0, speed_mps=0.0)  # an earlier cycle's member, waiting at the lane's end
-    sim.add("main.99", "main", 195.0)  # beside it on the through lane: no gap to merge into
-    late = Member("ramp.99", 0, -30.0, 0.0, 1.0, 0.0, phase=MemberPhase.LATE_MERGE, x_est_m=200.0)
-    late.missed_gap = late.safe_speed = True
-    ctl.start(sim)
-    ctl.merging.merge_late(sim, late)
+    with_a_late_merger(sim, ctl)
     while not ctl.cycles or ctl.cycles[0].phase in BEFORE_SC:
         sim.advance(ctl, 0.1)
         assert sim.now_s < 200.0
