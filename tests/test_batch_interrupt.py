@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from comc_sim.sim.records import read_statistics
+
 COMC = str(Path(sys.executable).parent / "comc")
 
 STOP_WITHIN_S = 5.0
@@ -68,6 +70,8 @@ def test_sigint_stops_the_batch_and_its_workers_and_the_same_command_resumes(tmp
     complete = _complete(out)
     assert int(found.group(1)) == len(complete) < 4
     assert sorted(p.name for p in (out / "runs").iterdir()) == complete  # no partial run folders
+    for name in complete:  # SUMO ends an interrupted run as if finished; such a run is not complete
+        assert read_statistics(out / "runs" / name / "sumo_statistics.xml")["sumo_end_s"] == 200.0, name
     wait_until = time.monotonic() + 5.0
     while _group_alive(proc.pid) and time.monotonic() < wait_until:
         time.sleep(0.05)

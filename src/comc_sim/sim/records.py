@@ -7,6 +7,7 @@ read into a table: :func:`write_trajectories` streams it into the run's trajecto
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -319,11 +320,33 @@ def read_statistics(path: Path) -> dict[str, float]:
         "emergency_stops": attr("safety", "emergencyStops"),
         "emergency_brakes": attr("safety", "emergencyBraking"),
         "sumo_duration_s": attr("performance", "clockDuration"),
+        "sumo_end_s": attr("performance", "end"),
     }
+
+
+class StoppedEarlyError(RuntimeError):
+    """SUMO ended before the run's horizon: the run is not one (its outputs stop part-way)."""
+
+
+def check_horizon(end_s: float, horizon_s: float, step_s: float, out_dir: Path) -> None:
+    """Refuse a run whose SUMO stopped short of ``horizon_s`` (its statistic output's end time).
+
+    A signal to the SUMO process, such as SIGTERM or SIGINT to a batch's process group, makes SUMO
+    end the simulation and write its outputs as if it had finished ("Simulation ended at time:
+    2667.00. Reason: Interrupted."). Read as a run, such outputs would be a run of 2667 s counted
+    as one of the whole horizon, with the vehicles still to come counted as never inserted.
+    """
+    if math.isfinite(end_s) and end_s < horizon_s - step_s / 2:
+        raise StoppedEarlyError(
+            f"{out_dir}: SUMO stopped at {end_s:.2f} s of the {horizon_s:.2f} s horizon (see its "
+            "sumo.log: interrupted?); the run is not complete"
+        )
 
 
 def read_run(out_dir: Path, scenario: RunScenario, seed: int, sumo_version: str, wall_s: float) -> RunRecords:
     """Read every SUMO output of a finished run."""
+    statistics = read_statistics(out_dir / STATISTICS)
+    check_horizon(statistics["sumo_end_s"], scenario.run.duration_s, scenario.run.step_length_s, out_dir)
     lanes = read_lane_cross_sections(out_dir / CROSS_SECTIONS)
     return RunRecords(
         out_dir=out_dir,
@@ -337,6 +360,6 @@ def read_run(out_dir: Path, scenario: RunScenario, seed: int, sumo_version: str,
         cross_sections=pool_lanes(lanes),
         lane_cross_sections=lanes,
         collisions=read_collisions(out_dir / COLLISIONS),
-        statistics=read_statistics(out_dir / STATISTICS),
+        statistics=statistics,
         lane_changes=read_lane_changes(out_dir / LANE_CHANGES, scenario.network),
     )
