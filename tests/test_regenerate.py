@@ -52,7 +52,7 @@ def test_a_folder_s_readme_names_the_commands_that_made_it() -> None:
 def test_the_dry_run_prints_the_plan_and_runs_nothing(tmp_path: Path) -> None:
     lines: list[str] = []
     assert regenerate(Context(tmp_path, 2), dry_run=True, echo=lines.append) == []
-    assert lines[0].startswith("comc regenerate: 12 steps")
+    assert lines[0].startswith("comc regenerate: 13 steps")
     assert any("comc batch mixed --out runs/regenerate/mixed --jobs 2" in line for line in lines)
     assert not (tmp_path / "runs").exists()
 
