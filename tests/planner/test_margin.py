@@ -32,9 +32,9 @@ def test_a_feasible_margin_plans_for_that_much_more_demand() -> None:
     assert margin == 0.1 and plan.ramp_vph == pytest.approx(330.0)
     assert plan == plan_for(PARAMS, 2200.0, 330.0)
     nominal = plan_for(PARAMS, 2200.0, 300.0)
-    assert plan.n / (330.0 / 3600.0) == pytest.approx(plan.cycle_s, rel=0.02)  # I = n / lambda at 330
+    assert plan.n / (330.0 / 3600.0) == pytest.approx(plan.cycle_s, rel=1e-9)  # eq. 21 at 330
     assert plan.n / (300.0 / 3600.0) > 1.05 * plan.t_sw_s  # n gather at 300 in more than T_sw: spare time
-    assert nominal.n / (300.0 / 3600.0) == pytest.approx(nominal.t_sw_s, rel=0.01)  # the optimum has none
+    assert nominal.n / (300.0 / 3600.0) == pytest.approx(nominal.t_sw_s, rel=1e-6)  # b binds: no spare time
 
 
 def test_an_infeasible_margin_falls_back_to_the_largest_feasible_one() -> None:

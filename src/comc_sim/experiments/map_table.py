@@ -65,8 +65,8 @@ def aggregate_map(runs: pd.DataFrame, v_o_kmh: float, v_crit_kmh: float) -> pd.D
             "comc_ramp_served": _served(comc),
             "base_ramp_served": _served(base),
             "comc_stalls": bool(_served(comc) < STALL_SERVED_SHARE),
-            "base_ramp_backlog_pct": _backlog_pct(base),
-            "comc_ramp_backlog_pct": _backlog_pct(comc),
+            "base_ramp_backlog_pct": backlog_pct(base),
+            "comc_ramp_backlog_pct": backlog_pct(comc),
         }
         for who, frame in (("base", base), ("comc", comc)):  # the column prefix of map.csv
             for col in ("collisions", "teleports", "emergency_brakes"):
@@ -81,7 +81,7 @@ def _served(runs: pd.DataFrame) -> float:
     return float(runs["vehicles_completed_ramp"].sum()) / demanded if demanded else math.nan
 
 
-def _backlog_pct(runs: pd.DataFrame) -> float:
+def backlog_pct(runs: pd.DataFrame) -> float:
     """Ramp vehicles waiting to enter at the end, % of its demand (NaN for runs made before the count)."""
     demanded = float(runs["vehicles_demanded_ramp"].sum())
     if "insertion_backlog_ramp" not in runs or runs["insertion_backlog_ramp"].isna().any() or not demanded:

@@ -16,7 +16,7 @@ from typing import Any
 import pandas as pd
 
 from comc_sim.experiments.batch import RUNS_DIR
-from comc_sim.experiments.map_table import BACKLOG_SHARE
+from comc_sim.experiments.map_table import BACKLOG_SHARE, backlog_pct
 
 KEY = ["main_vph", "ramp_vph", "service_margin", "late_merge_gap"]
 """A row of the table: the demand cell and the variant (as asked; the margin used is a column)."""
@@ -65,8 +65,7 @@ def service_table(runs: pd.DataFrame, base: pd.DataFrame | None = None) -> pd.Da
     """
     rows: list[dict[str, Any]] = []
     for key, group in runs.groupby(KEY, sort=True):
-        demanded = float(group["vehicles_demanded_ramp"].sum())
-        backlog = 100.0 * float(group["insertion_backlog_ramp"].sum()) / demanded if demanded else math.nan
+        backlog = backlog_pct(group)
         row: dict[str, Any] = dict(zip(KEY, key, strict=True))
         row |= {
             "seeds": len(group),

@@ -155,8 +155,6 @@ def command_line(action: tuple[str, ...], ctx: Context) -> list[str]:
     return [part.format(**values) for part in action]
 
 
-
-
 def batch_actions(name: str, spec: str | None = None) -> tuple[Action, ...]:
     """Run a built-in experiment into the work folder, report it, publish its report."""
     folder = f"{{work}}/{name}"

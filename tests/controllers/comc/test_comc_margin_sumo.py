@@ -9,6 +9,7 @@ import pytest
 
 from comc_sim.controllers import CONTROLLERS
 from comc_sim.corridor.scenario import load_scenario
+from comc_sim.planner.inputs import mps_to_kmh
 from comc_sim.planner.model import plan_for
 from comc_sim.sim.runner import simulate
 
@@ -23,5 +24,5 @@ def test_the_margined_plan_is_the_one_executed(tmp_path: Path) -> None:
     cycles = pd.read_parquet(tmp_path / "cycles.parquet")
     done = cycles[cycles["phase"] == "finished"]
     assert len(done) >= 2 and (done["planned_n"] == 8).all()
-    assert (done["planned_v_c_kmh"] - margined.v_c_mps * 3.6).abs().max() < 1e-9
+    assert (done["planned_v_c_kmh"] - mps_to_kmh(margined.v_c_mps)).abs().max() < 1e-9
     assert summary["collisions"] == summary["teleports"] == summary["emergency_brakes"] == 0

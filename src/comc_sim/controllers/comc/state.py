@@ -141,10 +141,10 @@ class Cycle:
     waiting_at_appointment: int
     phase: CyclePhase = CyclePhase.APPOINTED
     anticipated: bool = False
+    """Appointed from predictions (:mod:`.anticipation`), not after n stood."""
     late_merge_gap: bool = False
     """F made its gap for members of an earlier cycle still waiting to merge late; nobody was released
     (``[comc] late_merge_gap``)."""
-    """Appointed from predictions (:mod:`.anticipation`), not after n stood."""
     predicted_formed_s: float = math.nan
     """When the first n were predicted to stand, at the appointment."""
     predicted_sc_s: float = math.nan
